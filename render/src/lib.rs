@@ -1,0 +1,1 @@
+//! Scenes and forward light transport (not implemented yet: see issue 4).

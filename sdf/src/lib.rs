@@ -1,0 +1,1 @@
+//! Implicit surfaces as geometry (being built: see issue 3).

@@ -1,0 +1,346 @@
+//! The tape: an arena recording one sample's computation, replayed backwards once.
+//!
+//! Layout (struct of arrays, all reused between samples, so recording allocates nothing
+//! once the buffers have grown to a path's size):
+//! - `partial_start[i]`: where node i's partials to earlier nodes begin in `partial_src` /
+//!   `partial_weight` (they end where node i+1's begin);
+//! - `param_rows`: for the few nodes that are *parameter leaves*, a range in `param_index`
+//!   / `param_weight` holding their (index, ∂node/∂θ_index) pairs into the global
+//!   parameter vector. A tricubic lookup is one node with 64 such pairs; its gradient is
+//!   three nodes with 64 each. These pairs are never copied into the tape's node graph,
+//!   which keeps a path's tape at a few hundred nodes whatever the grid size.
+//!
+//! A flat arena is used instead of a `SmallVec` of partials per node: clearing a `Vec` of
+//! small vectors would free every spilled one (nodes with 3 partials are common: a value
+//! depending on a 3D point), while flat arrays keep all capacity across samples.
+
+use std::cell::UnsafeCell;
+
+use crate::grad::GradSink;
+use crate::var::Var;
+
+/// Node index meaning "not on any tape" (a constant).
+pub(crate) const CONSTANT: u32 = u32::MAX;
+
+/// One parameter leaf's slice of the parameter partial arrays.
+#[derive(Clone, Copy, Debug)]
+struct ParamRow {
+    node: u32,
+    start: u32,
+    end: u32,
+    /// Whether every weight in the row is finite (a row that is not poisons the gradient
+    /// only if its adjoint is non-zero, which `backward` checks before scattering).
+    finite: bool,
+}
+
+#[derive(Default)]
+struct Arena {
+    partial_start: Vec<u32>,
+    partial_src: Vec<u32>,
+    partial_weight: Vec<f64>,
+    param_rows: Vec<ParamRow>,
+    param_index: Vec<u32>,
+    param_weight: Vec<f64>,
+    adjoint: Vec<f64>,
+    adjoint_k: Vec<f64>,
+}
+
+/// A reverse-mode tape for one sample at a time (one tape per worker thread).
+///
+/// Variables ([`Var`]) borrow the tape, so [`Tape::clear`], which needs `&mut self`, can
+/// only be called once every variable of the previous sample is gone.
+#[derive(Default)]
+pub struct Tape {
+    // Interior mutability so that `Var` arithmetic (`a + b`) can record through a shared
+    // borrow. Sound because `Tape` is `!Sync`, and no method hands out a reference into the
+    // arena or calls foreign code while it holds the mutable access.
+    arena: UnsafeCell<Arena>,
+}
+
+/// The backward pass met a non-finite adjoint: the sample's derivative is undefined
+/// (e.g. a division by a number so tiny that its partial overflowed). Nothing was
+/// scattered; the caller should drop the sample's derivative and may count it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NonFiniteGradient {
+    /// The node whose adjoint was first found non-finite.
+    pub node: u32,
+}
+
+impl std::fmt::Display for NonFiniteGradient {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "non-finite adjoint at tape node {}", self.node)
+    }
+}
+
+impl std::error::Error for NonFiniteGradient {}
+
+impl Tape {
+    /// An empty tape.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// An empty tape with room for `nodes` nodes and `params` parameter pairs.
+    pub fn with_capacity(nodes: usize, params: usize) -> Self {
+        let tape = Self::default();
+        {
+            let a = tape.arena_mut();
+            a.partial_start.reserve(nodes + 1);
+            a.partial_src.reserve(2 * nodes);
+            a.partial_weight.reserve(2 * nodes);
+            a.adjoint.reserve(nodes);
+            a.param_index.reserve(params);
+            a.param_weight.reserve(params);
+        }
+        tape
+    }
+
+    #[allow(clippy::mut_from_ref)]
+    #[inline]
+    fn arena_mut(&self) -> &mut Arena {
+        // SAFETY: see the comment on `arena`: single-threaded, non-reentrant access.
+        unsafe { &mut *self.arena.get() }
+    }
+
+    /// Forget every node, keeping all buffers for the next sample.
+    pub fn clear(&mut self) {
+        let a = self.arena.get_mut();
+        a.partial_start.clear();
+        a.partial_src.clear();
+        a.partial_weight.clear();
+        a.param_rows.clear();
+        a.param_index.clear();
+        a.param_weight.clear();
+    }
+
+    /// Number of recorded nodes.
+    pub fn len(&self) -> usize {
+        self.arena_mut().partial_start.len()
+    }
+
+    /// Whether nothing has been recorded since the last clear.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Number of (parameter index, weight) pairs recorded by parameter leaves.
+    pub fn param_pair_count(&self) -> usize {
+        self.arena_mut().param_index.len()
+    }
+
+    /// A new independent input variable (its derivative is obtained by seeding or reading
+    /// its adjoint after [`Tape::backward`]).
+    pub fn input(&self, value: f64) -> Var<'_> {
+        let idx = self.push_node(std::iter::empty());
+        Var::on_tape(self, idx, value)
+    }
+
+    /// A parameter leaf: a value that depends linearly on the global parameter vector θ,
+    /// with ∂value/∂θ_index = weight for each pair (e.g. a tricubic lookup: 64 pairs).
+    pub fn param(&self, value: f64, pairs: &[(u32, f64)]) -> Var<'_> {
+        self.node(value, &[], pairs)
+    }
+
+    /// The general node: `value` with partials `∂value/∂v` to earlier variables (constants
+    /// among them are skipped) and partials to parameters. This is how an operation whose
+    /// derivative is known in closed form (a grid lookup at a recorded point: partials to
+    /// the point's coordinates *and* to 64 grid values) enters the tape as one node.
+    /// Returns a constant if there is nothing to depend on.
+    pub fn node<'t>(&'t self, value: f64, partials: &[(Var<'t>, f64)], pairs: &[(u32, f64)]) -> Var<'t> {
+        let has_var = partials.iter().any(|(v, _)| v.is_recorded());
+        if !has_var && pairs.is_empty() {
+            return Var::constant(value);
+        }
+        let idx = self.push_node(partials.iter().filter(|(v, _)| v.is_recorded()).map(|(v, w)| (v.index(), *w)));
+        if !pairs.is_empty() {
+            let a = self.arena_mut();
+            let start = a.param_index.len() as u32;
+            let mut finite = true;
+            for &(i, w) in pairs {
+                finite &= w.is_finite();
+                a.param_index.push(i);
+                a.param_weight.push(w);
+            }
+            a.param_rows.push(ParamRow { node: idx, start, end: a.param_index.len() as u32, finite });
+        }
+        Var::on_tape(self, idx, value)
+    }
+
+    /// Append one node with the given partials; returns its index.
+    #[inline]
+    pub(crate) fn push_node(&self, partials: impl Iterator<Item = (u32, f64)>) -> u32 {
+        let a = self.arena_mut();
+        let idx = a.partial_start.len() as u32;
+        assert!(idx < CONSTANT, "tape overflow: more than 2^32 - 1 nodes");
+        a.partial_start.push(a.partial_src.len() as u32);
+        for (src, w) in partials {
+            a.partial_src.push(src);
+            a.partial_weight.push(w);
+        }
+        idx
+    }
+
+    /// Append a node with one partial (the common unary case, kept branch-free).
+    #[inline]
+    pub(crate) fn push_unary(&self, src: u32, w: f64) -> u32 {
+        let a = self.arena_mut();
+        let idx = a.partial_start.len() as u32;
+        assert!(idx < CONSTANT, "tape overflow");
+        a.partial_start.push(a.partial_src.len() as u32);
+        a.partial_src.push(src);
+        a.partial_weight.push(w);
+        idx
+    }
+
+    /// Append a node with two partials.
+    #[inline]
+    pub(crate) fn push_binary(&self, s0: u32, w0: f64, s1: u32, w1: f64) -> u32 {
+        let a = self.arena_mut();
+        let idx = a.partial_start.len() as u32;
+        assert!(idx < CONSTANT, "tape overflow");
+        a.partial_start.push(a.partial_src.len() as u32);
+        a.partial_src.push(s0);
+        a.partial_weight.push(w0);
+        a.partial_src.push(s1);
+        a.partial_weight.push(w1);
+        idx
+    }
+
+    /// Propagate adjoints from `seeds` (output, ∂Loss/∂output) to every node, in one walk
+    /// from the last node to the first, then scatter adjoint × weight of every parameter
+    /// leaf into `sink`. Constants among the seeds are ignored.
+    ///
+    /// Rule (as Dr.Jit): a zero adjoint contributes nothing, even through an infinite or
+    /// NaN partial, so masked-out branches cannot poison gradients. If an adjoint that
+    /// matters is non-finite, nothing is scattered and an error is returned.
+    pub fn backward<S: GradSink + ?Sized>(&self, seeds: &[(Var<'_>, f64)], sink: &mut S) -> Result<(), NonFiniteGradient> {
+        self.propagate(seeds)?;
+        let a = self.arena_mut();
+        if let Some(bad) = a.param_rows.iter().find(|r| !r.finite && a.adjoint[r.node as usize] != 0.0) {
+            return Err(NonFiniteGradient { node: bad.node });
+        }
+        for row in &a.param_rows {
+            let adj = a.adjoint[row.node as usize];
+            if adj == 0.0 {
+                continue;
+            }
+            for k in row.start as usize..row.end as usize {
+                let w = a.param_weight[k];
+                if w != 0.0 {
+                    sink.add(a.param_index[k], adj * w);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Like [`Tape::backward`] but returns, instead of scattering, the contraction
+    /// Σ_j ∂(Σ seeds)/∂θ_j · direction(j): the directional derivative of the seeded outputs
+    /// along a direction in parameter space (a derivative-image pixel value).
+    pub fn directional(&self, seeds: &[(Var<'_>, f64)], direction: impl Fn(u32) -> f64) -> Result<f64, NonFiniteGradient> {
+        let mut sink = crate::grad::DirectionalSink::new(direction);
+        self.backward(seeds, &mut sink)?;
+        Ok(sink.total())
+    }
+
+    /// Derivatives of K outputs along one parameter direction, with one tape walk carrying
+    /// K-vector adjoints (e.g. the R, G, B channels of a derivative image). Uses a buffer
+    /// kept in the tape: no allocation once it has grown.
+    pub fn directional_k<const K: usize>(
+        &self,
+        outputs: [Var<'_>; K],
+        direction: impl Fn(u32) -> f64,
+    ) -> Result<[f64; K], NonFiniteGradient> {
+        let a = self.arena_mut();
+        let n = a.partial_start.len();
+        let nsrc = a.partial_src.len();
+        let adj = &mut a.adjoint_k;
+        adj.clear();
+        adj.resize(n * K, 0.0);
+        for (k, out) in outputs.iter().enumerate() {
+            if out.is_recorded() {
+                adj[out.index() as usize * K + k] += 1.0;
+            }
+        }
+        for i in (0..n).rev() {
+            let ai: [f64; K] = std::array::from_fn(|k| adj[i * K + k]);
+            if ai.iter().all(|&x| x == 0.0) {
+                continue;
+            }
+            if ai.iter().any(|x| !x.is_finite()) {
+                return Err(NonFiniteGradient { node: i as u32 });
+            }
+            let s = a.partial_start[i] as usize;
+            let e = if i + 1 < n { a.partial_start[i + 1] as usize } else { nsrc };
+            for p in s..e {
+                let (src, w) = (a.partial_src[p] as usize * K, a.partial_weight[p]);
+                for k in 0..K {
+                    if ai[k] != 0.0 {
+                        adj[src + k] += ai[k] * w;
+                    }
+                }
+            }
+        }
+        let mut result = [0.0; K];
+        for row in &a.param_rows {
+            let base = row.node as usize * K;
+            if (0..K).all(|k| adj[base + k] == 0.0) {
+                continue;
+            }
+            if !row.finite {
+                return Err(NonFiniteGradient { node: row.node });
+            }
+            let mut d = 0.0;
+            for q in row.start as usize..row.end as usize {
+                let w = a.param_weight[q];
+                if w != 0.0 {
+                    d += direction(a.param_index[q]) * w;
+                }
+            }
+            for k in 0..K {
+                if adj[base + k] != 0.0 {
+                    result[k] += adj[base + k] * d;
+                }
+            }
+        }
+        Ok(result)
+    }
+
+    /// The adjoint of `v` left by the last [`Tape::backward`] (0 for constants).
+    pub fn adjoint(&self, v: Var<'_>) -> f64 {
+        if !v.is_recorded() {
+            return 0.0;
+        }
+        self.arena_mut().adjoint.get(v.index() as usize).copied().unwrap_or(0.0)
+    }
+
+    fn propagate(&self, seeds: &[(Var<'_>, f64)]) -> Result<(), NonFiniteGradient> {
+        let a = self.arena_mut();
+        let n = a.partial_start.len();
+        a.adjoint.clear();
+        a.adjoint.resize(n, 0.0);
+        for (v, g) in seeds {
+            if v.is_recorded() {
+                debug_assert!(std::ptr::eq(v.tape_ptr(), self), "seed from another tape");
+                a.adjoint[v.index() as usize] += g;
+            }
+        }
+        let nsrc = a.partial_src.len();
+        for i in (0..n).rev() {
+            let adj = a.adjoint[i];
+            if adj == 0.0 {
+                continue;
+            }
+            if !adj.is_finite() {
+                return Err(NonFiniteGradient { node: i as u32 });
+            }
+            let s = a.partial_start[i] as usize;
+            let e = if i + 1 < n { a.partial_start[i + 1] as usize } else { nsrc };
+            for p in s..e {
+                let src = a.partial_src[p] as usize;
+                a.adjoint[src] += adj * a.partial_weight[p];
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,18 +1,20 @@
 //! The tape: an arena recording one sample's computation, replayed backwards once.
 //!
-//! Layout (struct of arrays, all reused between samples, so recording allocates nothing
-//! once the buffers have grown to a path's size):
-//! - `partial_start[i]`: where node i's partials to earlier nodes begin in `partial_src` /
-//!   `partial_weight` (they end where node i+1's begin);
+//! Layout (all reused between samples, so recording allocates nothing once the buffers
+//! have grown to a path's size):
+//! - `nodes`: one fixed-size record per node with (at most) two partials to earlier nodes.
+//!   A unary node points its unused second partial at itself with weight 0, a leaf both;
+//!   an operation with k > 2 operands is recorded as a chain of k − 1 binary nodes. One
+//!   24-byte push per operation and a branch-free backward step is what makes recording
+//!   cheap (see the `tape` benchmark).
 //! - `param_rows`: for the few nodes that are *parameter leaves*, a range in `param_index`
 //!   / `param_weight` holding their (index, ∂node/∂θ_index) pairs into the global
 //!   parameter vector. A tricubic lookup is one node with 64 such pairs; its gradient is
-//!   three nodes with 64 each. These pairs are never copied into the tape's node graph,
-//!   which keeps a path's tape at a few hundred nodes whatever the grid size.
+//!   three nodes with 64 each. These pairs never enter the node graph, which keeps a
+//!   path's tape at a few hundred nodes whatever the grid size.
 //!
 //! A flat arena is used instead of a `SmallVec` of partials per node: clearing a `Vec` of
-//! small vectors would free every spilled one (nodes with 3 partials are common: a value
-//! depending on a 3D point), while flat arrays keep all capacity across samples.
+//! small vectors would free every spilled one, while flat arrays keep their capacity.
 
 use std::cell::UnsafeCell;
 
@@ -33,11 +35,16 @@ struct ParamRow {
     finite: bool,
 }
 
+/// One recorded operation: ∂node/∂node[src[k]] = weight[k].
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    src: [u32; 2],
+    weight: [f64; 2],
+}
+
 #[derive(Default)]
 struct Arena {
-    partial_start: Vec<u32>,
-    partial_src: Vec<u32>,
-    partial_weight: Vec<f64>,
+    nodes: Vec<Node>,
     param_rows: Vec<ParamRow>,
     param_index: Vec<u32>,
     param_weight: Vec<f64>,
@@ -85,9 +92,7 @@ impl Tape {
         let tape = Self::default();
         {
             let a = tape.arena_mut();
-            a.partial_start.reserve(nodes + 1);
-            a.partial_src.reserve(2 * nodes);
-            a.partial_weight.reserve(2 * nodes);
+            a.nodes.reserve(nodes);
             a.adjoint.reserve(nodes);
             a.param_index.reserve(params);
             a.param_weight.reserve(params);
@@ -105,9 +110,7 @@ impl Tape {
     /// Forget every node, keeping all buffers for the next sample.
     pub fn clear(&mut self) {
         let a = self.arena.get_mut();
-        a.partial_start.clear();
-        a.partial_src.clear();
-        a.partial_weight.clear();
+        a.nodes.clear();
         a.param_rows.clear();
         a.param_index.clear();
         a.param_weight.clear();
@@ -115,7 +118,7 @@ impl Tape {
 
     /// Number of recorded nodes.
     pub fn len(&self) -> usize {
-        self.arena_mut().partial_start.len()
+        self.arena_mut().nodes.len()
     }
 
     /// Whether nothing has been recorded since the last clear.
@@ -166,44 +169,44 @@ impl Tape {
         Var::on_tape(self, idx, value)
     }
 
-    /// Append one node with the given partials; returns its index.
+    /// Append nodes for the given partials (a chain of binary nodes when there are more
+    /// than two); returns the index of the last one, which carries the full value.
     #[inline]
-    pub(crate) fn push_node(&self, partials: impl Iterator<Item = (u32, f64)>) -> u32 {
-        let a = self.arena_mut();
-        let idx = a.partial_start.len() as u32;
-        assert!(idx < CONSTANT, "tape overflow: more than 2^32 - 1 nodes");
-        a.partial_start.push(a.partial_src.len() as u32);
-        for (src, w) in partials {
-            a.partial_src.push(src);
-            a.partial_weight.push(w);
+    pub(crate) fn push_node(&self, mut partials: impl Iterator<Item = (u32, f64)>) -> u32 {
+        let first = partials.next();
+        let second = partials.next();
+        let mut idx = match (first, second) {
+            (None, _) => self.push_raw(None, None),
+            (Some(p), None) => self.push_raw(Some(p), None),
+            (Some(p), Some(q)) => self.push_raw(Some(p), Some(q)),
+        };
+        for p in partials {
+            idx = self.push_raw(Some((idx, 1.0)), Some(p));
         }
         idx
     }
 
-    /// Append a node with one partial (the common unary case, kept branch-free).
+    #[inline]
+    fn push_raw(&self, p: Option<(u32, f64)>, q: Option<(u32, f64)>) -> u32 {
+        let a = self.arena_mut();
+        let idx = a.nodes.len() as u32;
+        assert!(idx < CONSTANT, "tape overflow: more than 2^32 - 1 nodes");
+        let (s0, w0) = p.unwrap_or((idx, 0.0));
+        let (s1, w1) = q.unwrap_or((idx, 0.0));
+        a.nodes.push(Node { src: [s0, s1], weight: [w0, w1] });
+        idx
+    }
+
+    /// Append a node with one partial (the common unary case).
     #[inline]
     pub(crate) fn push_unary(&self, src: u32, w: f64) -> u32 {
-        let a = self.arena_mut();
-        let idx = a.partial_start.len() as u32;
-        assert!(idx < CONSTANT, "tape overflow");
-        a.partial_start.push(a.partial_src.len() as u32);
-        a.partial_src.push(src);
-        a.partial_weight.push(w);
-        idx
+        self.push_raw(Some((src, w)), None)
     }
 
     /// Append a node with two partials.
     #[inline]
     pub(crate) fn push_binary(&self, s0: u32, w0: f64, s1: u32, w1: f64) -> u32 {
-        let a = self.arena_mut();
-        let idx = a.partial_start.len() as u32;
-        assert!(idx < CONSTANT, "tape overflow");
-        a.partial_start.push(a.partial_src.len() as u32);
-        a.partial_src.push(s0);
-        a.partial_weight.push(w0);
-        a.partial_src.push(s1);
-        a.partial_weight.push(w1);
-        idx
+        self.push_raw(Some((s0, w0)), Some((s1, w1)))
     }
 
     /// Propagate adjoints from `seeds` (output, ∂Loss/∂output) to every node, in one walk
@@ -252,8 +255,7 @@ impl Tape {
         direction: impl Fn(u32) -> f64,
     ) -> Result<[f64; K], NonFiniteGradient> {
         let a = self.arena_mut();
-        let n = a.partial_start.len();
-        let nsrc = a.partial_src.len();
+        let n = a.nodes.len();
         let adj = &mut a.adjoint_k;
         adj.clear();
         adj.resize(n * K, 0.0);
@@ -270,10 +272,9 @@ impl Tape {
             if ai.iter().any(|x| !x.is_finite()) {
                 return Err(NonFiniteGradient { node: i as u32 });
             }
-            let s = a.partial_start[i] as usize;
-            let e = if i + 1 < n { a.partial_start[i + 1] as usize } else { nsrc };
-            for p in s..e {
-                let (src, w) = (a.partial_src[p] as usize * K, a.partial_weight[p]);
+            let node = a.nodes[i];
+            for p in 0..2 {
+                let (src, w) = (node.src[p] as usize * K, node.weight[p]);
                 for k in 0..K {
                     if ai[k] != 0.0 {
                         adj[src + k] += ai[k] * w;
@@ -316,7 +317,7 @@ impl Tape {
 
     fn propagate(&self, seeds: &[(Var<'_>, f64)]) -> Result<(), NonFiniteGradient> {
         let a = self.arena_mut();
-        let n = a.partial_start.len();
+        let n = a.nodes.len();
         a.adjoint.clear();
         a.adjoint.resize(n, 0.0);
         for (v, g) in seeds {
@@ -325,7 +326,6 @@ impl Tape {
                 a.adjoint[v.index() as usize] += g;
             }
         }
-        let nsrc = a.partial_src.len();
         for i in (0..n).rev() {
             let adj = a.adjoint[i];
             if adj == 0.0 {
@@ -334,12 +334,10 @@ impl Tape {
             if !adj.is_finite() {
                 return Err(NonFiniteGradient { node: i as u32 });
             }
-            let s = a.partial_start[i] as usize;
-            let e = if i + 1 < n { a.partial_start[i + 1] as usize } else { nsrc };
-            for p in s..e {
-                let src = a.partial_src[p] as usize;
-                a.adjoint[src] += adj * a.partial_weight[p];
-            }
+            // A self-reference (unused slot) adds adj · 0 = 0 to a finished adjoint.
+            let node = a.nodes[i];
+            a.adjoint[node.src[0] as usize] += adj * node.weight[0];
+            a.adjoint[node.src[1] as usize] += adj * node.weight[1];
         }
         Ok(())
     }

@@ -197,3 +197,22 @@ fn plain_f32_follows_the_same_domain_rules() {
     assert_eq!(Real::atan2(0.0f32, 0.0), 0.0);
     assert_eq!(Vector3::<f32>::new(0.0, 0.0, 0.0).normalize().value(), [0.0; 3]);
 }
+
+#[test]
+fn general_node_with_many_partials_and_parameters() {
+    // φ(x) at a recorded point: partials to x, y, z (3 > 2: recorded as a chain) plus
+    // parameter pairs, as a grid lookup does.
+    let tape = Tape::new();
+    let (x, y, z) = (tape.input(0.1), tape.input(0.2), tape.input(0.3));
+    let c = Var::constant(9.0);
+    let phi = tape.node(1.5, &[(x, 2.0), (y, -3.0), (c, 100.0), (z, 0.5)], &[(4, 0.25), (9, 0.75)]);
+    let out = phi * phi;
+    let mut g = vec![0.0; 10];
+    tape.backward(&[(out, 1.0)], &mut g).unwrap();
+    let d = 2.0 * 1.5;
+    assert_eq!([tape.adjoint(x), tape.adjoint(y), tape.adjoint(z)], [d * 2.0, d * -3.0, d * 0.5]);
+    assert_eq!((g[4], g[9]), (d * 0.25, d * 0.75));
+    assert_eq!(g.iter().filter(|&&v| v != 0.0).count(), 2);
+    // A node on nothing but constants is a constant.
+    assert!(!tape.node(1.0, &[(c, 1.0)], &[]).is_recorded());
+}

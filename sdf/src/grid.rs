@@ -1,0 +1,503 @@
+//! `GridSdf`: a dense grid of f32 values read as a C² uniform cubic B-spline
+//! (RESEARCH.md §2.1) or as Mitsuba's trilinear `sdfgrid` (RESEARCH.md §1.5),
+//! placed in the world by an affine map.
+//!
+//! Coordinates: world x, local u ∈ [0, 1]³ (x = to_world·u), index space s:
+//! * [`Interp::Cubic`]: coefficient i sits at u = (i + 0.5)/N, s = u·N − 0.5; a point
+//!   with i = ⌊s⌋, a = s − i uses taps i−1 … i+2, indices clamped to [0, N−1];
+//! * [`Interp::Linear`]: sample i sits at u = i/(N − 1), s = u·(N − 1); trilinear
+//!   between ⌊s⌋ and ⌊s⌋ + 1.
+//!
+//! With s = A x + b, derivatives map to world units as ∇_x φ = Aᵀ ∇_s φ and
+//! H_x = Aᵀ H_s A (the inverse-transpose rule of RESEARCH.md §2.1, since A is the
+//! inverse of the index-to-world map; finite-difference tested).
+//!
+//! Values are world distances by convention (what [`crate::mesh_to_sdf`] and
+//! [`GridSdf::from_fn`] produce). Outside the grid box φ is extended as
+//! φ(p) + |x − p| with p the nearest point of the box, and ∇φ, H and the parameter
+//! stencil are those at p (the surface must lie inside the box).
+
+use glam::{DAffine3, DMat3, DVec3};
+use rayon::prelude::*;
+
+use crate::aabb::Aabb;
+use crate::bricks::Bricks;
+use crate::bspline;
+use crate::grid_bounds::BoundMethod;
+use crate::interval::Interval;
+use crate::surface::{ImplicitSurface, Ray, RayHit, Stencil, StencilEntry};
+use crate::trace::TraceParams;
+
+/// How grid values are interpolated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interp {
+    /// Uniform cubic B-spline, cell-centred coefficients, clamped taps (diffsdf).
+    Cubic,
+    /// Trilinear, values at voxel corners (Mitsuba `sdfgrid`).
+    Linear,
+}
+
+/// Taps of one axis: data offsets (already multiplied by the axis stride) and
+/// weights with their first and second derivatives per index unit.
+#[derive(Clone, Copy)]
+pub(crate) struct Axis<const T: usize> {
+    pub idx: [usize; T],
+    pub w: [f64; T],
+    pub dw: [f64; T],
+    pub ddw: [f64; T],
+}
+
+#[inline(always)]
+fn cubic_axis(s: f64, n: usize, stride: usize) -> Axis<4> {
+    let fl = s.floor();
+    let a = s - fl;
+    let i = fl as isize;
+    let last = n as isize - 1;
+    Axis {
+        idx: std::array::from_fn(|t| ((i - 1 + t as isize).clamp(0, last) as usize) * stride),
+        w: bspline::weights(a),
+        dw: bspline::dweights(a),
+        ddw: bspline::ddweights(a),
+    }
+}
+
+#[inline(always)]
+fn linear_axis(s: f64, n: usize, stride: usize) -> Axis<2> {
+    let i = (s.floor().max(0.0) as usize).min(n - 2);
+    let a = s - i as f64;
+    Axis { idx: [i * stride, (i + 1) * stride], w: [1.0 - a, a], dw: [-1.0, 1.0], ddw: [0.0, 0.0] }
+}
+
+/// A dense grid SDF. See the module documentation for coordinates and conventions.
+#[derive(Clone, Debug)]
+pub struct GridSdf {
+    res: [usize; 3],
+    data: Vec<f32>,
+    interp: Interp,
+    to_world: DAffine3,
+    to_index: DAffine3,
+    from_index: DAffine3,
+    a_t: DMat3,
+    lo: DVec3,
+    hi: DVec3,
+    voxel: f64,
+    norm_a: f64,
+    pub(crate) bricks: Bricks,
+    pub(crate) skip_empty: bool,
+    pub(crate) bound_method: BoundMethod,
+}
+
+impl GridSdf {
+    /// A grid of resolution `res` (x fastest: value (i, j, k) at
+    /// `data[(k·ny + j)·nx + i]`) placed by `to_world` (local [0,1]³ → world).
+    /// Panics if a resolution is below 2, `data` has the wrong length, a value is
+    /// not finite, or `to_world` is not invertible.
+    pub fn new(res: [usize; 3], data: Vec<f32>, interp: Interp, to_world: DAffine3) -> Self {
+        assert!(res.iter().all(|&n| n >= 2), "GridSdf: every resolution must be ≥ 2, got {res:?}");
+        assert_eq!(data.len(), res[0] * res[1] * res[2], "GridSdf: data length does not match {res:?}");
+        assert!(data.iter().all(|v| v.is_finite()), "GridSdf: non-finite value");
+        let det = to_world.matrix3.determinant();
+        assert!(det.is_finite() && det.abs() > 1e-300, "GridSdf: to_world is singular");
+        let (scale, off) = match interp {
+            Interp::Cubic => (DVec3::new(res[0] as f64, res[1] as f64, res[2] as f64), DVec3::splat(-0.5)),
+            Interp::Linear => (DVec3::new(res[0] as f64 - 1.0, res[1] as f64 - 1.0, res[2] as f64 - 1.0), DVec3::ZERO),
+        };
+        let local_to_index = DAffine3 { matrix3: DMat3::from_diagonal(scale), translation: off };
+        let to_index = local_to_index * to_world.inverse();
+        let from_index = to_index.inverse();
+        let (lo, hi) = match interp {
+            Interp::Cubic => (DVec3::splat(-0.5), scale - DVec3::splat(0.5)),
+            Interp::Linear => (DVec3::ZERO, scale),
+        };
+        let voxel = (0..3).map(|d| from_index.matrix3.col(d).length()).fold(f64::INFINITY, f64::min);
+        let norm_a = spectral_bound(&to_index.matrix3);
+        let bricks = Bricks::build(res, &data, interp);
+        Self {
+            res,
+            data,
+            interp,
+            to_world,
+            to_index,
+            from_index,
+            a_t: to_index.matrix3.transpose(),
+            lo,
+            hi,
+            voxel,
+            norm_a,
+            bricks,
+            skip_empty: true,
+            bound_method: BoundMethod::default(),
+        }
+    }
+
+    /// Sample `f` (world coordinates) at every node: the coefficient positions
+    /// (i + 0.5)/N for [`Interp::Cubic`], i/(N − 1) for [`Interp::Linear`], in parallel.
+    /// For a cubic grid this uses the samples directly as B-spline coefficients
+    /// (as diffsdf does): exact for linear φ, and for a smooth SDF the zero set moves
+    /// by about h²·κ/6 (κ the mean-curvature sum, h the voxel size).
+    pub fn from_fn(res: [usize; 3], interp: Interp, to_world: DAffine3, f: impl Fn(DVec3) -> f64 + Sync) -> Self {
+        let probe = Self::new(res, vec![0.0; res[0] * res[1] * res[2]], interp, to_world);
+        let data = (0..probe.data.len())
+            .into_par_iter()
+            .map(|id| {
+                let (i, j, k) = (id % res[0], (id / res[0]) % res[1], id / (res[0] * res[1]));
+                f(probe.node_position(i, j, k)) as f32
+            })
+            .collect();
+        Self::new(res, data, interp, to_world)
+    }
+
+    /// World position of node (i, j, k).
+    pub fn node_position(&self, i: usize, j: usize, k: usize) -> DVec3 {
+        self.from_index.transform_point3(DVec3::new(i as f64, j as f64, k as f64))
+    }
+
+    /// Resolution (nx, ny, nz).
+    pub fn res(&self) -> [usize; 3] {
+        self.res
+    }
+
+    /// The values, x fastest.
+    pub fn data(&self) -> &[f32] {
+        &self.data
+    }
+
+    /// Interpolation mode.
+    pub fn interp(&self) -> Interp {
+        self.interp
+    }
+
+    /// The local-to-world map.
+    pub fn to_world(&self) -> DAffine3 {
+        self.to_world
+    }
+
+    /// The world-to-index map s = A x + b.
+    pub fn to_index(&self) -> DAffine3 {
+        self.to_index
+    }
+
+    /// Smallest world length of one index step (the voxel size h that the
+    /// tolerances refer to).
+    pub fn voxel_size(&self) -> f64 {
+        self.voxel
+    }
+
+    /// Flat index of node (i, j, k).
+    pub fn flat_index(&self, i: usize, j: usize, k: usize) -> usize {
+        (k * self.res[1] + j) * self.res[0] + i
+    }
+
+    /// Replace all values (same resolution; brick bounds are rebuilt).
+    pub fn set_data(&mut self, data: Vec<f32>) {
+        assert_eq!(data.len(), self.data.len(), "GridSdf::set_data: wrong length");
+        assert!(data.iter().all(|v| v.is_finite()), "GridSdf::set_data: non-finite value");
+        self.data = data;
+        self.bricks = Bricks::build(self.res, &self.data, self.interp);
+    }
+
+    /// Edit the values in place (e.g. an optimizer step); brick bounds are rebuilt
+    /// afterwards. Panics if the edit leaves a non-finite value.
+    pub fn modify(&mut self, f: impl FnOnce(&mut [f32])) {
+        f(&mut self.data);
+        assert!(self.data.iter().all(|v| v.is_finite()), "GridSdf::modify: non-finite value");
+        self.bricks = Bricks::build(self.res, &self.data, self.interp);
+    }
+
+    /// The same values read with another interpolation mode (node positions change).
+    pub fn with_interp(&self, interp: Interp) -> Self {
+        let mut g = Self::new(self.res, self.data.clone(), interp, self.to_world);
+        g.skip_empty = self.skip_empty;
+        g.bound_method = self.bound_method;
+        g
+    }
+
+    /// Turn empty-space skipping in ray queries on (default) or off (for
+    /// benchmarking: every brick is then searched with its own step bounds).
+    pub fn set_empty_space_skipping(&mut self, on: bool) {
+        self.skip_empty = on;
+    }
+
+    /// Choose how range bounds inside B-spline cells are computed.
+    pub fn set_bound_method(&mut self, m: BoundMethod) {
+        self.bound_method = m;
+    }
+
+    /// The index-space domain [lo, hi] (the grid box).
+    pub(crate) fn domain(&self) -> (DVec3, DVec3) {
+        (self.lo, self.hi)
+    }
+
+    #[inline(always)]
+    fn get(&self, i: usize) -> f64 {
+        // SAFETY: every offset is built from indices clamped to [0, n−1] per axis.
+        debug_assert!(i < self.data.len());
+        unsafe { *self.data.get_unchecked(i) as f64 }
+    }
+
+    #[inline(always)]
+    fn axes_cubic(&self, s: DVec3) -> (Axis<4>, Axis<4>, Axis<4>) {
+        let [nx, ny, nz] = self.res;
+        (cubic_axis(s.x, nx, 1), cubic_axis(s.y, ny, nx), cubic_axis(s.z, nz, nx * ny))
+    }
+
+    #[inline(always)]
+    fn axes_linear(&self, s: DVec3) -> (Axis<2>, Axis<2>, Axis<2>) {
+        let [nx, ny, nz] = self.res;
+        (linear_axis(s.x, nx, 1), linear_axis(s.y, ny, nx), linear_axis(s.z, nz, nx * ny))
+    }
+
+    #[inline(always)]
+    fn sum_v<const T: usize>(&self, ax: &Axis<T>, ay: &Axis<T>, az: &Axis<T>) -> f64 {
+        let mut v = 0.0;
+        for k in 0..T {
+            let mut vy = 0.0;
+            for j in 0..T {
+                let base = az.idx[k] + ay.idx[j];
+                let mut r = 0.0;
+                for i in 0..T {
+                    r += ax.w[i] * self.get(base + ax.idx[i]);
+                }
+                vy += ay.w[j] * r;
+            }
+            v += az.w[k] * vy;
+        }
+        v
+    }
+
+    #[inline(always)]
+    fn sum_vg<const T: usize>(&self, ax: &Axis<T>, ay: &Axis<T>, az: &Axis<T>) -> (f64, DVec3) {
+        let (mut v, mut gx, mut gy, mut gz) = (0.0, 0.0, 0.0, 0.0);
+        for k in 0..T {
+            let (mut a00, mut a10, mut a01) = (0.0, 0.0, 0.0);
+            for j in 0..T {
+                let base = az.idx[k] + ay.idx[j];
+                let (mut r0, mut r1) = (0.0, 0.0);
+                for i in 0..T {
+                    let c = self.get(base + ax.idx[i]);
+                    r0 += ax.w[i] * c;
+                    r1 += ax.dw[i] * c;
+                }
+                a00 += ay.w[j] * r0;
+                a10 += ay.w[j] * r1;
+                a01 += ay.dw[j] * r0;
+            }
+            v += az.w[k] * a00;
+            gx += az.w[k] * a10;
+            gy += az.w[k] * a01;
+            gz += az.dw[k] * a00;
+        }
+        (v, DVec3::new(gx, gy, gz))
+    }
+
+    #[inline(always)]
+    fn sum_vgh<const T: usize>(&self, ax: &Axis<T>, ay: &Axis<T>, az: &Axis<T>) -> (f64, DVec3, DMat3) {
+        let mut acc = [0.0f64; 10]; // v, gx, gy, gz, xx, yy, zz, xy, xz, yz
+        for k in 0..T {
+            let mut a = [0.0f64; 6]; // a00, a10, a01, a20, a11, a02
+            for j in 0..T {
+                let base = az.idx[k] + ay.idx[j];
+                let (mut r0, mut r1, mut r2) = (0.0, 0.0, 0.0);
+                for i in 0..T {
+                    let c = self.get(base + ax.idx[i]);
+                    r0 += ax.w[i] * c;
+                    r1 += ax.dw[i] * c;
+                    r2 += ax.ddw[i] * c;
+                }
+                a[0] += ay.w[j] * r0;
+                a[1] += ay.w[j] * r1;
+                a[2] += ay.dw[j] * r0;
+                a[3] += ay.w[j] * r2;
+                a[4] += ay.dw[j] * r1;
+                a[5] += ay.ddw[j] * r0;
+            }
+            let (w, dw, ddw) = (az.w[k], az.dw[k], az.ddw[k]);
+            acc[0] += w * a[0];
+            acc[1] += w * a[1];
+            acc[2] += w * a[2];
+            acc[3] += dw * a[0];
+            acc[4] += w * a[3];
+            acc[5] += w * a[5];
+            acc[6] += ddw * a[0];
+            acc[7] += w * a[4];
+            acc[8] += dw * a[1];
+            acc[9] += dw * a[2];
+        }
+        let h = DMat3::from_cols(
+            DVec3::new(acc[4], acc[7], acc[8]),
+            DVec3::new(acc[7], acc[5], acc[9]),
+            DVec3::new(acc[8], acc[9], acc[6]),
+        );
+        (acc[0], DVec3::new(acc[1], acc[2], acc[3]), h)
+    }
+
+    fn stencil_t<const T: usize>(&self, ax: &Axis<T>, ay: &Axis<T>, az: &Axis<T>, out: &mut Stencil) {
+        for k in 0..T {
+            for j in 0..T {
+                for i in 0..T {
+                    let gs = DVec3::new(
+                        ax.dw[i] * ay.w[j] * az.w[k],
+                        ax.w[i] * ay.dw[j] * az.w[k],
+                        ax.w[i] * ay.w[j] * az.dw[k],
+                    );
+                    out.push(StencilEntry {
+                        index: az.idx[k] + ay.idx[j] + ax.idx[i],
+                        weight: ax.w[i] * ay.w[j] * az.w[k],
+                        grad: self.a_t * gs,
+                    });
+                }
+            }
+        }
+    }
+
+    /// Index-space point of `x`, clamped into the domain.
+    #[inline(always)]
+    pub(crate) fn clamp_index(&self, s: DVec3) -> DVec3 {
+        s.clamp(self.lo, self.hi)
+    }
+
+    /// φ at an index-space point inside the domain.
+    #[inline(always)]
+    pub(crate) fn value_index(&self, s: DVec3) -> f64 {
+        let s = self.clamp_index(s);
+        match self.interp {
+            Interp::Cubic => {
+                let (x, y, z) = self.axes_cubic(s);
+                self.sum_v(&x, &y, &z)
+            }
+            Interp::Linear => {
+                let (x, y, z) = self.axes_linear(s);
+                self.sum_v(&x, &y, &z)
+            }
+        }
+    }
+
+    /// (φ, ∇_s φ) at an index-space point inside the domain.
+    #[inline(always)]
+    pub(crate) fn value_grad_index(&self, s: DVec3) -> (f64, DVec3) {
+        let s = self.clamp_index(s);
+        match self.interp {
+            Interp::Cubic => {
+                let (x, y, z) = self.axes_cubic(s);
+                self.sum_vg(&x, &y, &z)
+            }
+            Interp::Linear => {
+                let (x, y, z) = self.axes_linear(s);
+                self.sum_vg(&x, &y, &z)
+            }
+        }
+    }
+
+    fn value_grad_hess_index(&self, s: DVec3) -> (f64, DVec3, DMat3) {
+        let s = self.clamp_index(s);
+        match self.interp {
+            Interp::Cubic => {
+                let (x, y, z) = self.axes_cubic(s);
+                self.sum_vgh(&x, &y, &z)
+            }
+            Interp::Linear => {
+                let (x, y, z) = self.axes_linear(s);
+                self.sum_vgh(&x, &y, &z)
+            }
+        }
+    }
+
+    /// (index point clamped to the domain, world distance from x to the box).
+    #[inline(always)]
+    fn locate(&self, x: DVec3) -> (DVec3, f64) {
+        let s = self.to_index.transform_point3(x);
+        let c = self.clamp_index(s);
+        if c == s {
+            (s, 0.0)
+        } else {
+            (c, (self.from_index.transform_point3(c) - x).length())
+        }
+    }
+}
+
+/// Upper bound of the spectral norm of `m` (its Frobenius norm).
+fn spectral_bound(m: &DMat3) -> f64 {
+    (m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared()).sqrt()
+}
+
+impl ImplicitSurface for GridSdf {
+    fn value(&self, x: DVec3) -> f64 {
+        let (s, d) = self.locate(x);
+        self.value_index(s) + d
+    }
+    fn value_grad(&self, x: DVec3) -> (f64, DVec3) {
+        let (s, d) = self.locate(x);
+        let (v, g) = self.value_grad_index(s);
+        (v + d, self.a_t * g)
+    }
+    fn value_grad_hess(&self, x: DVec3) -> (f64, DVec3, DMat3) {
+        let (s, d) = self.locate(x);
+        let (v, g, h) = self.value_grad_hess_index(s);
+        (v + d, self.a_t * g, self.a_t * h * self.to_index.matrix3)
+    }
+    fn param_count(&self) -> usize {
+        self.data.len()
+    }
+    fn max_stencil_len(&self) -> usize {
+        match self.interp {
+            Interp::Cubic => 64,
+            Interp::Linear => 8,
+        }
+    }
+    /// The 64 (cubic) or 8 (trilinear) taps at x: w_j = product of the axis
+    /// weights, ∇w_j = Aᵀ ∇_s w_j. Indices repeat at the clamped border.
+    fn param_stencil(&self, x: DVec3, out: &mut Stencil) {
+        out.clear();
+        let (s, _) = self.locate(x);
+        match self.interp {
+            Interp::Cubic => {
+                let (ax, ay, az) = self.axes_cubic(s);
+                self.stencil_t(&ax, &ay, &az, out)
+            }
+            Interp::Linear => {
+                let (ax, ay, az) = self.axes_linear(s);
+                self.stencil_t(&ax, &ay, &az, out)
+            }
+        }
+    }
+    fn bounding_box(&self) -> Aabb {
+        Aabb::new(DVec3::ZERO, DVec3::ONE).transformed(&self.to_world)
+    }
+    /// ‖A‖·|bound of ∇_s φ| over the bricks meeting b (+1 outside the box, where
+    /// the distance extension adds a unit-gradient term).
+    fn lipschitz_bound(&self, b: &Aabb) -> f64 {
+        let (lo, hi) = crate::grid_bounds::index_box(self, b);
+        let m = self.bricks.merged(lo.to_array(), hi.to_array());
+        let g = m.gmag();
+        let inside = lo.cmpge(self.lo).all() && hi.cmple(self.hi).all();
+        self.norm_a * (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt() + if inside { 0.0 } else { 1.0 }
+    }
+    /// ‖A‖²·(Frobenius bound of H_s) over the bricks meeting b (cubic only; the
+    /// trilinear gradient jumps across cell faces, so infinity there).
+    fn hessian_bound(&self, b: &Aabb) -> f64 {
+        if self.interp == Interp::Linear {
+            return f64::INFINITY;
+        }
+        let (lo, hi) = crate::grid_bounds::index_box(self, b);
+        let inside = lo.cmpge(self.lo).all() && hi.cmple(self.hi).all();
+        if !inside {
+            return f64::INFINITY;
+        }
+        self.norm_a * self.norm_a * self.bricks.merged(lo.to_array(), hi.to_array()).hess_frobenius()
+    }
+    fn value_bounds(&self, b: &Aabb) -> Interval {
+        crate::grid_bounds::value_bounds(self, b, self.bound_method)
+    }
+    fn orientation_bounds(&self, b: &Aabb, c: DVec3) -> Interval {
+        crate::grid_bounds::orientation_bounds(self, b, c, self.bound_method)
+    }
+    fn trace_params(&self) -> TraceParams {
+        TraceParams::for_voxel(self.voxel)
+    }
+    fn first_hit(&self, ray: &Ray, tmin: f64, tmax: f64) -> Option<RayHit> {
+        crate::grid_trace::first_hit(self, ray, tmin, tmax)
+    }
+    fn line_crossings(&self, ray: &Ray, out: &mut Vec<RayHit>) {
+        crate::grid_trace::line_crossings(self, ray, out)
+    }
+}

@@ -1,0 +1,127 @@
+//! Ray queries on a [`GridSdf`]: a 3D-DDA walk over bricks in index space
+//! (where the ray stays a line with the same parameter t), skipping bricks whose
+//! bounds exclude φ = 0 and searching the others with the brick's own bounds on
+//! |dφ/dt| and |d²φ/dt²| along the ray (see [`crate::trace`]).
+//!
+//! Hit tolerance ([`TraceParams::for_voxel`], h = voxel size): |φ(hit)| ≤ 1e-7·h or
+//! the root is bracketed within 1e-9·h; crossings closer together than 1e-4·h may
+//! be missed (no tunnelling through anything thicker). The second-order step is
+//! used for the cubic mode only (the trilinear gradient jumps across cell faces).
+
+use glam::DVec3;
+
+use crate::aabb::Aabb;
+use crate::bricks::BRICK;
+use crate::grid::{GridSdf, Interp};
+use crate::surface::{ImplicitSurface, Ray, RayHit};
+use crate::trace::{Advance, LineFn, Searcher};
+
+struct IndexLine<'a> {
+    g: &'a GridSdf,
+    so: DVec3,
+    sd: DVec3,
+}
+
+impl LineFn for IndexLine<'_> {
+    #[inline]
+    fn f(&self, t: f64) -> f64 {
+        self.g.value_index(self.so + t * self.sd)
+    }
+    #[inline]
+    fn fd(&self, t: f64) -> (f64, f64) {
+        let (v, g) = self.g.value_grad_index(self.so + t * self.sd);
+        (v, g.dot(self.sd))
+    }
+}
+
+/// Walk the crossings of `ray` with t in [t0, t1], calling `on_hit` for each in
+/// order until it returns `false`.
+fn walk(g: &GridSdf, ray: &Ray, t0: f64, t1: f64, mut on_hit: impl FnMut(RayHit) -> bool) {
+    let m = g.to_index();
+    let so = m.transform_point3(ray.origin);
+    let sd = m.transform_vector3(ray.dir);
+    let (lo, hi) = g.domain();
+    let Some((ta, tb)) = Aabb::new(lo, hi).clip_ray(so, sd, t0, t1) else {
+        return;
+    };
+    let lf = IndexLine { g, so, sd };
+    let mut se = Searcher::new(&g.trace_params(), &lf, ta, ray.dir.length());
+    let bricks = &g.bricks;
+    let bs = BRICK as f64;
+    let o = bricks.origin;
+    let start = bricks.brick_of((so + sd * ta).to_array());
+    let mut b = start.map(|v| v as isize);
+    let mut step = [0isize; 3];
+    let mut tnext = [f64::INFINITY; 3];
+    let mut tdelta = [f64::INFINITY; 3];
+    for d in 0..3 {
+        if sd[d] > 0.0 {
+            step[d] = 1;
+            tnext[d] = (o + (b[d] + 1) as f64 * bs - so[d]) / sd[d];
+            tdelta[d] = bs / sd[d];
+        } else if sd[d] < 0.0 {
+            step[d] = -1;
+            tnext[d] = (o + b[d] as f64 * bs - so[d]) / sd[d];
+            tdelta[d] = -bs / sd[d];
+        }
+    }
+    let sdv = sd.to_array();
+    let cubic = g.interp() == Interp::Cubic;
+    loop {
+        let t_exit = tnext[0].min(tnext[1]).min(tnext[2]).min(tb);
+        let info = bricks.get([b[0] as usize, b[1] as usize, b[2] as usize]);
+        if g.skip_empty && info.excludes_zero() && (info.vmin > 0.0) == (se.sigma > 0.0) {
+            se.skip_to(t_exit);
+        } else {
+            let lip = info.lip_along(sdv);
+            let hess = if cubic { info.hess_along(sdv) } else { f64::INFINITY };
+            loop {
+                match se.advance(&lf, t_exit, lip, hess) {
+                    Advance::Bracket(a, c) => {
+                        let (hit, far) = se.refine(&lf, a, c);
+                        if !on_hit(se.hit(hit)) {
+                            return;
+                        }
+                        se.cross(far);
+                    }
+                    Advance::End => break,
+                    Advance::GaveUp => return,
+                }
+            }
+        }
+        if t_exit >= tb {
+            return;
+        }
+        let d = if tnext[0] <= tnext[1] && tnext[0] <= tnext[2] {
+            0
+        } else if tnext[1] <= tnext[2] {
+            1
+        } else {
+            2
+        };
+        b[d] += step[d];
+        if b[d] < 0 || b[d] >= bricks.nb[d] as isize {
+            return;
+        }
+        tnext[d] += tdelta[d];
+    }
+}
+
+/// First crossing with t ∈ (tmin, tmax] (see [`ImplicitSurface::first_hit`]).
+pub fn first_hit(g: &GridSdf, ray: &Ray, tmin: f64, tmax: f64) -> Option<RayHit> {
+    let mut out = None;
+    walk(g, ray, tmin, tmax, |h| {
+        out = Some(h);
+        false
+    });
+    out
+}
+
+/// Every crossing along the whole line (see [`ImplicitSurface::line_crossings`]).
+pub fn line_crossings(g: &GridSdf, ray: &Ray, out: &mut Vec<RayHit>) {
+    out.clear();
+    walk(g, ray, f64::NEG_INFINITY, f64::INFINITY, |h| {
+        out.push(h);
+        true
+    });
+}

@@ -1,0 +1,225 @@
+//! The one trait every implicit surface implements, and the small value types of its
+//! API (rays, hits, parameter stencils).
+
+use glam::{DMat3, DVec3};
+
+use crate::aabb::Aabb;
+use crate::interval::Interval;
+use crate::trace::{self, TraceParams};
+
+/// A ray (or a whole line) `origin + t·dir`. `dir` need not be unit length: every
+/// `t` the queries return is in units of `dir`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ray {
+    /// Origin (t = 0).
+    pub origin: DVec3,
+    /// Direction (any non-zero length).
+    pub dir: DVec3,
+}
+
+impl Ray {
+    /// The ray `origin + t·dir`.
+    pub fn new(origin: DVec3, dir: DVec3) -> Self {
+        Self { origin, dir }
+    }
+
+    /// The point at parameter `t`.
+    pub fn at(&self, t: f64) -> DVec3 {
+        self.origin + t * self.dir
+    }
+}
+
+/// A crossing of φ = 0 along a ray: a sign change of φ, located to the surface's
+/// [`TraceParams`] tolerance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RayHit {
+    /// Ray parameter of the crossing.
+    pub t: f64,
+    /// `true` where φ goes from positive to negative along `dir` (the ray enters the
+    /// solid), `false` where it leaves it.
+    pub entering: bool,
+}
+
+/// One entry of a parameter stencil: for parameter `index` (a grid coefficient
+/// θ_j), `weight` = ∂φ(x)/∂θ_j = w_j(x) and `grad` = ∂∇φ(x)/∂θ_j = ∇w_j(x) in world
+/// units (MATH.md "Notation": φ(x; θ) = Σ_j θ_j w_j(x); used for V_j = −w_j/|∇φ|
+/// and for the direct part of the normal's derivative, MATH.md "Interior term").
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StencilEntry {
+    /// Index into the surface's parameter vector (`0..param_count()`).
+    pub index: usize,
+    /// w_j(x).
+    pub weight: f64,
+    /// ∇w_j(x), world units.
+    pub grad: DVec3,
+}
+
+/// Capacity of a [`Stencil`]: 64 taps of one tricubic grid, twice over for a CSG
+/// node with a grid on each side.
+pub const MAX_STENCIL: usize = 128;
+
+/// A fixed-capacity buffer the caller owns and reuses, so that asking for the sparse
+/// parameter derivative allocates nothing. Entries may repeat an index (taps clamped
+/// at a grid border): consumers must accumulate (`+=`), never overwrite.
+#[derive(Clone, Debug)]
+pub struct Stencil {
+    entries: [StencilEntry; MAX_STENCIL],
+    len: usize,
+}
+
+impl Default for Stencil {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Stencil {
+    /// An empty stencil.
+    pub fn new() -> Self {
+        Self { entries: [StencilEntry::default(); MAX_STENCIL], len: 0 }
+    }
+
+    /// Remove all entries.
+    pub fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// Append an entry. Panics when full: a surface's
+    /// [`ImplicitSurface::max_stencil_len`] promises that it never is.
+    pub fn push(&mut self, e: StencilEntry) {
+        assert!(self.len < MAX_STENCIL, "Stencil overflow: more than {MAX_STENCIL} entries");
+        self.entries[self.len] = e;
+        self.len += 1;
+    }
+
+    /// The entries written so far.
+    pub fn as_slice(&self) -> &[StencilEntry] {
+        &self.entries[..self.len]
+    }
+
+    /// Mutable access to the entries written so far (for scaling by a chain rule).
+    pub fn as_mut_slice(&mut self) -> &mut [StencilEntry] {
+        &mut self.entries[..self.len]
+    }
+
+    /// Number of entries.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether there are no entries.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+}
+
+/// An implicit surface φ(x) = 0, inside φ < 0 (MATH.md "Notation").
+///
+/// Contract for every method: no NaN or infinity is returned for finite input.
+/// Where ∇φ is undefined (|∇φ| ≈ 0: a sphere's centre, a torus' core circle) an
+/// implementation returns a zero gradient and Hessian and documents it; callers
+/// dividing by |∇φ| must guard (RESEARCH.md §4.8 "Singular factors").
+pub trait ImplicitSurface: Send + Sync {
+    /// φ(x).
+    fn value(&self, x: DVec3) -> f64;
+
+    /// (φ(x), ∇φ(x)).
+    fn value_grad(&self, x: DVec3) -> (f64, DVec3);
+
+    /// (φ(x), ∇φ(x), H(x) = ∇²φ(x)), all in world units.
+    fn value_grad_hess(&self, x: DVec3) -> (f64, DVec3, DMat3);
+
+    /// Number of the surface's own differentiable parameters θ (grid coefficients);
+    /// analytic surfaces have none.
+    fn param_count(&self) -> usize {
+        0
+    }
+
+    /// The most entries [`ImplicitSurface::param_stencil`] ever writes (64 for a
+    /// tricubic grid, 8 for trilinear, 0 for analytic surfaces).
+    fn max_stencil_len(&self) -> usize {
+        0
+    }
+
+    /// Write the sparse derivative of φ and ∇φ at `x` with respect to the
+    /// parameters into `out` (cleared first): entries (j, w_j(x), ∇w_j(x)) such that
+    /// ∂φ/∂θ_j = Σ w_j and ∂∇φ/∂θ_j = Σ ∇w_j over the entries with index j.
+    fn param_stencil(&self, _x: DVec3, out: &mut Stencil) {
+        out.clear();
+    }
+
+    /// A box containing the whole surface φ = 0 (and where ray queries search).
+    fn bounding_box(&self) -> Aabb;
+
+    /// An upper bound on |∇φ| over the box `b` (the Lipschitz constant that makes
+    /// sphere tracing conservative).
+    fn lipschitz_bound(&self, b: &Aabb) -> f64;
+
+    /// An upper bound on the spectral norm of the Hessian over `b`, or infinity when
+    /// none is known (then tracing uses first-order steps only).
+    fn hessian_bound(&self, _b: &Aabb) -> f64 {
+        f64::INFINITY
+    }
+
+    /// Range bound of φ over the box `b`: every φ(x), x ∈ b, lies in the interval.
+    /// Default: the centred form φ(m) ± L·r (m the centre, r the half diagonal).
+    fn value_bounds(&self, b: &Aabb) -> Interval {
+        Interval::centered(self.value(b.center()), self.lipschitz_bound(b) * b.radius())
+    }
+
+    /// Range bound over `b` of the orientation function ψ_c(x) = ∇φ(x)·(c − x),
+    /// whose zero set meets φ = 0 in the silhouette seen from `c` (MATH.md
+    /// "Primary boundary", RESEARCH.md §3.4). Default: the meet of the centred form
+    /// ψ(m) ± (M·max|c − x| + L)·r (since ∇ψ = H(c − x) − ∇φ) and the interval
+    /// product Σ_d [∇φ]_d·[c − x]_d with [∇φ]_d ⊂ ∇φ(m)_d ± M·r, clipped to ±L.
+    fn orientation_bounds(&self, b: &Aabb, c: DVec3) -> Interval {
+        default_orientation_bounds(self, b, c)
+    }
+
+    /// Tolerances of the ray queries (see [`TraceParams`]).
+    fn trace_params(&self) -> TraceParams {
+        TraceParams::for_scale(self.bounding_box().radius())
+    }
+
+    /// The first crossing of φ = 0 along `ray` with `t ∈ (tmin, tmax]`. A ray that
+    /// starts on the surface (|φ| within tolerance at `tmin`) does not report its
+    /// start point; the side it leaves to is read from the directional derivative.
+    fn first_hit(&self, ray: &Ray, tmin: f64, tmax: f64) -> Option<RayHit> {
+        trace::generic_first_hit(self, ray, tmin, tmax)
+    }
+
+    /// Every crossing of φ = 0 along the whole line through `ray` (t from −∞ to ∞)
+    /// inside the bounding box, in increasing t, written into `out` (cleared first;
+    /// reuse it to avoid allocation). Needed by the proxy-surface sampler (MATH.md
+    /// "Sampling p_B").
+    fn line_crossings(&self, ray: &Ray, out: &mut Vec<RayHit>) {
+        trace::generic_line_crossings(self, ray, out)
+    }
+}
+
+/// The default orientation bound of [`ImplicitSurface::orientation_bounds`], for
+/// implementors that override other methods but want this one.
+pub fn default_orientation_bounds<S: ImplicitSurface + ?Sized>(s: &S, b: &Aabb, c: DVec3) -> Interval {
+    let m = b.center();
+    let r = b.radius();
+    let lip = s.lipschitz_bound(b);
+    let hess = s.hessian_bound(b);
+    let (_, g) = s.value_grad(m);
+    let psi_m = g.dot(c - m);
+    let far = b.max_distance(c);
+    let centred = if hess.is_finite() {
+        Interval::centered(psi_m, (hess * far + lip) * r)
+    } else {
+        Interval::EVERYTHING
+    };
+    let mut prod = Interval::point(0.0);
+    for d in 0..3 {
+        let gi = if hess.is_finite() {
+            Interval::centered(g[d], hess * r).meet(&Interval::new(-lip, lip))
+        } else {
+            Interval::new(-lip, lip)
+        };
+        prod = prod + gi * Interval::new(c[d] - b.max[d], c[d] - b.min[d]);
+    }
+    prod.meet(&centred)
+}

@@ -85,6 +85,7 @@ pub struct GridSdf {
     pub(crate) bricks: Bricks,
     pub(crate) skip_empty: bool,
     pub(crate) bound_method: BoundMethod,
+    trace: Option<TraceParams>,
 }
 
 impl GridSdf {
@@ -127,6 +128,7 @@ impl GridSdf {
             bricks,
             skip_empty: true,
             bound_method: BoundMethod::default(),
+            trace: None,
         }
     }
 
@@ -209,6 +211,7 @@ impl GridSdf {
         let mut g = Self::new(self.res, self.data.clone(), interp, self.to_world);
         g.skip_empty = self.skip_empty;
         g.bound_method = self.bound_method;
+        g.trace = self.trace;
         g
     }
 
@@ -216,6 +219,11 @@ impl GridSdf {
     /// benchmarking: every brick is then searched with its own step bounds).
     pub fn set_empty_space_skipping(&mut self, on: bool) {
         self.skip_empty = on;
+    }
+
+    /// Override the ray-query tolerances (default [`TraceParams::for_voxel`]).
+    pub fn set_trace_params(&mut self, p: TraceParams) {
+        self.trace = Some(p);
     }
 
     /// Choose how range bounds inside B-spline cells are computed.
@@ -492,7 +500,7 @@ impl ImplicitSurface for GridSdf {
         crate::grid_bounds::orientation_bounds(self, b, c, self.bound_method)
     }
     fn trace_params(&self) -> TraceParams {
-        TraceParams::for_voxel(self.voxel)
+        self.trace.unwrap_or_else(|| TraceParams::for_voxel(self.voxel))
     }
     fn first_hit(&self, ray: &Ray, tmin: f64, tmax: f64) -> Option<RayHit> {
         crate::grid_trace::first_hit(self, ray, tmin, tmax)

@@ -79,6 +79,7 @@ pub(crate) struct Searcher {
     /// Sign of φ on the current side (+1 outside, −1 inside).
     pub sigma: f64,
     last_pos: f64,
+    on_surface: bool,
     steps: u32,
     tol_value: f64,
     tol_t: f64,
@@ -92,9 +93,23 @@ impl Searcher {
     pub fn new<F: LineFn>(p: &TraceParams, lf: &F, t0: f64, dir_len: f64) -> Self {
         let inv = if dir_len > 0.0 { 1.0 / dir_len } else { 0.0 };
         let phi = lf.f(t0);
-        let sigma = if phi.abs() <= p.tol_value {
-            // On the surface: the ray belongs to the side it leaves to.
-            if lf.fd(t0).1 < 0.0 { -1.0 } else { 1.0 }
+        let on_surface = phi.abs() <= p.tol_value;
+        let sigma = if on_surface {
+            // On the surface: the ray belongs to the side it leaves to, read from the
+            // directional derivative when the ray is clearly transversal, else
+            // (tangential: the curvature decides) from probes a few min_steps ahead.
+            let d = lf.fd(t0).1;
+            let mut side = if d < 0.0 { -1.0 } else { 1.0 };
+            if (d * p.min_step * inv).abs() <= p.tol_value {
+                for k in 0..4 {
+                    let v = lf.f(t0 + p.min_step * inv * 10f64.powi(k));
+                    if v.abs() > p.tol_value {
+                        side = v.signum();
+                        break;
+                    }
+                }
+            }
+            side
         } else if phi < 0.0 {
             -1.0
         } else {
@@ -104,6 +119,7 @@ impl Searcher {
             t: t0,
             sigma,
             last_pos: t0,
+            on_surface,
             steps: 0,
             tol_value: p.tol_value,
             tol_t: p.tol_len * inv,
@@ -125,7 +141,11 @@ impl Searcher {
     pub fn advance<F: LineFn>(&mut self, lf: &F, t_end: f64, lip_t: f64, hess_t: f64) -> Advance {
         loop {
             let f = self.sigma * lf.f(self.t);
-            if f <= 0.0 && self.t > self.last_pos {
+            if self.on_surface {
+                // A ray that starts on the surface: no crossing is reported until it
+                // has left the surface's tolerance band.
+                self.on_surface = f <= self.tol_value;
+            } else if f <= 0.0 && self.t > self.last_pos {
                 return Advance::Bracket(self.last_pos, self.t);
             }
             let f = f.max(0.0);
@@ -140,7 +160,7 @@ impl Searcher {
             let mut step = if lip_t > 0.0 { f / lip_t } else { f64::INFINITY };
             if step < self.near_t {
                 let fp = self.sigma * lf.fd(self.t).1;
-                if fp < 0.0 {
+                if fp < 0.0 && !self.on_surface {
                     let tn = f / -fp;
                     if tn < self.near_t {
                         let tt = (self.t + tn * 1.02 + 10.0 * self.tol_t).min(t_end);

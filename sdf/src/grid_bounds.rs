@@ -21,7 +21,7 @@ use crate::grid::{GridSdf, Interp};
 use crate::interval::Interval;
 
 /// Boxes meeting more interpolation cells than this are bounded per brick.
-pub const CELL_LIMIT: usize = 64;
+pub const CELL_LIMIT: usize = 512;
 
 /// How φ and ψ are bounded inside one cubic B-spline cell.
 ///

@@ -1,1 +1,18 @@
-//! Derivative estimators: interior and boundary terms (not implemented yet: see issues 5-7).
+//! # isopath-estimators: derivatives of rendered images
+//!
+//! The interior term (material-form replay of sampled paths on the tape) and the boundary
+//! terms (primary: camera silhouettes; secondary: visibility boundaries between surface
+//! points) all write into the same gradient buffer or derivative image through one API.
+//!
+//! Built so far: the parameter space and its per-point partials ([`ParamSpace`]), and the
+//! re-attachment of detached vertices to the tape ([`attach`]). The estimators themselves
+//! are issue 5 onwards.
+
+pub mod attach;
+pub mod colormap;
+mod output;
+mod params;
+pub mod primary;
+
+pub use output::{Contraction, SampleOutput};
+pub use params::{ParamBlock, ParamKind, ParamSpace};

@@ -1,0 +1,159 @@
+//! The parameter space π the estimators differentiate with respect to, and the partial
+//! derivatives of φ and ∇φ at a point with respect to each active parameter.
+//!
+//! Every estimator asks the same question at each surface point it touches: which
+//! parameters move this point, and how? [`ParamSpace::partials_at`] answers it with
+//! entries (global index j, ∂φ/∂π_j, ∂∇φ/∂π_j), from which the normal velocity
+//! V_j = −(∂φ/∂π_j)/|∇φ| (MATH.md "Material form", eq. 16) and the direct part of the
+//! normal's derivative follow. Parameters:
+//!
+//! | kind | ∂φ/∂π | ∂∇φ/∂π | velocity V |
+//! |---|---|---|---|
+//! | grid value θ_j | w_j(x) | ∇w_j(x) | −w_j/\|∇φ\| |
+//! | translation τ along unit e | −∇φ·e | −H e | n·e |
+//! | rotation α about unit a through c (v = a × (x − c)) | −∇φ·v | a × ∇φ − H v | n·v |
+//! | offset r (φ − r, dilation) | −1 | 0 | 1/\|∇φ\| (1 for an SDF) |
+//!
+//! A shape with no active parameter is static: the estimators record no tape for it.
+
+use glam::{DMat3, DVec3};
+use isopath_sdf::{ImplicitSurface, Stencil, StencilEntry};
+
+/// What a scalar or vector parameter does to its shape.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ParamKind {
+    /// Every coefficient of the shape's grid (`ImplicitSurface::param_count` of them).
+    GridValues,
+    /// Translation along a unit axis.
+    Translate(DVec3),
+    /// Rotation (radians) about a unit axis through a centre point.
+    Rotate {
+        /// Unit rotation axis.
+        axis: DVec3,
+        /// A point on the axis (the bounding-box centre for the CLI's `rotate:ID:axis`).
+        centre: DVec3,
+    },
+    /// Offset φ − r: positive r dilates the shape.
+    Offset,
+}
+
+/// One active parameter block: a shape, what the block does to it, and where its values
+/// sit in the global parameter vector.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParamBlock {
+    /// The scene's index of the shape the block moves.
+    pub shape: usize,
+    /// What it does.
+    pub kind: ParamKind,
+    /// Index of its first value in the global parameter vector.
+    pub first: u32,
+    /// Number of values (the grid size for [`ParamKind::GridValues`], else 1).
+    pub len: u32,
+}
+
+/// The active parameters of one derivative computation, laid out in one flat vector
+/// (the layout of the `GradBuffer` and of directions for derivative images).
+#[derive(Clone, Debug, Default)]
+pub struct ParamSpace {
+    blocks: Vec<ParamBlock>,
+    len: u32,
+}
+
+impl ParamSpace {
+    /// No parameters: nothing is differentiated.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    fn push(&mut self, shape: usize, kind: ParamKind, len: usize) -> ParamBlock {
+        assert!(self.len as usize + len <= u32::MAX as usize, "parameter space exceeds u32 indices");
+        let block = ParamBlock { shape, kind, first: self.len, len: len as u32 };
+        self.len += len as u32;
+        self.blocks.push(block);
+        block
+    }
+
+    /// Make every grid value of `shape` a parameter; returns the block.
+    pub fn add_grid_values(&mut self, shape: usize, surface: &dyn ImplicitSurface) -> ParamBlock {
+        self.push(shape, ParamKind::GridValues, surface.param_count())
+    }
+
+    /// Translation of `shape` along `axis` (normalized here).
+    pub fn add_translation(&mut self, shape: usize, axis: DVec3) -> ParamBlock {
+        self.push(shape, ParamKind::Translate(axis.normalize()), 1)
+    }
+
+    /// Rotation of `shape` about `axis` (normalized here) through `centre`.
+    pub fn add_rotation(&mut self, shape: usize, axis: DVec3, centre: DVec3) -> ParamBlock {
+        self.push(shape, ParamKind::Rotate { axis: axis.normalize(), centre }, 1)
+    }
+
+    /// Offset (dilation) of `shape`.
+    pub fn add_offset(&mut self, shape: usize) -> ParamBlock {
+        self.push(shape, ParamKind::Offset, 1)
+    }
+
+    /// Total number of parameter values.
+    pub fn len(&self) -> usize {
+        self.len as usize
+    }
+
+    /// Whether nothing is differentiated.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The blocks, in layout order.
+    pub fn blocks(&self) -> &[ParamBlock] {
+        &self.blocks
+    }
+
+    /// Whether any parameter moves `shape` (if not, its vertices need no tape).
+    pub fn moves(&self, shape: usize) -> bool {
+        self.blocks.iter().any(|b| b.shape == shape && b.len > 0)
+    }
+
+    /// The most entries [`ParamSpace::partials_at`] writes for `shape`.
+    pub fn max_partials(&self, shape: usize, surface: &dyn ImplicitSurface) -> usize {
+        self.blocks
+            .iter()
+            .filter(|b| b.shape == shape)
+            .map(|b| if b.kind == ParamKind::GridValues { surface.max_stencil_len() } else { 1 })
+            .sum()
+    }
+
+    /// Write (global index, ∂φ/∂π, ∂∇φ/∂π) at `x` for every active parameter of `shape`
+    /// into `out` (cleared first), given φ's gradient `grad` and Hessian `hess` at `x`.
+    /// `scratch` receives the surface's own stencil (kept by the caller so that nothing
+    /// is allocated).
+    #[allow(clippy::too_many_arguments)]
+    pub fn partials_at(
+        &self,
+        shape: usize,
+        surface: &dyn ImplicitSurface,
+        x: DVec3,
+        grad: DVec3,
+        hess: DMat3,
+        scratch: &mut Stencil,
+        out: &mut Stencil,
+    ) {
+        out.clear();
+        for b in self.blocks.iter().filter(|b| b.shape == shape) {
+            let entry = |dphi: f64, dgrad: DVec3| StencilEntry { index: b.first as usize, weight: dphi, grad: dgrad };
+            match b.kind {
+                ParamKind::GridValues => {
+                    surface.param_stencil(x, scratch);
+                    for e in scratch.as_slice() {
+                        out.push(StencilEntry { index: b.first as usize + e.index, ..*e });
+                    }
+                }
+                ParamKind::Translate(e) => out.push(entry(-grad.dot(e), -(hess * e))),
+                ParamKind::Rotate { axis, centre } => {
+                    let v = axis.cross(x - centre);
+                    out.push(entry(-grad.dot(v), axis.cross(grad) - hess * v));
+                }
+                ParamKind::Offset => out.push(entry(-1.0, DVec3::ZERO)),
+            }
+        }
+    }
+}

@@ -37,18 +37,27 @@ fn stencil(seed: u64, out: &mut [(u32, f64); 64]) {
     }
 }
 
-/// Record one synthetic path of 4 surface vertices; returns its contribution.
-fn record_path<'t>(tape: &'t Tape, seed: u64, st: &mut [(u32, f64); 64]) -> Var<'t> {
+/// Record one synthetic path of 4 surface vertices; returns its contribution. With
+/// `shared`, each vertex is attached as the estimators do it: a leaf t and the three
+/// gradient nodes share one parameter row of 64 indices × 4 weights.
+fn record_path<'t>(tape: &'t Tape, seed: u64, st: &mut [(u32, f64); 64], shared: bool) -> Var<'t> {
     let mut throughput = Var::constant(1.0);
     let mut prev = Vector3::new(tape.input(0.1), tape.input(0.2), tape.input(-1.0));
     for v in 0..4u64 {
         stencil(seed * 4 + v, st);
-        let t = tape.param(0.0, &st[..]);
         let base = Vector3::<Var>::from_f64([0.3 + 0.1 * v as f64, 0.5, 0.2 * v as f64]);
         let n = Vector3::<Var>::from_f64([0.0, 0.6, 0.8]);
+        let t = if shared { tape.input(0.0) } else { tape.param(0.0, &st[..]) };
         let x = base + n * t;
-        // Normal from a gradient that depends on the point (a Hessian-like coupling).
-        let g = Vector3::new(x.x * 0.1 + 0.05, x.y * 0.2 + 0.6, x.z * 0.1 + 0.8).normalize();
+        let g = if shared {
+            let h = |k: usize| tape.node([0.05, 0.6, 0.8][k], &[(x.x, 0.1), (x.y, 0.2), (x.z, 0.1)], &[]);
+            let g = Vector3::new(h(0), h(1), h(2));
+            tape.add_param_partials([t, g.x, g.y, g.z], st.iter().map(|&(i, w)| (i, [w, 0.3 * w, -0.2 * w, 0.1 * w])));
+            g.normalize()
+        } else {
+            // Normal from a gradient that depends on the point (a Hessian-like coupling).
+            Vector3::new(x.x * 0.1 + 0.05, x.y * 0.2 + 0.6, x.z * 0.1 + 0.8).normalize()
+        };
         let d = x - prev;
         let r2 = d.length_squared();
         let w = d * r2.sqrt().recip();
@@ -87,7 +96,7 @@ fn main() {
     let mut st = [(0u32, 0.0f64); 64];
 
     // Tape size of one path.
-    let out = record_path(&tape, 1, &mut st);
+    let out = record_path(&tape, 1, &mut st, false);
     let (nodes, pairs) = (tape.len(), tape.param_pair_count());
     black_box(out.val());
     tape.clear();
@@ -107,13 +116,13 @@ fn main() {
 
     println!("path tape: {nodes} nodes, {pairs} parameter pairs (4 leaves × 64)");
     let rec = time("record", &mut |s| {
-        let o = record_path(&tape, s, &mut st);
+        let o = record_path(&tape, s, &mut st, false);
         black_box(o.val());
         tape.clear();
     });
     let mut null = NullSink(0.0);
     let walk = time("record + backward (walk, null sink)", &mut |s| {
-        let o = record_path(&tape, s, &mut st);
+        let o = record_path(&tape, s, &mut st, false);
         tape.backward(&[(o, 1.0)], &mut null).unwrap();
         tape.clear();
     });
@@ -121,7 +130,7 @@ fn main() {
     let full = {
         let mut shard = grad.shard(0);
         time("record + backward + scatter into 256³ f32", &mut |s| {
-            let o = record_path(&tape, s, &mut st);
+            let o = record_path(&tape, s, &mut st, false);
             tape.backward(&[(o, 1.0)], &mut shard).unwrap();
             tape.clear();
         })
@@ -129,6 +138,24 @@ fn main() {
     println!("  record:   {:.2} ns/node", rec / nodes as f64);
     println!("  backward: {:.2} ns/node (walk)", (walk - rec) / nodes as f64);
     println!("  scatter:  {:.2} ns/parameter pair", (full - walk) / pairs as f64);
+    let shared = {
+        let mut shard = grad.shard(0);
+        time("vertices as t + ∇φ sharing rows (4 × 64 × 4)", &mut |s| {
+            let o = record_path(&tape, s, &mut st, true);
+            tape.backward(&[(o, 1.0)], &mut shard).unwrap();
+            tape.clear();
+        })
+    };
+    let o = record_path(&tape, 1, &mut st, true);
+    black_box(o.val());
+    println!(
+        "  shared rows: {} nodes, {} scattered indices carrying {} partials: {:.2} µs/path",
+        tape.len(),
+        tape.param_pair_count(),
+        4 * tape.param_pair_count(),
+        shared / 1e3
+    );
+    tape.clear();
     drop(grad);
 
     // All cores: the deterministic static schedule of GradBuffer.
@@ -141,7 +168,7 @@ fn main() {
         let mut tape = Tape::with_capacity(1024, 512);
         let mut st = [(0u32, 0.0f64); 64];
         for s in 0..per_block {
-            let o = record_path(&tape, b as u64 * per_block + s, &mut st);
+            let o = record_path(&tape, b as u64 * per_block + s, &mut st, true);
             tape.backward(&[(o, 1.0)], shard).unwrap();
             tape.clear();
         }
@@ -149,10 +176,10 @@ fn main() {
     let dt = t0.elapsed().as_secs_f64();
     let paths = blocks as f64 * per_block as f64;
     println!(
-        "all cores ({threads} threads): {:.2} M paths/s recorded+back-propagated ({:.0} ns/path/thread; single thread {:.2} M paths/s)",
+        "all cores ({threads} threads, shared rows): {:.2} M paths/s recorded+back-propagated ({:.0} ns/path/thread; single thread {:.2} M paths/s)",
         paths / dt / 1e6,
         dt * 1e9 * threads as f64 / paths,
-        1e3 / full
+        1e3 / shared
     );
 
     let mut total = vec![0.0f64; PARAMS];

@@ -39,6 +39,6 @@ mod vector;
 pub use dual::Dual;
 pub use grad::{DirectionalSink, GradBuffer, GradScalar, GradShard, GradSink};
 pub use real::Real;
-pub use tape::{NonFiniteGradient, Tape};
+pub use tape::{NonFiniteGradient, Tape, MAX_ROW_NODES};
 pub use var::Var;
 pub use vector::Vector3;

@@ -10,8 +10,9 @@
 //! - `param_rows`: for the few nodes that are *parameter leaves*, a range in `param_index`
 //!   / `param_weight` holding their (index, ∂node/∂θ_index) pairs into the global
 //!   parameter vector. A tricubic lookup is one node with 64 such pairs; its gradient is
-//!   three nodes with 64 each. These pairs never enter the node graph, which keeps a
-//!   path's tape at a few hundred nodes whatever the grid size.
+//!   three more nodes sharing the same 64 indices (one row of four weight columns). These
+//!   pairs never enter the node graph, which keeps a path's tape at a few hundred nodes
+//!   whatever the grid size.
 //!
 //! A flat arena is used instead of a `SmallVec` of partials per node: clearing a `Vec` of
 //! small vectors would free every spilled one, while flat arrays keep their capacity.
@@ -24,15 +25,31 @@ use crate::var::Var;
 /// Node index meaning "not on any tape" (a constant).
 pub(crate) const CONSTANT: u32 = u32::MAX;
 
-/// One parameter leaf's slice of the parameter partial arrays.
+/// Most nodes that can share one parameter row ([`Tape::add_param_partials`]).
+pub const MAX_ROW_NODES: usize = 4;
+
+/// A parameter row: up to four nodes sharing one list of parameter indices, with one
+/// weight per (index, node). A grid lookup's value and gradient (t, ∂φ/∂x, ∂φ/∂y, ∂φ/∂z)
+/// share their 64 indices, so the backward pass scatters 64 sums instead of 256 terms.
 #[derive(Clone, Copy, Debug)]
 struct ParamRow {
-    node: u32,
+    nodes: [u32; MAX_ROW_NODES],
+    /// Number of nodes in use.
+    k: u32,
+    /// Index range in `param_index`.
     start: u32,
     end: u32,
-    /// Whether every weight in the row is finite (a row that is not poisons the gradient
-    /// only if its adjoint is non-zero, which `backward` checks before scattering).
-    finite: bool,
+    /// First weight in `param_weight` (k weights per index, interleaved).
+    wstart: u32,
+    /// Bit i set when every weight of node i is finite (a column that is not poisons the
+    /// gradient only if its node's adjoint is non-zero, checked before scattering).
+    finite: u8,
+}
+
+impl ParamRow {
+    fn nonfinite_used(&self, adj: impl Fn(u32) -> bool) -> Option<u32> {
+        (0..self.k as usize).find(|&i| self.finite & (1 << i) == 0 && adj(self.nodes[i])).map(|i| self.nodes[i])
+    }
 }
 
 /// One recorded operation: ∂node/∂node[src[k]] = weight[k].
@@ -155,18 +172,41 @@ impl Tape {
             return Var::constant(value);
         }
         let idx = self.push_node(partials.iter().filter(|(v, _)| v.is_recorded()).map(|(v, w)| (v.index(), *w)));
+        let var = Var::on_tape(self, idx, value);
         if !pairs.is_empty() {
-            let a = self.arena_mut();
-            let start = a.param_index.len() as u32;
-            let mut finite = true;
-            for &(i, w) in pairs {
-                finite &= w.is_finite();
-                a.param_index.push(i);
-                a.param_weight.push(w);
-            }
-            a.param_rows.push(ParamRow { node: idx, start, end: a.param_index.len() as u32, finite });
+            self.add_param_partials([var], pairs.iter().map(|&(i, w)| (i, [w])));
         }
-        Var::on_tape(self, idx, value)
+        var
+    }
+
+    /// Add parameter partials to up to [`MAX_ROW_NODES`] recorded nodes at once: for each
+    /// `(index, w)`, ∂nodes[i]/∂θ_index += w[i]. Nodes that depend on the same parameters
+    /// (a grid value and its gradient at one point) should share a call: their partials
+    /// are then combined per index before scattering. Create a pure parameter leaf with
+    /// [`Tape::input`] first. Panics if a node is a constant or K > 4.
+    pub fn add_param_partials<'t, const K: usize>(&'t self, nodes: [Var<'t>; K], pairs: impl IntoIterator<Item = (u32, [f64; K])>) {
+        assert!(K >= 1 && K <= MAX_ROW_NODES, "a parameter row holds 1 to {MAX_ROW_NODES} nodes");
+        assert!(nodes.iter().all(|v| v.is_recorded()), "parameter partials need recorded nodes (use Tape::input)");
+        let a = self.arena_mut();
+        let (start, wstart) = (a.param_index.len() as u32, a.param_weight.len() as u32);
+        let mut finite = (1u8 << K) - 1;
+        for (i, w) in pairs {
+            a.param_index.push(i);
+            for (c, &wc) in w.iter().enumerate() {
+                if !wc.is_finite() {
+                    finite &= !(1 << c);
+                }
+                a.param_weight.push(wc);
+            }
+        }
+        let mut ids = [0u32; MAX_ROW_NODES];
+        for (slot, v) in ids.iter_mut().zip(nodes.iter()) {
+            *slot = v.index();
+        }
+        let end = a.param_index.len() as u32;
+        if end > start {
+            a.param_rows.push(ParamRow { nodes: ids, k: K as u32, start, end, wstart, finite });
+        }
     }
 
     /// Append nodes for the given partials (a chain of binary nodes when there are more
@@ -219,18 +259,31 @@ impl Tape {
     pub fn backward<S: GradSink + ?Sized>(&self, seeds: &[(Var<'_>, f64)], sink: &mut S) -> Result<(), NonFiniteGradient> {
         self.propagate(seeds)?;
         let a = self.arena_mut();
-        if let Some(bad) = a.param_rows.iter().find(|r| !r.finite && a.adjoint[r.node as usize] != 0.0) {
-            return Err(NonFiniteGradient { node: bad.node });
+        for row in &a.param_rows {
+            if let Some(node) = row.nonfinite_used(|n| a.adjoint[n as usize] != 0.0) {
+                return Err(NonFiniteGradient { node });
+            }
         }
         for row in &a.param_rows {
-            let adj = a.adjoint[row.node as usize];
-            if adj == 0.0 {
+            let k = row.k as usize;
+            let mut adj = [0.0f64; MAX_ROW_NODES];
+            for i in 0..k {
+                adj[i] = a.adjoint[row.nodes[i] as usize];
+            }
+            if adj.iter().all(|&x| x == 0.0) {
                 continue;
             }
-            for k in row.start as usize..row.end as usize {
-                let w = a.param_weight[k];
-                if w != 0.0 {
-                    sink.add(a.param_index[k], adj * w);
+            let weights = &a.param_weight[row.wstart as usize..];
+            for (q, &index) in a.param_index[row.start as usize..row.end as usize].iter().enumerate() {
+                let w = &weights[q * k..q * k + k];
+                let mut g = 0.0;
+                for i in 0..k {
+                    if adj[i] != 0.0 && w[i] != 0.0 {
+                        g += adj[i] * w[i];
+                    }
+                }
+                if g != 0.0 {
+                    sink.add(index, g);
                 }
             }
         }
@@ -284,23 +337,33 @@ impl Tape {
         }
         let mut result = [0.0; K];
         for row in &a.param_rows {
-            let base = row.node as usize * K;
-            if (0..K).all(|k| adj[base + k] == 0.0) {
+            let k = row.k as usize;
+            let used = |n: u32| (0..K).any(|c| adj[n as usize * K + c] != 0.0);
+            if !(0..k).any(|i| used(row.nodes[i])) {
                 continue;
             }
-            if !row.finite {
-                return Err(NonFiniteGradient { node: row.node });
+            if let Some(node) = row.nonfinite_used(used) {
+                return Err(NonFiniteGradient { node });
             }
-            let mut d = 0.0;
-            for q in row.start as usize..row.end as usize {
-                let w = a.param_weight[q];
-                if w != 0.0 {
-                    d += direction(a.param_index[q]) * w;
+            let mut d = [0.0f64; MAX_ROW_NODES];
+            let weights = &a.param_weight[row.wstart as usize..];
+            for (q, &index) in a.param_index[row.start as usize..row.end as usize].iter().enumerate() {
+                let dir = direction(index);
+                if dir != 0.0 {
+                    for i in 0..k {
+                        let w = weights[q * k + i];
+                        if w != 0.0 {
+                            d[i] += dir * w;
+                        }
+                    }
                 }
             }
-            for k in 0..K {
-                if adj[base + k] != 0.0 {
-                    result[k] += adj[base + k] * d;
+            for i in 0..k {
+                let base = row.nodes[i] as usize * K;
+                for c in 0..K {
+                    if adj[base + c] != 0.0 && d[i] != 0.0 {
+                        result[c] += adj[base + c] * d[i];
+                    }
                 }
             }
         }

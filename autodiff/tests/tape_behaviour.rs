@@ -216,3 +216,51 @@ fn general_node_with_many_partials_and_parameters() {
     // A node on nothing but constants is a constant.
     assert!(!tape.node(1.0, &[(c, 1.0)], &[]).is_recorded());
 }
+
+#[test]
+fn shared_parameter_rows_equal_separate_rows() {
+    // Four nodes sharing 5 indices (one row) against the same partials as four rows.
+    let idx = [3u32, 7, 8, 8, 11]; // a repeated index (a clamped tap) must accumulate
+    let w = |q: usize, i: usize| ((q * 4 + i) as f64 * 0.37).sin();
+    let grads = |shared: bool| {
+        let tape = Tape::new();
+        let vals = [0.4, -0.2, 0.1, 0.9];
+        let nodes: [Var; 4] = std::array::from_fn(|i| tape.input(vals[i]));
+        if shared {
+            tape.add_param_partials(nodes, (0..5).map(|q| (idx[q], std::array::from_fn(|i| w(q, i)))));
+        } else {
+            for (i, n) in nodes.iter().enumerate() {
+                tape.add_param_partials([*n], (0..5).map(|q| (idx[q], [w(q, i)])));
+            }
+        }
+        let v = nodes;
+        let out = (v[0] * v[1] + v[2].exp()) * v[3] + v[0].sqrt();
+        let mut g = vec![0.0; 12];
+        tape.backward(&[(out, 1.0)], &mut g).unwrap();
+        let dir = |j: u32| j as f64 * 0.1 - 0.5;
+        let d = tape.directional_k([out], dir).unwrap()[0];
+        (g, d)
+    };
+    let (gs, ds) = grads(true);
+    let (gr, dr) = grads(false);
+    for (a, b) in gs.iter().zip(&gr) {
+        assert!((a - b).abs() < 1e-14, "{a} vs {b}");
+    }
+    assert!((ds - dr).abs() < 1e-13);
+    let via_grad: f64 = gs.iter().enumerate().map(|(j, g)| g * (j as f64 * 0.1 - 0.5)).sum();
+    assert!((ds - via_grad).abs() < 1e-13, "directional {ds} vs gradient·direction {via_grad}");
+}
+
+#[test]
+fn a_nonfinite_column_only_matters_if_its_node_is_used() {
+    let tape = Tape::new();
+    let (a, b) = (tape.input(1.0), tape.input(2.0));
+    tape.add_param_partials([a, b], [(0u32, [1.0, f64::NAN]), (1, [2.0, 0.5])]);
+    let mut g = vec![0.0; 2];
+    tape.backward(&[(a * 3.0, 1.0)], &mut g).unwrap();
+    assert_eq!(g, vec![3.0, 6.0]);
+    let mut g = vec![0.0; 2];
+    assert!(tape.backward(&[(a + b, 1.0)], &mut g).is_err());
+    assert!(tape.directional_k([a + b], |_| 1.0).is_err());
+    assert_eq!(g, vec![0.0, 0.0]);
+}

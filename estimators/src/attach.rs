@@ -16,7 +16,7 @@
 
 use glam::{DMat3, DVec3};
 use isopath_autodiff::{Tape, Var, Vector3};
-use isopath_sdf::{Stencil, MAX_STENCIL};
+use isopath_sdf::Stencil;
 
 /// |∇φ| below this is treated as a degenerate point: the vertex is attached as static
 /// (no derivative), rather than dividing by a vanishing gradient.
@@ -45,29 +45,26 @@ pub fn constant<'t>(v: DVec3) -> Vector3<Var<'t>> {
     Vector3::from_f64(v.to_array())
 }
 
-/// Scaled copies of the partials' `weight` as (index, factor·weight) pairs, on the stack.
-fn pairs_of(partials: &Stencil, factor: f64, buf: &mut [(u32, f64); MAX_STENCIL]) -> usize {
-    for (slot, e) in buf.iter_mut().zip(partials.as_slice()) {
-        *slot = (e.index as u32, factor * e.weight);
-    }
-    partials.len()
-}
-
-/// ∇φ at a recorded point x (value `grad` at the reference point): three nodes, each with
-/// partials to x (a Hessian row) and to the parameters (∂∇φ/∂π).
-fn gradient_at<'t>(tape: &'t Tape, x: Vector3<Var<'t>>, grad: DVec3, hess: DMat3, partials: &Stencil) -> Vector3<Var<'t>> {
-    let mut buf = [(0u32, 0.0f64); MAX_STENCIL];
-    let comp = |k: usize, buf: &mut [(u32, f64); MAX_STENCIL]| {
-        for (slot, e) in buf.iter_mut().zip(partials.as_slice()) {
-            *slot = (e.index as u32, e.grad[k]);
-        }
+/// ∇φ at a recorded point x (value `grad` at the reference point): three nodes with
+/// partials to x (the rows of H); then one shared parameter row for the leaf `t` and the
+/// three gradient nodes: ∂t/∂π_j = `t_factor`·∂φ/∂π_j and ∂∇φ/∂π_j from the stencil.
+fn attach_parameters<'t>(
+    tape: &'t Tape,
+    t: Var<'t>,
+    t_factor: f64,
+    x: Vector3<Var<'t>>,
+    grad: DVec3,
+    hess: DMat3,
+    partials: &Stencil,
+) -> Vector3<Var<'t>> {
+    let comp = |k: usize| {
         let row = hess.row(k);
-        tape.node(grad[k], &[(x.x, row.x), (x.y, row.y), (x.z, row.z)], &buf[..partials.len()])
+        tape.node(grad[k], &[(x.x, row.x), (x.y, row.y), (x.z, row.z)], &[])
     };
-    let gx = comp(0, &mut buf);
-    let gy = comp(1, &mut buf);
-    let gz = comp(2, &mut buf);
-    Vector3::new(gx, gy, gz)
+    let g = Vector3::new(comp(0), comp(1), comp(2));
+    let rows = partials.as_slice().iter().map(|e| (e.index as u32, [t_factor * e.weight, e.grad.x, e.grad.y, e.grad.z]));
+    tape.add_param_partials([t, g.x, g.y, g.z], rows);
+    g
 }
 
 /// Attach a vertex in material form. `p` lies on the surface, `grad`/`hess` are ∇φ and H
@@ -79,11 +76,9 @@ pub fn attach_material_point<'t>(tape: &'t Tape, p: DVec3, grad: DVec3, hess: DM
         return AttachedVertex::fixed(p, if norm > 0.0 { grad / norm } else { DVec3::Z });
     }
     let n0 = grad / norm;
-    let mut buf = [(0u32, 0.0f64); MAX_STENCIL];
-    let k = pairs_of(partials, -1.0 / norm, &mut buf);
-    let t = tape.param(0.0, &buf[..k]);
+    let t = tape.input(0.0);
     let position = constant(p) + constant(n0) * t;
-    let normal = gradient_at(tape, position, grad, hess, partials).normalize();
+    let normal = attach_parameters(tape, t, -1.0 / norm, position, grad, hess, partials).normalize();
     let kappa = (hess.x_axis.x + hess.y_axis.y + hess.z_axis.z - n0.dot(hess * n0)) / norm;
     AttachedVertex { position, normal, jacobian: Var::constant(1.0) + t * kappa }
 }
@@ -104,11 +99,9 @@ pub fn attach_ray_point<'t>(
     if partials.is_empty() || norm < MIN_GRADIENT_NORM || slope.abs() < MIN_GRADIENT_NORM * norm * dir.length() {
         return AttachedVertex::fixed(p, if norm > 0.0 { grad / norm } else { DVec3::Z });
     }
-    let mut buf = [(0u32, 0.0f64); MAX_STENCIL];
-    let k = pairs_of(partials, -1.0 / slope, &mut buf);
-    let t = tape.param(t_hit, &buf[..k]);
+    let t = tape.input(t_hit);
     let position = constant(origin) + constant(dir) * t;
-    let normal = gradient_at(tape, position, grad, hess, partials).normalize();
+    let normal = attach_parameters(tape, t, -1.0 / slope, position, grad, hess, partials).normalize();
     AttachedVertex { position, normal, jacobian: Var::constant(1.0) }
 }
 

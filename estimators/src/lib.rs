@@ -12,6 +12,7 @@ pub mod attach;
 pub mod colormap;
 mod output;
 mod params;
+pub mod optim;
 pub mod primary;
 
 pub use output::{Contraction, SampleOutput};

@@ -1,0 +1,240 @@
+//! Redistancing: bring a grid back to |∇φ| ≈ 1 without moving its zero set by
+//! more than a small fraction of a voxel (RESEARCH.md §2.3 and §7 item 7), and the
+//! fast-sweeping Eikonal solver it and [`crate::mesh_to_sdf`] share.
+//!
+//! Steps: (1) at nodes next to a sign change of φ (evaluated with the grid's own
+//! interpolation at the nodes) set d = φ/|∇φ|, the first-order distance to the zero
+//! set, and freeze them; (2) solve |∇d| = 1 elsewhere by fast sweeping (Zhao 2005:
+//! Gauss–Seidel with the Godunov upwind update, 8 sweep orders, repeated until no
+//! change); (3) for a cubic grid, turn the node values into B-spline coefficients
+//! that interpolate them ([`prefilter`]), so that the new zero set is the zero set
+//! of an interpolant of distances, not shifted by the smoothing of the spline.
+//!
+//! Spacing: the world length of one index step per axis (assumes the placement's
+//! axes are orthogonal: scale, rotation, translation; not shear).
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::grid::{GridSdf, Interp};
+use crate::surface::ImplicitSurface;
+
+/// Solve |∇d| = 1 for unsigned distances `d` (x fastest, resolution `res`, world
+/// spacing `h` per axis). Entries with `frozen[i]` keep their value; the others
+/// start at infinity or at an upper bound and only decrease.
+pub fn fast_sweep(res: [usize; 3], h: [f64; 3], d: &mut [f64], frozen: &[bool]) {
+    let [nx, ny, nz] = res;
+    let idx = |i: usize, j: usize, k: usize| (k * ny + j) * nx + i;
+    for _round in 0..4 {
+        let mut changed = false;
+        for dir in 0..8 {
+            let xs: Vec<usize> = if dir & 1 == 0 { (0..nx).collect() } else { (0..nx).rev().collect() };
+            let ys: Vec<usize> = if dir & 2 == 0 { (0..ny).collect() } else { (0..ny).rev().collect() };
+            let zs: Vec<usize> = if dir & 4 == 0 { (0..nz).collect() } else { (0..nz).rev().collect() };
+            for &k in &zs {
+                for &j in &ys {
+                    for &i in &xs {
+                        let id = idx(i, j, k);
+                        if frozen[id] {
+                            continue;
+                        }
+                        let nb = |a: usize, n: usize, f: &dyn Fn(usize) -> usize| {
+                            let lo = if a > 0 { d[f(a - 1)] } else { f64::INFINITY };
+                            let hi = if a + 1 < n { d[f(a + 1)] } else { f64::INFINITY };
+                            lo.min(hi)
+                        };
+                        let a = [
+                            nb(i, nx, &|v| idx(v, j, k)),
+                            nb(j, ny, &|v| idx(i, v, k)),
+                            nb(k, nz, &|v| idx(i, j, v)),
+                        ];
+                        let u = godunov(a, h);
+                        if u < d[id] {
+                            if d[id] - u > 1e-12 * u.max(1e-30) {
+                                changed = true;
+                            }
+                            d[id] = u;
+                        }
+                    }
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+}
+
+/// The Godunov upwind solution u of Σ_d ((u − a_d)⁺/h_d)² = 1 given the smallest
+/// neighbour values a_d per axis.
+fn godunov(a: [f64; 3], h: [f64; 3]) -> f64 {
+    let mut p: Vec<(f64, f64)> = (0..3).filter(|&d| a[d].is_finite()).map(|d| (a[d], h[d])).collect();
+    p.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut u = f64::INFINITY;
+    // Use the m smallest neighbours while the solution exceeds the next one.
+    for m in 1..=p.len() {
+        let (mut sa, mut sb, mut sc) = (0.0, 0.0, -1.0);
+        for &(v, hd) in &p[..m] {
+            let w = 1.0 / (hd * hd);
+            sa += w;
+            sb += -2.0 * v * w;
+            sc += v * v * w;
+        }
+        let disc = sb * sb - 4.0 * sa * sc;
+        if disc < 0.0 {
+            break;
+        }
+        let cand = (-sb + disc.sqrt()) / (2.0 * sa);
+        if m < p.len() && cand > p[m].0 {
+            u = cand;
+            continue;
+        }
+        u = cand;
+        break;
+    }
+    u
+}
+
+/// Solve, per axis, for B-spline coefficients whose spline takes the given values
+/// at the nodes: (c_{i−1} + 4c_i + c_{i+1})/6 = v_i with clamped ends
+/// (c_{−1} = c_0, c_N = c_{N−1}), by the Thomas algorithm on every grid line.
+pub fn prefilter(res: [usize; 3], v: &mut [f64]) {
+    let [nx, ny, nz] = res;
+    let strides = [1, nx, nx * ny];
+    for axis in 0..3 {
+        let n = res[axis];
+        let st = strides[axis];
+        let lines: Vec<usize> = match axis {
+            0 => (0..ny * nz).map(|l| l * nx).collect(),
+            1 => (0..nx * nz).map(|l| (l / nx) * nx * ny + l % nx).collect(),
+            _ => (0..nx * ny).collect(),
+        };
+        let mut cp = vec![0.0; n];
+        let mut dp = vec![0.0; n];
+        for start in lines {
+            // Rows: diag b_i, off-diagonals 1/6.
+            let (a, c) = (1.0 / 6.0, 1.0 / 6.0);
+            let b = |i: usize| if i == 0 || i == n - 1 { 5.0 / 6.0 } else { 4.0 / 6.0 };
+            cp[0] = c / b(0);
+            dp[0] = v[start] / b(0);
+            for i in 1..n {
+                let m = b(i) - a * cp[i - 1];
+                cp[i] = if i + 1 < n { c / m } else { 0.0 };
+                dp[i] = (v[start + i * st] - a * dp[i - 1]) / m;
+            }
+            v[start + (n - 1) * st] = dp[n - 1];
+            for i in (0..n - 1).rev() {
+                v[start + i * st] = dp[i] - cp[i] * v[start + (i + 1) * st];
+            }
+        }
+    }
+}
+
+/// World spacing of one index step per axis.
+pub(crate) fn spacing(g: &GridSdf) -> [f64; 3] {
+    let m = g.to_index().inverse().matrix3;
+    [m.x_axis.length(), m.y_axis.length(), m.z_axis.length()]
+}
+
+/// A redistanced copy of `g` (same resolution, placement and mode).
+pub fn redistance(g: &GridSdf) -> GridSdf {
+    let res = g.res();
+    let [nx, ny, _] = res;
+    let n = g.data().len();
+    let node = |id: usize| (id % nx, (id / nx) % ny, id / (nx * ny));
+    let vals: Vec<(f64, DVec3)> = (0..n)
+        .into_par_iter()
+        .map(|id| {
+            let (i, j, k) = node(id);
+            g.value_grad(g.node_position(i, j, k))
+        })
+        .collect();
+    let mut d = vec![f64::INFINITY; n];
+    let mut frozen = vec![false; n];
+    let idx = |i: usize, j: usize, k: usize| (k * ny + j) * nx + i;
+    for id in 0..n {
+        let (i, j, k) = node(id);
+        let s = vals[id].0 < 0.0;
+        let mut near = false;
+        for (di, dj, dk) in [(1i64, 0i64, 0i64), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)] {
+            let (a, b, c) = (i as i64 + di, j as i64 + dj, k as i64 + dk);
+            if a < 0 || b < 0 || c < 0 || a >= res[0] as i64 || b >= res[1] as i64 || c >= res[2] as i64 {
+                continue;
+            }
+            if (vals[idx(a as usize, b as usize, c as usize)].0 < 0.0) != s {
+                near = true;
+            }
+        }
+        if near {
+            let gl = vals[id].1.length();
+            // |∇φ| ≈ 0 at an interface node: fall back to the value itself.
+            d[id] = if gl > 1e-12 { vals[id].0.abs() / gl } else { vals[id].0.abs() };
+            frozen[id] = true;
+        }
+    }
+    fast_sweep(res, spacing(g), &mut d, &frozen);
+    let far = spacing(g).iter().zip(res).map(|(h, n)| h * n as f64).sum::<f64>();
+    let mut out: Vec<f64> = (0..n)
+        .map(|id| {
+            let u = if d[id].is_finite() { d[id] } else { far };
+            if vals[id].0 < 0.0 { -u } else { u }
+        })
+        .collect();
+    if g.interp() == Interp::Cubic {
+        prefilter(res, &mut out);
+    }
+    let mut r = g.clone();
+    r.set_data(out.into_iter().map(|v| v as f32).collect());
+    r
+}
+
+/// A grid of resolution `res` representing the same surface (same placement and
+/// mode): the old grid is evaluated at the new nodes and, for a cubic grid,
+/// prefiltered so that the new spline interpolates the old one there (for
+/// coarse-to-fine optimization, RESEARCH.md §2.3).
+pub fn upsample(g: &GridSdf, res: [usize; 3]) -> GridSdf {
+    let probe = GridSdf::new(res, vec![0.0; res[0] * res[1] * res[2]], g.interp(), g.to_world());
+    let n = res[0] * res[1] * res[2];
+    let mut v: Vec<f64> = (0..n)
+        .into_par_iter()
+        .map(|id| {
+            let (i, j, k) = (id % res[0], (id / res[0]) % res[1], id / (res[0] * res[1]));
+            g.value(probe.node_position(i, j, k))
+        })
+        .collect();
+    if g.interp() == Interp::Cubic {
+        prefilter(res, &mut v);
+    }
+    let mut out = probe;
+    out.set_data(v.into_iter().map(|x| x as f32).collect());
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn godunov_one_and_two_sided() {
+        assert!((godunov([1.0, f64::INFINITY, f64::INFINITY], [0.5; 3]) - 1.5).abs() < 1e-15);
+        let u = godunov([0.0, 0.0, f64::INFINITY], [1.0; 3]);
+        assert!((u - 0.5f64.sqrt()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn prefilter_interpolates() {
+        let res = [5, 4, 3];
+        let v0: Vec<f64> = (0..60).map(|i| ((i * 37) % 11) as f64 - 5.0).collect();
+        let mut c = v0.clone();
+        prefilter(res, &mut c);
+        let g = GridSdf::new(res, c.iter().map(|&x| x as f32).collect(), Interp::Cubic, glam::DAffine3::IDENTITY);
+        for k in 0..3 {
+            for j in 0..4 {
+                for i in 0..5 {
+                    let v = g.value(g.node_position(i, j, k));
+                    assert!((v - v0[(k * 4 + j) * 5 + i]).abs() < 1e-5, "{v}");
+                }
+            }
+        }
+    }
+}

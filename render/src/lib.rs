@@ -1,1 +1,37 @@
-//! Scenes and forward light transport (not implemented yet: see issue 4).
+//! # isopath-render: scenes and forward light transport
+//!
+//! A correct, parallel, deterministic forward renderer for scenes with implicit
+//! surfaces (issue 4):
+//!
+//! * Scenes: [`scene::Scene`], built in Rust with [`scene::SceneBuilder`] or loaded
+//!   from a subset of Mitsuba 3's XML with [`xml::load_file`] / [`xml::load_str`]
+//!   (line-numbered errors). Plugins follow Mitsuba's documented conventions.
+//! * Camera ([`camera`]), film and pixel filters ([`film`]), shapes ([`shape`]: implicit
+//!   surfaces from `isopath-sdf` plus the analytic `rectangle`, `disk`, `cube`), BSDFs
+//!   ([`bsdf`]), emitters ([`emitter`]). BSDF, emitter and camera evaluation is generic
+//!   over [`isopath_autodiff::Real`], so the estimators replay the same code on the tape.
+//! * Integrators ([`integrator`]): `path` (NEE + MIS + Russian roulette), `direct`,
+//!   `bdpt` (all strategies, MIS, light-tracing splats); tiled over rayon with
+//!   per-sample random streams ([`sampler`]) so images do not depend on thread count.
+//!   [`integrator::PathIntegrator::trace`] can record each path into a reusable
+//!   [`integrator::PathRecord`] for the estimators.
+//! * Output: [`image_io`] (EXR f32 RGB, PNG sRGB).
+
+pub mod bsdf;
+pub mod camera;
+pub mod emitter;
+pub mod error;
+pub mod film;
+pub mod image_io;
+pub mod integrator;
+pub mod math;
+pub mod sampler;
+pub mod scene;
+pub mod shape;
+pub mod spectrum;
+
+pub use error::SceneError;
+pub use film::Image;
+pub use integrator::{render, render_with, RenderOptions, RenderOutput};
+pub use scene::{Scene, SceneBuilder};
+pub use spectrum::{Color, Rgb};

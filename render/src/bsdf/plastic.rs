@@ -1,0 +1,254 @@
+//! Mitsuba's `plastic` (smooth dielectric coating over a diffuse base) and
+//! `roughplastic` (the same with a microfacet coating).
+//!
+//! Diffuse part (both): ρ' (1 − F_i)(1 − F_o) cos θ_o / (π η²) with
+//! ρ' = ρ / (1 − R_int) (or ρ / (1 − ρ R_int) when `nonlinear`), R_int the internal
+//! diffuse reflectance of the coating. For `plastic`, F is the smooth Fresnel term and
+//! R_int = `fresnel_diffuse_reflectance(1/η)`; for `roughplastic`, 1 − F is the rough
+//! coating's directional transmittance and R_int its internal reflectance, both
+//! tabulated at construction by quadrature (Mitsuba tabulates the same quantities).
+//! Lobe selection follows Mitsuba: specular weight s̄/(s̄ + d̄) scaled by F_i.
+
+use std::f64::consts::FRAC_1_PI;
+
+use glam::{DVec2, DVec3};
+use isopath_autodiff::{Real, Vector3};
+
+use super::fresnel::{fresnel_diffuse_reflectance, fresnel_dielectric};
+use super::microfacet::Microfacet;
+use super::BsdfSample;
+use crate::math::{cosine_hemisphere_pdf, square_to_cosine_hemisphere, to_vec};
+use crate::spectrum::{Color, Rgb};
+
+/// Probability of choosing the specular lobe given F_i and the sampling weight.
+#[inline]
+fn specular_probability(f_i: f64, w: f64) -> f64 {
+    let ps = f_i * w;
+    let pd = (1.0 - f_i) * (1.0 - w);
+    if ps + pd > 0.0 {
+        ps / (ps + pd)
+    } else {
+        0.0
+    }
+}
+
+/// Diffuse base radiance factor ρ' / (π η²) shared by both plastics.
+#[inline]
+fn diffuse_base(rho: Color, internal: f64, nonlinear: bool, eta: f64) -> Color {
+    let d = if nonlinear {
+        rho.map(|c| c / (1.0 - c * internal))
+    } else {
+        rho.scale(1.0 / (1.0 - internal))
+    };
+    d.scale(FRAC_1_PI / (eta * eta))
+}
+
+/// Smooth plastic.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plastic {
+    /// Base colour ρ (Mitsuba `diffuse_reflectance`, default 0.5).
+    pub diffuse_reflectance: Color,
+    /// Coating reflectance scale (Mitsuba `specular_reflectance`, default 1).
+    pub specular_reflectance: Color,
+    /// Relative index η = int_ior/ext_ior (defaults polypropylene 1.49 / air 1.000277).
+    pub eta: f64,
+    /// Mitsuba `nonlinear` (default false).
+    pub nonlinear: bool,
+    specular_weight: f64,
+    fdr_int: f64,
+}
+
+impl Plastic {
+    /// A smooth plastic.
+    pub fn new(diffuse_reflectance: Color, specular_reflectance: Color, eta: f64, nonlinear: bool) -> Self {
+        let (d, s) = (diffuse_reflectance.mean_value(), specular_reflectance.mean_value());
+        Plastic {
+            diffuse_reflectance,
+            specular_reflectance,
+            eta,
+            nonlinear,
+            specular_weight: s / (d + s).max(1e-12),
+            fdr_int: fresnel_diffuse_reflectance(1.0 / eta),
+        }
+    }
+    /// Diffuse part only (the coating's reflection is a delta lobe).
+    #[inline]
+    pub fn eval<T: Real>(&self, wi: Vector3<T>, wo: Vector3<T>) -> Rgb<T> {
+        let ti = T::one() - fresnel_dielectric(wi.z, self.eta);
+        let to = T::one() - fresnel_dielectric(wo.z, self.eta);
+        let base = diffuse_base(self.diffuse_reflectance, self.fdr_int, self.nonlinear, self.eta);
+        Rgb::constant(base).scale(ti * to)
+    }
+    /// Density of the diffuse lobe (times its selection probability).
+    #[inline]
+    pub fn pdf<T: Real>(&self, wi: Vector3<T>, wo: Vector3<T>) -> T {
+        let ps = specular_probability(fresnel_dielectric(wi.z.value(), self.eta), self.specular_weight);
+        wo.z * T::from_f64((1.0 - ps) * FRAC_1_PI)
+    }
+    /// Choose the delta reflection or the diffuse base.
+    #[inline]
+    pub fn sample(&self, wi: DVec3, u1: f64, u2: DVec2) -> Option<BsdfSample> {
+        let fi = fresnel_dielectric(wi.z, self.eta);
+        let ps = specular_probability(fi, self.specular_weight);
+        if u1 < ps {
+            let wo = DVec3::new(-wi.x, -wi.y, wi.z);
+            return Some(BsdfSample { wo, weight: self.specular_reflectance.scale(fi / ps), pdf: ps, delta: true });
+        }
+        let wo = square_to_cosine_hemisphere(u2);
+        let pdf = (1.0 - ps) * cosine_hemisphere_pdf(wo);
+        let f = self.eval(to_vec::<f64>(wi), to_vec::<f64>(wo));
+        Some(BsdfSample { wo, weight: f.scale(wo.z / pdf), pdf, delta: false })
+    }
+}
+
+/// Number of entries of the rough coating's transmittance table over cos θ ∈ [0, 1].
+const TABLE_RES: usize = 33;
+/// Stratified samples per table entry (per axis).
+const TABLE_STRATA: usize = 24;
+
+/// Directional albedo of a rough dielectric coating's reflection at cos θ_i = `mu`,
+/// by stratified quadrature of D(m)cos θ_m sampling: E[F(wi·m) G |wi·m| / (cos θ_i cos θ_m)].
+fn rough_reflection_albedo(dist: &Microfacet, eta: f64, mu: f64) -> f64 {
+    let mu = mu.max(1e-4);
+    let wi = DVec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
+    let n = TABLE_STRATA;
+    let mut acc = 0.0;
+    for a in 0..n {
+        for b in 0..n {
+            let u = DVec2::new((a as f64 + 0.5) / n as f64, (b as f64 + 0.5) / n as f64);
+            let m = dist.sample(u);
+            let c = wi.dot(m);
+            if c <= 0.0 {
+                continue;
+            }
+            let wo = 2.0 * c * m - wi;
+            if wo.z <= 0.0 {
+                continue;
+            }
+            let (vi, vo, vm) = (to_vec::<f64>(wi), to_vec::<f64>(wo), to_vec::<f64>(m));
+            acc += fresnel_dielectric(c, eta) * dist.g(vi, vo, vm) * c / (mu * m.z);
+        }
+    }
+    (acc / (n * n) as f64).clamp(0.0, 1.0)
+}
+
+/// Rough plastic.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RoughPlastic {
+    /// Coating roughness (Mitsuba `alpha` 0.1, `distribution` beckmann by default).
+    pub distribution: Microfacet,
+    /// Base colour ρ (Mitsuba `diffuse_reflectance`, default 0.5).
+    pub diffuse_reflectance: Color,
+    /// Coating reflectance scale (Mitsuba `specular_reflectance`, default 1).
+    pub specular_reflectance: Color,
+    /// Relative index η = int_ior/ext_ior.
+    pub eta: f64,
+    /// Mitsuba `nonlinear` (default false).
+    pub nonlinear: bool,
+    specular_weight: f64,
+    /// External transmittance 1 − albedo over cos θ (TABLE_RES entries).
+    ext_transmittance: Vec<f64>,
+    internal_reflectance: f64,
+}
+
+impl RoughPlastic {
+    /// A rough plastic; tabulates the coating's transmittance (a few ms).
+    pub fn new(
+        distribution: Microfacet,
+        diffuse_reflectance: Color,
+        specular_reflectance: Color,
+        eta: f64,
+        nonlinear: bool,
+    ) -> Self {
+        let (d, s) = (diffuse_reflectance.mean_value(), specular_reflectance.mean_value());
+        let grid = |e: f64| -> Vec<f64> {
+            (0..TABLE_RES)
+                .map(|i| 1.0 - rough_reflection_albedo(&distribution, e, i as f64 / (TABLE_RES - 1) as f64))
+                .collect()
+        };
+        let ext = grid(eta);
+        let int = grid(1.0 / eta);
+        // R_int = 1 − 2∫ T_int(μ) μ dμ (cosine-weighted hemisphere average), trapezoid rule.
+        let h = 1.0 / (TABLE_RES - 1) as f64;
+        let mut avg = 0.0;
+        for i in 0..TABLE_RES {
+            let w = if i == 0 || i == TABLE_RES - 1 { 0.5 } else { 1.0 };
+            avg += w * int[i] * (i as f64 * h);
+        }
+        let internal_reflectance = (1.0 - 2.0 * avg * h).clamp(0.0, 1.0);
+        RoughPlastic {
+            distribution,
+            diffuse_reflectance,
+            specular_reflectance,
+            eta,
+            nonlinear,
+            specular_weight: s / (d + s).max(1e-12),
+            ext_transmittance: ext,
+            internal_reflectance,
+        }
+    }
+
+    /// Linear interpolation of the external transmittance at cos θ.
+    #[inline]
+    fn transmittance<T: Real>(&self, cos: T) -> T {
+        let x = cos.clamp(0.0, 1.0) * T::from_f64((TABLE_RES - 1) as f64);
+        let i = (x.value().floor() as usize).min(TABLE_RES - 2);
+        let f = x - T::from_f64(i as f64);
+        let (a, b) = (self.ext_transmittance[i], self.ext_transmittance[i + 1]);
+        T::from_f64(a) + f * T::from_f64(b - a)
+    }
+
+    #[inline]
+    fn spec_prob(&self, cos_i: f64) -> f64 {
+        specular_probability(1.0 - self.transmittance(cos_i), self.specular_weight)
+    }
+
+    /// Coating reflection plus diffuse base.
+    #[inline]
+    pub fn eval<T: Real>(&self, wi: Vector3<T>, wo: Vector3<T>) -> Rgb<T> {
+        let m = (wi + wo).normalize();
+        let d = self.distribution.d(m);
+        let spec = if d.value() > 0.0 {
+            let f = fresnel_dielectric(wi.dot(m), self.eta);
+            let g = self.distribution.g(wi, wo, m);
+            Rgb::constant(self.specular_reflectance).scale(f * d * g / (T::from_f64(4.0) * wi.z * wo.z))
+        } else {
+            Rgb::zero()
+        };
+        let base = diffuse_base(self.diffuse_reflectance, self.internal_reflectance, self.nonlinear, self.eta);
+        spec + Rgb::constant(base).scale(self.transmittance(wi.z) * self.transmittance(wo.z))
+    }
+    /// Mixture density of the two lobes.
+    #[inline]
+    pub fn pdf<T: Real>(&self, wi: Vector3<T>, wo: Vector3<T>) -> T {
+        let ps = self.spec_prob(wi.z.value());
+        let m = (wi + wo).normalize();
+        let womd = wo.dot(m);
+        let spec = if womd.value() > 0.0 {
+            self.distribution.pdf(m) / (T::from_f64(4.0) * womd)
+        } else {
+            T::zero()
+        };
+        spec * T::from_f64(ps) + wo.z * T::from_f64((1.0 - ps) * FRAC_1_PI)
+    }
+    /// Choose a lobe with Mitsuba's probabilities, then sample it.
+    #[inline]
+    pub fn sample(&self, wi: DVec3, u1: f64, u2: DVec2) -> Option<BsdfSample> {
+        let ps = self.spec_prob(wi.z);
+        let wo = if u1 < ps {
+            let m = self.distribution.sample(u2);
+            2.0 * wi.dot(m) * m - wi
+        } else {
+            square_to_cosine_hemisphere(u2)
+        };
+        if wo.z <= 0.0 {
+            return None;
+        }
+        let (a, b) = (to_vec::<f64>(wi), to_vec::<f64>(wo));
+        let pdf = self.pdf(a, b);
+        if pdf <= 0.0 {
+            return None;
+        }
+        Some(BsdfSample { wo, weight: self.eval(a, b).scale(wo.z / pdf), pdf, delta: false })
+    }
+}

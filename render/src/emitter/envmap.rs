@@ -1,0 +1,119 @@
+//! Mitsuba's `envmap`: a latitude–longitude radiance map (EXR), importance-sampled by
+//! luminance × sin θ.
+//!
+//! Direction ↔ image convention (Mitsuba 3 `envmap.cpp`): with v = to_world⁻¹ d
+//! (d pointing away from the scene), u = atan2(v.x, −v.z)/(2π) wrapped to [0,1),
+//! t = acos(v.y)/π; texel lookup is bilinear, wrapping in u and clamping in t.
+
+use std::f64::consts::PI;
+
+use glam::DVec3;
+use isopath_autodiff::{Real, Vector3};
+
+use super::distribution::Distribution2D;
+use crate::math::{to_dvec, Transform};
+use crate::spectrum::{Color, Rgb};
+
+/// An environment map.
+#[derive(Clone, Debug)]
+pub struct EnvMap {
+    /// Width of the bitmap.
+    pub width: usize,
+    /// Height of the bitmap.
+    pub height: usize,
+    /// Linear RGB texels, row-major from the top (t = 0 is +y).
+    pub data: Vec<[f32; 3]>,
+    /// Map → world.
+    pub to_world: Transform,
+    /// Mitsuba `scale` (default 1).
+    pub scale: f64,
+    dist: Distribution2D,
+}
+
+impl EnvMap {
+    /// From texels (length `width * height`).
+    pub fn new(width: usize, height: usize, data: Vec<[f32; 3]>, to_world: Transform, scale: f64) -> Self {
+        let mut w = vec![0.0; width * height];
+        for y in 0..height {
+            let sin = (PI * (y as f64 + 0.5) / height as f64).sin();
+            for x in 0..width {
+                let c = data[y * width + x];
+                let lum = Color::new(c[0] as f64, c[1] as f64, c[2] as f64).luminance().max(0.0);
+                w[y * width + x] = lum * sin;
+            }
+        }
+        let dist = Distribution2D::new(&w, width, height);
+        EnvMap { width, height, data, to_world, scale, dist }
+    }
+
+    fn texel(&self, x: i64, y: i64) -> [f32; 3] {
+        let x = x.rem_euclid(self.width as i64) as usize;
+        let y = y.clamp(0, self.height as i64 - 1) as usize;
+        self.data[y * self.width + x]
+    }
+
+    /// Radiance arriving from direction `d` (world, pointing away from the scene),
+    /// generic so the estimators can differentiate through the direction.
+    pub fn eval<T: Real>(&self, d: Vector3<T>) -> Rgb<T> {
+        let dl = to_dvec(d);
+        let inv = self.to_world.inv.matrix3;
+        // v = inv · d, component-wise generic.
+        let row = |r: usize| {
+            let c = inv.row(r);
+            d.x * T::from_f64(c.x) + d.y * T::from_f64(c.y) + d.z * T::from_f64(c.z)
+        };
+        let (vx, vy, vz) = (row(0), row(1), row(2));
+        let len = (vx * vx + vy * vy + vz * vz).sqrt();
+        if len.value() <= 0.0 || !dl.is_finite() {
+            return Rgb::zero();
+        }
+        let vy = vy / len;
+        let mut u = vx.atan2(-vz) * T::from_f64(0.5 / PI);
+        if u.value() < 0.0 {
+            u += T::one();
+        }
+        let t = vy.acos() * T::from_f64(1.0 / PI);
+        let fx = u * T::from_f64(self.width as f64) - T::from_f64(0.5);
+        let fy = t * T::from_f64(self.height as f64) - T::from_f64(0.5);
+        let (x0, y0) = (fx.value().floor(), fy.value().floor());
+        let ax = fx - T::from_f64(x0);
+        let ay = fy - T::from_f64(y0);
+        let (xi, yi) = (x0 as i64, y0 as i64);
+        let c = |x, y| Rgb::<T>::from_f64(self.texel(x, y).map(|v| v as f64));
+        let one = T::one();
+        let top = c(xi, yi).scale(one - ax) + c(xi + 1, yi).scale(ax);
+        let bot = c(xi, yi + 1).scale(one - ax) + c(xi + 1, yi + 1).scale(ax);
+        (top.scale(one - ay) + bot.scale(ay)).scale(T::from_f64(self.scale))
+    }
+
+    /// Sample a direction (world, pointing away from the scene) and its solid-angle
+    /// density pdf_uv / (2π² sin θ).
+    pub fn sample(&self, u: [f64; 2]) -> Option<(DVec3, f64)> {
+        let (uv, pdf_uv) = self.dist.sample(u);
+        let theta = uv[1] * PI;
+        let phi = uv[0] * 2.0 * PI;
+        let sin = theta.sin();
+        if sin <= 0.0 || pdf_uv <= 0.0 {
+            return None;
+        }
+        // Inverse of u = atan2(x, −z)/(2π), t = acos(y)/π.
+        let local = DVec3::new(sin * phi.sin(), theta.cos(), -sin * phi.cos());
+        let d = self.to_world.vector(local).normalize();
+        Some((d, pdf_uv / (2.0 * PI * PI * sin)))
+    }
+
+    /// Density of [`EnvMap::sample`] for world direction `d`.
+    pub fn pdf(&self, d: DVec3) -> f64 {
+        let v = self.to_world.inv.transform_vector3(d).normalize();
+        let mut u = v.x.atan2(-v.z) / (2.0 * PI);
+        if u < 0.0 {
+            u += 1.0;
+        }
+        let theta = v.y.clamp(-1.0, 1.0).acos();
+        let sin = theta.sin();
+        if sin <= 0.0 {
+            return 0.0;
+        }
+        self.dist.pdf([u.min(1.0 - f64::EPSILON), (theta / PI).min(1.0 - f64::EPSILON)]) / (2.0 * PI * PI * sin)
+    }
+}

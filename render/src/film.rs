@@ -1,0 +1,198 @@
+//! The film (`hdrfilm`): resolution and reconstruction filter (`rfilter`).
+//!
+//! Pixel values are filter-weighted averages of radiance over the film,
+//! I_p = ∫ f(x − c_p) L(x) dx / ∫ f, the quantity Mitsuba's `hdrfilm` estimates.
+//! Camera rays use filter importance sampling (the offset from the pixel centre is
+//! drawn from f/∫f, exact for `box` and `tent`, a tabulated density with a weight
+//! correction for `gaussian`), so each sample lands in exactly one pixel and tiles are
+//! independent; light-tracing splats (BDPT) spread over the filter's support with
+//! weights f(dx)f(dy)/(∫f)².
+
+/// A separable 1D reconstruction filter, Mitsuba's `rfilter` plugins.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Filter {
+    /// `box`: constant on [−radius, radius] (Mitsuba default radius 0.5).
+    Box {
+        /// Half width in pixels.
+        radius: f64,
+    },
+    /// `tent`: 1 − |x|/radius (Mitsuba default radius 1).
+    Tent {
+        /// Half width in pixels.
+        radius: f64,
+    },
+    /// `gaussian`: max(0, e^{−x²/2σ²} − e^{−r²/2σ²}) with r = 4σ (Mitsuba default σ = 0.5,
+    /// and Mitsuba's default `rfilter`).
+    Gaussian {
+        /// Standard deviation in pixels.
+        stddev: f64,
+    },
+}
+
+/// Number of bins of the tabulated gaussian sampling density.
+const GAUSS_BINS: usize = 64;
+
+/// A filter ready for sampling and evaluation.
+#[derive(Clone, Debug)]
+pub struct ReconstructionFilter {
+    kind: Filter,
+    radius: f64,
+    /// ∫ f over ℝ (1D).
+    integral: f64,
+    /// Gaussian only: CDF over `GAUSS_BINS` equal bins of [−r, r].
+    cdf: Vec<f64>,
+}
+
+impl ReconstructionFilter {
+    /// Prepare `kind`.
+    pub fn new(kind: Filter) -> Self {
+        let radius = match kind {
+            Filter::Box { radius } | Filter::Tent { radius } => radius,
+            Filter::Gaussian { stddev } => 4.0 * stddev,
+        };
+        let mut f = ReconstructionFilter { kind, radius, integral: 1.0, cdf: Vec::new() };
+        f.integral = match f.kind {
+            Filter::Box { radius } => 2.0 * radius,
+            Filter::Tent { radius } => radius,
+            Filter::Gaussian { .. } => {
+                // Midpoint rule, fine enough that the error is ~1e-9 relative.
+                let n = 4096;
+                let h = 2.0 * radius / n as f64;
+                (0..n).map(|i| f.eval(-radius + (i as f64 + 0.5) * h)).sum::<f64>() * h
+            }
+        };
+        if let Filter::Gaussian { .. } = f.kind {
+            let h = 2.0 * radius / GAUSS_BINS as f64;
+            let mut acc = 0.0;
+            f.cdf.push(0.0);
+            for i in 0..GAUSS_BINS {
+                acc += f.eval(-radius + (i as f64 + 0.5) * h).max(1e-6);
+                f.cdf.push(acc);
+            }
+            for c in f.cdf.iter_mut() {
+                *c /= acc;
+            }
+        }
+        f
+    }
+
+    /// Support half width in pixels.
+    pub fn radius(&self) -> f64 {
+        self.radius
+    }
+
+    /// The filter kind.
+    pub fn kind(&self) -> &Filter {
+        &self.kind
+    }
+
+    /// f(x) (1D).
+    #[inline]
+    pub fn eval(&self, x: f64) -> f64 {
+        match self.kind {
+            Filter::Box { radius } => {
+                if x.abs() <= radius {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+            Filter::Tent { radius } => (1.0 - x.abs() / radius).max(0.0),
+            Filter::Gaussian { stddev } => {
+                let a = -0.5 / (stddev * stddev);
+                ((a * x * x).exp() - (a * self.radius * self.radius).exp()).max(0.0)
+            }
+        }
+    }
+
+    /// f(x)/∫f: the normalized 1D filter.
+    #[inline]
+    pub fn eval_normalized(&self, x: f64) -> f64 {
+        self.eval(x) / self.integral
+    }
+
+    /// Draw an offset x from (approximately) f/∫f and return (x, weight) with
+    /// E[weight · g(x)] = ∫ g f / ∫ f exactly.
+    #[inline]
+    pub fn sample(&self, u: f64) -> (f64, f64) {
+        match self.kind {
+            Filter::Box { radius } => ((2.0 * u - 1.0) * radius, 1.0),
+            Filter::Tent { radius } => {
+                let x = if u < 0.5 {
+                    -radius + radius * (2.0 * u).sqrt()
+                } else {
+                    radius - radius * (2.0 * (1.0 - u)).sqrt()
+                };
+                (x, 1.0)
+            }
+            Filter::Gaussian { .. } => {
+                let i = self.cdf.partition_point(|&c| c <= u).clamp(1, GAUSS_BINS) - 1;
+                let (c0, c1) = (self.cdf[i], self.cdf[i + 1]);
+                let frac = if c1 > c0 { (u - c0) / (c1 - c0) } else { 0.5 };
+                let h = 2.0 * self.radius / GAUSS_BINS as f64;
+                let x = -self.radius + (i as f64 + frac) * h;
+                let pdf = (c1 - c0) / h;
+                (x, self.eval_normalized(x) / pdf)
+            }
+        }
+    }
+}
+
+/// Film settings of a scene: `hdrfilm` with `width`, `height`, `rfilter`.
+#[derive(Clone, Debug)]
+pub struct Film {
+    /// Width in pixels (Mitsuba default 768).
+    pub width: usize,
+    /// Height in pixels (Mitsuba default 576).
+    pub height: usize,
+    /// The reconstruction filter (Mitsuba default: gaussian, σ = 0.5).
+    pub filter: ReconstructionFilter,
+}
+
+impl Film {
+    /// A film of the given size and filter.
+    pub fn new(width: usize, height: usize, filter: Filter) -> Self {
+        Film { width, height, filter: ReconstructionFilter::new(filter) }
+    }
+    /// Number of pixels.
+    pub fn pixel_count(&self) -> usize {
+        self.width * self.height
+    }
+    /// Width / height.
+    pub fn aspect(&self) -> f64 {
+        self.width as f64 / self.height as f64
+    }
+}
+
+/// A finished image: linear RGB, f32, row-major from the top-left pixel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// `width * height` RGB triples.
+    pub data: Vec<[f32; 3]>,
+}
+
+impl Image {
+    /// A black image.
+    pub fn new(width: usize, height: usize) -> Self {
+        Image { width, height, data: vec![[0.0; 3]; width * height] }
+    }
+    /// Pixel (x, y).
+    pub fn get(&self, x: usize, y: usize) -> [f32; 3] {
+        self.data[y * self.width + x]
+    }
+    /// Mean of every channel over the image.
+    pub fn mean(&self) -> [f64; 3] {
+        let mut m = [0.0f64; 3];
+        for p in &self.data {
+            for c in 0..3 {
+                m[c] += p[c] as f64;
+            }
+        }
+        let n = self.data.len().max(1) as f64;
+        m.map(|v| v / n)
+    }
+}

@@ -1,0 +1,170 @@
+//! [`SceneBuilder`]: the Rust API for building the scenes the XML format describes.
+
+use glam::DVec3;
+
+use super::{IntegratorSettings, SamplerSettings, Scene};
+use crate::bsdf::Bsdf;
+use crate::camera::{FovAxis, PerspectiveCamera};
+use crate::emitter::Emitter;
+use crate::error::SceneError;
+use crate::film::{Film, Filter};
+use crate::math::Transform;
+use crate::shape::{Geometry, Shape, ShapeId};
+use crate::spectrum::Color;
+
+/// Builds a [`Scene`] step by step. Defaults follow Mitsuba: film 768×576 with a
+/// gaussian filter, 4 spp, `path` integrator with unbounded depth.
+#[derive(Clone, Debug)]
+pub struct SceneBuilder {
+    camera: Option<(Transform, f64, FovAxis)>,
+    film: Film,
+    sampler: SamplerSettings,
+    integrator: IntegratorSettings,
+    shapes: Vec<Shape>,
+    bsdfs: Vec<Bsdf>,
+    emitters: Vec<Emitter>,
+}
+
+impl Default for SceneBuilder {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Mitsuba's `lookat` transform: camera +z toward `target`, +y near `up`, +x = up × dir.
+pub fn look_at(origin: DVec3, target: DVec3, up: DVec3) -> Option<Transform> {
+    let dir = (target - origin).normalize();
+    let left = up.cross(dir);
+    if !dir.is_finite() || left.length() < 1e-12 {
+        return None;
+    }
+    let left = left.normalize();
+    let new_up = dir.cross(left);
+    Transform::new(glam::DAffine3::from_cols(left, new_up, dir, origin))
+}
+
+impl SceneBuilder {
+    /// An empty scene with Mitsuba's defaults.
+    pub fn new() -> Self {
+        SceneBuilder {
+            camera: None,
+            film: Film::new(768, 576, Filter::Gaussian { stddev: 0.5 }),
+            sampler: SamplerSettings::default(),
+            integrator: IntegratorSettings::default(),
+            shapes: Vec::new(),
+            bsdfs: Vec::new(),
+            emitters: Vec::new(),
+        }
+    }
+    /// A perspective camera placed by `to_world` with `fov` degrees along `axis`.
+    pub fn camera(&mut self, to_world: Transform, fov_deg: f64, axis: FovAxis) -> &mut Self {
+        self.camera = Some((to_world, fov_deg, axis));
+        self
+    }
+    /// A perspective camera looking from `origin` at `target` with horizontal fov.
+    pub fn look_at(&mut self, origin: DVec3, target: DVec3, up: DVec3, fov_x_deg: f64) -> &mut Self {
+        let t = look_at(origin, target, up).unwrap_or_default();
+        self.camera(t, fov_x_deg, FovAxis::X)
+    }
+    /// Film size and filter.
+    pub fn film(&mut self, width: usize, height: usize, filter: Filter) -> &mut Self {
+        self.film = Film::new(width, height, filter);
+        self
+    }
+    /// Samples per pixel and seed.
+    pub fn sampler(&mut self, spp: u32, seed: u64) -> &mut Self {
+        self.sampler = SamplerSettings { spp, seed };
+        self
+    }
+    /// Integrator settings.
+    pub fn integrator(&mut self, settings: IntegratorSettings) -> &mut Self {
+        self.integrator = settings;
+        self
+    }
+    /// Add a BSDF; returns its index.
+    pub fn add_bsdf(&mut self, bsdf: Bsdf) -> u32 {
+        self.bsdfs.push(bsdf);
+        (self.bsdfs.len() - 1) as u32
+    }
+    /// Add a shape with geometry and BSDF index; returns its id.
+    pub fn add_shape(&mut self, geometry: Geometry, bsdf: u32) -> ShapeId {
+        self.shapes.push(Shape::new(geometry, bsdf));
+        (self.shapes.len() - 1) as ShapeId
+    }
+    /// Mutable access to an added shape (to set `flip_normals`, a name, …).
+    pub fn shape_mut(&mut self, id: ShapeId) -> &mut Shape {
+        &mut self.shapes[id as usize]
+    }
+    /// Make shape `id` an area emitter of the given radiance; returns the emitter index.
+    pub fn area_light(&mut self, id: ShapeId, radiance: Color) -> u32 {
+        self.emitters.push(Emitter::Area { shape: id, radiance });
+        let e = (self.emitters.len() - 1) as u32;
+        self.shapes[id as usize].emitter = Some(e);
+        e
+    }
+    /// Add a point, constant or environment emitter (use [`SceneBuilder::area_light`]
+    /// for area lights); returns its index.
+    pub fn add_emitter(&mut self, emitter: Emitter) -> u32 {
+        self.emitters.push(emitter);
+        (self.emitters.len() - 1) as u32
+    }
+
+    /// Check and assemble the scene.
+    pub fn build(&self) -> Result<Scene, SceneError> {
+        let (t, fov, axis) = self.camera.ok_or_else(|| SceneError::new("the scene has no sensor"))?;
+        if !(fov > 0.0 && fov < 180.0) {
+            return Err(SceneError::new(format!("fov must be in (0, 180) degrees, got {fov}")));
+        }
+        if self.film.width == 0 || self.film.height == 0 {
+            return Err(SceneError::new("film width and height must be positive"));
+        }
+        if self.sampler.spp == 0 {
+            return Err(SceneError::new("sample_count must be positive"));
+        }
+        let mut environment = None;
+        for (i, e) in self.emitters.iter().enumerate() {
+            match e {
+                Emitter::Area { shape, .. } => {
+                    let s = self.shapes.get(*shape as usize).ok_or_else(|| SceneError::new("area emitter without shape"))?;
+                    if !s.can_sample() {
+                        return Err(SceneError::new(
+                            "an area emitter can only be attached to a rectangle, disk, cube or sphere",
+                        ));
+                    }
+                }
+                Emitter::Constant { .. } | Emitter::EnvMap(_) => {
+                    if environment.is_some() {
+                        return Err(SceneError::new("at most one infinite emitter (constant or envmap) is supported"));
+                    }
+                    environment = Some(i as u32);
+                }
+                Emitter::Point { .. } => {}
+            }
+        }
+        for s in &self.shapes {
+            if s.bsdf as usize >= self.bsdfs.len() {
+                return Err(SceneError::new("a shape refers to a missing BSDF"));
+            }
+        }
+        let camera = PerspectiveCamera::new(t, fov, axis, self.film.aspect());
+        let (mut lo, mut hi) = (camera.position(), camera.position());
+        for s in &self.shapes {
+            lo = lo.min(s.bbox.min);
+            hi = hi.max(s.bbox.max);
+        }
+        let center = 0.5 * (lo + hi);
+        let radius = (0.5 * (hi - lo).length()).max(1e-3) * 1.01;
+        Ok(Scene {
+            camera,
+            film: self.film.clone(),
+            sampler: self.sampler,
+            integrator: self.integrator,
+            shapes: self.shapes.clone(),
+            bsdfs: self.bsdfs.clone(),
+            emitters: self.emitters.clone(),
+            environment,
+            center,
+            radius,
+        })
+    }
+}

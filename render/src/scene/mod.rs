@@ -1,0 +1,183 @@
+//! The scene: camera, film, sampler and integrator settings, shapes, BSDFs and
+//! emitters; ray queries against all shapes. Built by [`SceneBuilder`] or loaded from
+//! Mitsuba 3 XML ([`crate::xml`]).
+
+mod builder;
+
+use glam::DVec3;
+
+pub use builder::SceneBuilder;
+
+use crate::bsdf::Bsdf;
+use crate::camera::PerspectiveCamera;
+use crate::emitter::Emitter;
+use crate::film::Film;
+use crate::shape::{Hit, Shape, ShapeId};
+
+/// Which integrator renders the scene (Mitsuba's `integrator` plugin names).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IntegratorKind {
+    /// `path`: unidirectional path tracing with NEE, MIS and Russian roulette.
+    Path,
+    /// `direct`: direct illumination only (emitter and BSDF sampling, MIS).
+    Direct,
+    /// `bdpt`: bidirectional path tracing, all strategies, MIS.
+    Bdpt,
+}
+
+/// Integrator parameters (Mitsuba names and defaults).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IntegratorSettings {
+    /// Which integrator.
+    pub kind: IntegratorKind,
+    /// Longest path in segments, −1 for unbounded (Mitsuba `max_depth`, default −1):
+    /// 1 renders only directly visible emitters, 2 adds direct illumination.
+    pub max_depth: i32,
+    /// Depth at which Russian roulette starts (Mitsuba `rr_depth`, default 5).
+    pub rr_depth: i32,
+    /// Hide directly visible emitters (Mitsuba `hide_emitters`, default false).
+    pub hide_emitters: bool,
+    /// `direct` only: emitter samples per shading point (`emitter_samples`, 1).
+    pub emitter_samples: u32,
+    /// `direct` only: BSDF samples per shading point (`bsdf_samples`, 1).
+    pub bsdf_samples: u32,
+}
+
+impl Default for IntegratorSettings {
+    fn default() -> Self {
+        IntegratorSettings {
+            kind: IntegratorKind::Path,
+            max_depth: -1,
+            rr_depth: 5,
+            hide_emitters: false,
+            emitter_samples: 1,
+            bsdf_samples: 1,
+        }
+    }
+}
+
+/// Sampler parameters (`independent`: `sample_count` 4, `seed` 0 in Mitsuba).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SamplerSettings {
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Seed of every random stream.
+    pub seed: u64,
+}
+
+impl Default for SamplerSettings {
+    fn default() -> Self {
+        SamplerSettings { spp: 4, seed: 0 }
+    }
+}
+
+/// A complete scene.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// The sensor.
+    pub camera: PerspectiveCamera,
+    /// The film.
+    pub film: Film,
+    /// Sampler settings.
+    pub sampler: SamplerSettings,
+    /// Integrator settings.
+    pub integrator: IntegratorSettings,
+    /// Shapes (index = [`ShapeId`]).
+    pub shapes: Vec<Shape>,
+    /// BSDFs (indexed by [`Shape::bsdf`]).
+    pub bsdfs: Vec<Bsdf>,
+    /// Emitters (indexed by [`Shape::emitter`]).
+    pub emitters: Vec<Emitter>,
+    /// The infinite emitter, if any (at most one).
+    pub environment: Option<u32>,
+    /// Centre of a sphere bounding all finite geometry.
+    pub center: DVec3,
+    /// Radius of that sphere.
+    pub radius: f64,
+}
+
+/// Relative offset of spawned rays from a surface (in units of 1 + |p|∞).
+pub const RAY_EPSILON: f64 = 1e-5;
+
+/// Offset `p` off its surface (unit normal `n`) toward the side `d` points to.
+#[inline]
+pub fn offset_origin(p: DVec3, n: DVec3, d: DVec3) -> DVec3 {
+    let eps = RAY_EPSILON * (1.0 + p.abs().max_element());
+    if n.dot(d) >= 0.0 {
+        p + n * eps
+    } else {
+        p - n * eps
+    }
+}
+
+impl Scene {
+    /// Nearest intersection along o + t d, t ∈ (0, tmax], d unit.
+    #[inline]
+    pub fn intersect(&self, o: DVec3, d: DVec3, tmax: f64) -> Option<Hit> {
+        let inv_d = d.recip();
+        let mut best: Option<(f64, DVec3, usize)> = None;
+        let mut tbest = tmax;
+        for (i, s) in self.shapes.iter().enumerate() {
+            if let Some((t, n)) = s.intersect(o, d, inv_d, 0.0, tbest) {
+                if t < tbest {
+                    tbest = t;
+                    best = Some((t, n, i));
+                }
+            }
+        }
+        best.map(|(t, n, i)| {
+            let n = if self.shapes[i].flip_normals { -n } else { n };
+            Hit { t, p: o + d * t, n, shape: i as ShapeId }
+        })
+    }
+
+    /// Whether anything blocks o + t d for t ∈ (0, tmax).
+    #[inline]
+    pub fn occluded(&self, o: DVec3, d: DVec3, tmax: f64) -> bool {
+        let inv_d = d.recip();
+        self.shapes.iter().any(|s| s.intersect(o, d, inv_d, 0.0, tmax).is_some())
+    }
+
+    /// Mutual visibility of two surface points (normals `na`, `nb`; zero normal for a
+    /// point light or the camera).
+    #[inline]
+    pub fn visible(&self, a: DVec3, na: DVec3, b: DVec3, nb: DVec3) -> bool {
+        let d = b - a;
+        let dist = d.length();
+        if dist <= 0.0 {
+            return false;
+        }
+        let dir = d / dist;
+        let oa = if na == DVec3::ZERO { a } else { offset_origin(a, na, dir) };
+        let ob = if nb == DVec3::ZERO { b } else { offset_origin(b, nb, -dir) };
+        let d2 = ob - oa;
+        let l2 = d2.length();
+        if l2 <= 0.0 {
+            return true;
+        }
+        !self.occluded(oa, d2 / l2, l2 * (1.0 - 1e-7))
+    }
+
+    /// Whether a ray from surface point `p` (normal `n`) in direction `d` escapes.
+    #[inline]
+    pub fn escapes(&self, p: DVec3, n: DVec3, d: DVec3) -> bool {
+        let o = if n == DVec3::ZERO { p } else { offset_origin(p, n, d) };
+        !self.occluded(o, d, f64::INFINITY)
+    }
+
+    /// Probability of choosing each emitter (uniform, as Mitsuba).
+    #[inline]
+    pub fn emitter_pick_pdf(&self) -> f64 {
+        if self.emitters.is_empty() {
+            0.0
+        } else {
+            1.0 / self.emitters.len() as f64
+        }
+    }
+
+    /// The emitter on shape `shape`, if it is an area light.
+    #[inline]
+    pub fn shape_emitter(&self, shape: ShapeId) -> Option<(u32, &Emitter)> {
+        self.shapes[shape as usize].emitter.map(|e| (e, &self.emitters[e as usize]))
+    }
+}

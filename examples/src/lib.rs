@@ -1,1 +1,3 @@
-//! Example binaries live in `src/bin/`.
+//! Support code for the example binaries in `src/bin/`: plots and pictures.
+
+pub mod plot;

@@ -80,3 +80,20 @@ fn pruning_discards_most_boxes() {
     assert!(sil.boxes().len() < 20_000, "{} leaves", sil.boxes().len());
     assert!(sil.boxes_tested < 400_000, "{} boxes tested", sil.boxes_tested);
 }
+
+#[test]
+fn grid_sphere_silhouette_matches_the_analytic_one() {
+    use glam::DAffine3;
+    use isopath_sdf::{GridSdf, Interp};
+    let (r, d) = (0.3, 2.5);
+    let centre = DVec3::splat(0.5);
+    let grid = GridSdf::from_fn([32, 32, 32], Interp::Cubic, DAffine3::IDENTITY, |x| (x - centre).length() - r);
+    let camera = centre + DVec3::new(0.3, -1.0, 0.5).normalize() * d;
+    let sil = Silhouette::find(&grid, camera, leaf_depth(1.0, 1.0 / 32.0));
+    let (len, se) = integrate(&sil, &grid, 40_000, |_, _| 1.0);
+    let rho = r * (d * d - r * r).sqrt() / d;
+    let exact = 2.0 * std::f64::consts::PI * rho;
+    // The B-spline of SDF samples shrinks the sphere by about h²κ/6 ≈ 1e-3 r.
+    assert!((len - exact).abs() < 4.0 * se + 5e-3 * exact, "length {len} ± {se} vs {exact}");
+    println!("grid sphere: {} leaf boxes of {} tested, length {len:.5} ± {se:.5} (analytic {exact:.5})", sil.boxes().len(), sil.boxes_tested);
+}

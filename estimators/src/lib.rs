@@ -14,6 +14,7 @@ mod output;
 mod params;
 pub mod optim;
 pub mod primary;
+pub mod validate;
 
 pub use output::{Contraction, SampleOutput};
 pub use params::{ParamBlock, ParamKind, ParamSpace};

@@ -19,6 +19,7 @@
 
 pub mod bsdf;
 pub mod camera;
+pub mod dyn_surface;
 pub mod emitter;
 pub mod error;
 pub mod film;
@@ -29,6 +30,7 @@ pub mod sampler;
 pub mod scene;
 pub mod shape;
 pub mod spectrum;
+pub mod xml;
 
 pub use error::SceneError;
 pub use film::Image;

@@ -17,7 +17,7 @@ pub use direct::DirectIntegrator;
 pub use path::{
     ConnectionEvent, EmissionEvent, NoRecord, PathIntegrator, PathRecord, PathRecorder, PathVertex, VertexKind,
 };
-pub use render::{render, render_with, CameraSample, RenderOptions, RenderOutput, RenderStats, SplatSink};
+pub use render::{generate_camera_sample, render, render_with, CameraSample, RenderOptions, RenderOutput, RenderStats, SplatSink};
 
 use crate::sampler::SampleStream;
 use crate::scene::{IntegratorKind, Scene};

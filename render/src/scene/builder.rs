@@ -17,6 +17,7 @@ use crate::spectrum::Color;
 #[derive(Clone, Debug)]
 pub struct SceneBuilder {
     camera: Option<(Transform, f64, FovAxis)>,
+    clip: (f64, f64),
     film: Film,
     sampler: SamplerSettings,
     integrator: IntegratorSettings,
@@ -48,6 +49,7 @@ impl SceneBuilder {
     pub fn new() -> Self {
         SceneBuilder {
             camera: None,
+            clip: (1e-2, 1e4),
             film: Film::new(768, 576, Filter::Gaussian { stddev: 0.5 }),
             sampler: SamplerSettings::default(),
             integrator: IntegratorSettings::default(),
@@ -65,6 +67,11 @@ impl SceneBuilder {
     pub fn look_at(&mut self, origin: DVec3, target: DVec3, up: DVec3, fov_x_deg: f64) -> &mut Self {
         let t = look_at(origin, target, up).unwrap_or_default();
         self.camera(t, fov_x_deg, FovAxis::X)
+    }
+    /// Near and far clip distances (Mitsuba `near_clip` 1e-2, `far_clip` 1e4).
+    pub fn clip(&mut self, near: f64, far: f64) -> &mut Self {
+        self.clip = (near, far);
+        self
     }
     /// Film size and filter.
     pub fn film(&mut self, width: usize, height: usize, filter: Filter) -> &mut Self {
@@ -90,6 +97,18 @@ impl SceneBuilder {
     pub fn add_shape(&mut self, geometry: Geometry, bsdf: u32) -> ShapeId {
         self.shapes.push(Shape::new(geometry, bsdf));
         (self.shapes.len() - 1) as ShapeId
+    }
+    /// An added BSDF.
+    pub fn bsdf(&self, index: u32) -> &Bsdf {
+        &self.bsdfs[index as usize]
+    }
+    /// An added shape.
+    pub fn shape(&self, id: ShapeId) -> &Shape {
+        &self.shapes[id as usize]
+    }
+    /// Whether a constant or environment emitter was added.
+    pub fn has_infinite_emitter(&self) -> bool {
+        self.emitters.iter().any(Emitter::is_infinite)
     }
     /// Mutable access to an added shape (to set `flip_normals`, a name, …).
     pub fn shape_mut(&mut self, id: ShapeId) -> &mut Shape {
@@ -146,7 +165,11 @@ impl SceneBuilder {
                 return Err(SceneError::new("a shape refers to a missing BSDF"));
             }
         }
-        let camera = PerspectiveCamera::new(t, fov, axis, self.film.aspect());
+        let mut camera = PerspectiveCamera::new(t, fov, axis, self.film.aspect());
+        if !(self.clip.0 > 0.0 && self.clip.1 > self.clip.0) {
+            return Err(SceneError::new("near_clip must be positive and below far_clip"));
+        }
+        (camera.near_clip, camera.far_clip) = self.clip;
         let (mut lo, mut hi) = (camera.position(), camera.position());
         for s in &self.shapes {
             lo = lo.min(s.bbox.min);

@@ -6,7 +6,7 @@ mod builder;
 
 use glam::DVec3;
 
-pub use builder::SceneBuilder;
+pub use builder::{look_at, SceneBuilder};
 
 use crate::bsdf::Bsdf;
 use crate::camera::PerspectiveCamera;

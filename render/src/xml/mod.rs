@@ -1,0 +1,250 @@
+//! Mitsuba 3 scene XML (the subset isopath renders): `scene`, `default` and `$name`
+//! substitution, `ref`/`id`, `integrator` (`path`, `bdpt`, `direct`), `sensor`
+//! `perspective` with `film` `hdrfilm` (`rfilter` `box`/`tent`/`gaussian`) and
+//! `sampler` `independent`, shapes `sdfgrid`, `sphere`, `rectangle`, `cube`, `disk`
+//! and isopath's `implicit` (an analytic implicit surface or smooth CSG tree, see
+//! [`plugins`]), BSDFs `diffuse`, `roughconductor`, `plastic`, `roughplastic`,
+//! `twosided`, emitters `area`, `point`, `constant`, `envmap`.
+//!
+//! Anything else — a malformed file, an unknown element or plugin, a property of the
+//! wrong type or one the plugin does not use, a missing file — is refused with a
+//! [`SceneError`] naming the line and the reason.
+
+mod plugins;
+mod props;
+mod transform;
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use roxmltree::{Document, Node};
+
+use crate::error::SceneError;
+use crate::scene::{Scene, SceneBuilder};
+use props::{parse_numbers, Props, Value};
+
+/// Load a scene file; `params` play the role of Mitsuba's `-D name=value` (they
+/// override `<default>`s). Relative file names in the scene are resolved against the
+/// scene file's folder.
+pub fn load_file(path: impl AsRef<Path>, params: &[(String, String)]) -> Result<Scene, SceneError> {
+    let path = path.as_ref();
+    let text = std::fs::read_to_string(path).map_err(|e| SceneError::new(format!("cannot read {}: {e}", path.display())))?;
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    load_str(&text, &base, params).map_err(|mut e| {
+        e.file = Some(path.display().to_string());
+        e
+    })
+}
+
+/// Load a scene from XML text; relative file names resolve against `base_dir`.
+pub fn load_str(text: &str, base_dir: &Path, params: &[(String, String)]) -> Result<Scene, SceneError> {
+    let doc = Document::parse(text).map_err(|e| {
+        let pos = e.pos();
+        SceneError::at(pos.row, format!("malformed XML: {e}"))
+    })?;
+    let mut r = Reader {
+        doc: &doc,
+        base: base_dir.to_path_buf(),
+        params: params.iter().cloned().collect(),
+        bsdfs: HashMap::new(),
+        builder: SceneBuilder::new(),
+        have_sensor: false,
+    };
+    r.scene(doc.root_element())?;
+    if !r.have_sensor {
+        return Err(SceneError::new("the scene has no <sensor>"));
+    }
+    r.builder.build()
+}
+
+/// Walks one document.
+pub(crate) struct Reader<'a> {
+    doc: &'a Document<'a>,
+    base: PathBuf,
+    params: HashMap<String, String>,
+    /// Top-level BSDFs by id.
+    bsdfs: HashMap<String, u32>,
+    builder: SceneBuilder,
+    have_sensor: bool,
+}
+
+impl Reader<'_> {
+    /// 1-based line of a node.
+    pub(crate) fn line(&self, n: Node) -> u32 {
+        self.doc.text_pos_at(n.range().start).row
+    }
+
+    /// An attribute after `$name` substitution.
+    pub(crate) fn attr(&self, n: Node, name: &str) -> Result<Option<String>, SceneError> {
+        let Some(raw) = n.attribute(name) else { return Ok(None) };
+        if !raw.contains('$') {
+            return Ok(Some(raw.to_string()));
+        }
+        let mut out = String::new();
+        let mut rest = raw;
+        while let Some(i) = rest.find('$') {
+            out.push_str(&rest[..i]);
+            let after = &rest[i + 1..];
+            let len = after.find(|c: char| !(c.is_alphanumeric() || c == '_')).unwrap_or(after.len());
+            let key = &after[..len];
+            let v = self
+                .params
+                .get(key)
+                .ok_or_else(|| SceneError::at(self.line(n), format!("undefined parameter ${key} (no <default name=\"{key}\">)")))?;
+            out.push_str(v);
+            rest = &after[len..];
+        }
+        out.push_str(rest);
+        Ok(Some(out))
+    }
+
+    /// A required attribute.
+    pub(crate) fn req(&self, n: Node, name: &str) -> Result<String, SceneError> {
+        self.attr(n, name)?.ok_or_else(|| {
+            SceneError::at(self.line(n), format!("<{}> is missing the attribute '{name}'", n.tag_name().name()))
+        })
+    }
+
+    /// A numeric attribute.
+    pub(crate) fn number(&self, n: Node, name: &str) -> Result<Option<f64>, SceneError> {
+        match self.attr(n, name)? {
+            None => Ok(None),
+            Some(s) => s.trim().parse::<f64>().map(Some).map_err(|_| {
+                SceneError::at(self.line(n), format!("attribute '{name}' of <{}> is not a number: '{s}'", n.tag_name().name()))
+            }),
+        }
+    }
+
+    /// A list of numbers in an attribute (required).
+    pub(crate) fn numbers(&self, n: Node, name: &str) -> Result<Vec<f64>, SceneError> {
+        let s = self.req(n, name)?;
+        parse_numbers(&s).ok_or_else(|| {
+            SceneError::at(self.line(n), format!("attribute '{name}' of <{}> is not a list of numbers: '{s}'", n.tag_name().name()))
+        })
+    }
+
+    /// Resolve a file name relative to the scene's folder; refuse missing files.
+    pub(crate) fn file(&self, name: &str, line: u32) -> Result<PathBuf, SceneError> {
+        let p = Path::new(name);
+        let p = if p.is_absolute() { p.to_path_buf() } else { self.base.join(p) };
+        if !p.is_file() {
+            return Err(SceneError::at(line, format!("file not found: {}", p.display())));
+        }
+        Ok(p)
+    }
+
+    fn scene(&mut self, root: Node) -> Result<(), SceneError> {
+        if root.tag_name().name() != "scene" {
+            return Err(SceneError::at(self.line(root), format!("the root element must be <scene>, found <{}>", root.tag_name().name())));
+        }
+        for c in root.children().filter(|c| c.is_element()) {
+            let line = self.line(c);
+            match c.tag_name().name() {
+                "default" => {
+                    let name = self.req(c, "name")?;
+                    let value = self.req(c, "value")?;
+                    self.params.entry(name).or_insert(value);
+                }
+                "integrator" => self.integrator(c)?,
+                "sensor" => {
+                    if self.have_sensor {
+                        return Err(SceneError::at(line, "only one <sensor> is supported"));
+                    }
+                    self.sensor(c)?;
+                    self.have_sensor = true;
+                }
+                "bsdf" => {
+                    let id = self.attr(c, "id")?;
+                    let b = self.bsdf(c)?;
+                    let idx = self.builder.add_bsdf(b);
+                    if let Some(id) = id {
+                        if self.bsdfs.insert(id.clone(), idx).is_some() {
+                            return Err(SceneError::at(line, format!("duplicate id '{id}'")));
+                        }
+                    }
+                }
+                "shape" => self.shape(c)?,
+                "emitter" => self.emitter_top(c)?,
+                other => {
+                    return Err(SceneError::at(line, format!("unsupported element <{other}> in <scene>")));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Read the property children of plugin element `n`; returns the properties and
+    /// the nested object elements (bsdf, emitter, film, …, ref).
+    pub(crate) fn props<'b>(&self, n: Node<'b, 'b>) -> Result<(Props, Vec<Node<'b, 'b>>), SceneError> {
+        let what = format!("{} type=\"{}\"", n.tag_name().name(), n.attribute("type").unwrap_or(""));
+        let mut props = Props::new(what, self.line(n));
+        let mut objects = Vec::new();
+        for c in n.children().filter(|c| c.is_element()) {
+            let tag = c.tag_name().name();
+            let line = self.line(c);
+            let value = match tag {
+                "integer" | "float" | "boolean" | "string" | "rgb" | "spectrum" | "point" | "vector" => {
+                    let name = self.req(c, "name")?;
+                    let v = self.value(c, tag)?;
+                    props.insert(&name, v, line)?;
+                    continue;
+                }
+                "transform" => Value::Transform(self.transform(c)?),
+                "ref" | "bsdf" | "emitter" | "film" | "sampler" | "rfilter" | "surface" => {
+                    objects.push(c);
+                    continue;
+                }
+                "texture" => return Err(SceneError::at(line, "textures are not supported: use an rgb or float value")),
+                other => return Err(SceneError::at(line, format!("unsupported element <{other}> in <{}>", props.what))),
+            };
+            let name = self.req(c, "name")?;
+            props.insert(&name, value, line)?;
+        }
+        Ok((props, objects))
+    }
+
+    fn value(&self, c: Node, tag: &str) -> Result<Value, SceneError> {
+        let line = self.line(c);
+        let bad = |s: &str| SceneError::at(line, format!("<{tag}> value is not valid: '{s}'"));
+        if tag == "point" || tag == "vector" {
+            if self.attr(c, "value")?.is_some() {
+                let v = self.numbers(c, "value")?;
+                if v.len() != 3 {
+                    return Err(SceneError::at(line, format!("<{tag}> needs 3 numbers")));
+                }
+                return Ok(Value::Vec3([v[0], v[1], v[2]]));
+            }
+            return Ok(Value::Vec3([
+                self.number(c, "x")?.unwrap_or(0.0),
+                self.number(c, "y")?.unwrap_or(0.0),
+                self.number(c, "z")?.unwrap_or(0.0),
+            ]));
+        }
+        let s = self.req(c, "value")?;
+        Ok(match tag {
+            "integer" => Value::Int(s.trim().parse().map_err(|_| bad(&s))?),
+            "float" => Value::Float(s.trim().parse().map_err(|_| bad(&s))?),
+            "boolean" => match s.trim() {
+                "true" => Value::Bool(true),
+                "false" => Value::Bool(false),
+                _ => return Err(bad(&s)),
+            },
+            "string" => Value::Str(s),
+            "rgb" => {
+                let v = parse_numbers(&s).ok_or_else(|| bad(&s))?;
+                match v.len() {
+                    1 => Value::Rgb([v[0]; 3]),
+                    3 => Value::Rgb([v[0], v[1], v[2]]),
+                    _ => return Err(bad(&s)),
+                }
+            }
+            "spectrum" => {
+                let v = parse_numbers(&s).filter(|v| v.len() == 1).ok_or_else(|| {
+                    SceneError::at(line, format!("only constant <spectrum> values are supported, found '{s}'"))
+                })?;
+                Value::Float(v[0])
+            }
+            _ => unreachable!("value() is called for property tags only"),
+        })
+    }
+}

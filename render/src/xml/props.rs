@@ -1,0 +1,194 @@
+//! Typed plugin properties (`<float name=… value=…/>` and friends) with their lines,
+//! Mitsuba's "every property must be used" rule, and number parsing.
+
+use std::cell::Cell;
+
+use crate::error::SceneError;
+use crate::math::Transform;
+use crate::spectrum::Color;
+
+/// A property value as written in the file.
+#[derive(Clone, Debug)]
+pub(crate) enum Value {
+    Int(i64),
+    Float(f64),
+    Bool(bool),
+    Str(String),
+    Rgb([f64; 3]),
+    /// `point` or `vector`.
+    Vec3([f64; 3]),
+    Transform(Transform),
+}
+
+impl Value {
+    fn kind(&self) -> &'static str {
+        match self {
+            Value::Int(_) => "integer",
+            Value::Float(_) => "float",
+            Value::Bool(_) => "boolean",
+            Value::Str(_) => "string",
+            Value::Rgb(_) => "rgb",
+            Value::Vec3(_) => "point/vector",
+            Value::Transform(_) => "transform",
+        }
+    }
+}
+
+#[derive(Debug)]
+struct Prop {
+    name: String,
+    value: Value,
+    line: u32,
+    used: Cell<bool>,
+}
+
+/// The properties of one plugin element.
+#[derive(Debug)]
+pub(crate) struct Props {
+    /// e.g. `bsdf type="diffuse"` (for messages).
+    pub what: String,
+    /// Line of the plugin element.
+    pub line: u32,
+    list: Vec<Prop>,
+}
+
+/// Parse a list of numbers separated by commas and/or whitespace.
+pub(crate) fn parse_numbers(s: &str) -> Option<Vec<f64>> {
+    s.split(|c: char| c == ',' || c.is_whitespace()).filter(|t| !t.is_empty()).map(|t| t.parse::<f64>().ok()).collect()
+}
+
+impl Props {
+    pub fn new(what: String, line: u32) -> Self {
+        Props { what, line, list: Vec::new() }
+    }
+
+    pub fn insert(&mut self, name: &str, value: Value, line: u32) -> Result<(), SceneError> {
+        if self.list.iter().any(|p| p.name == name) {
+            return Err(SceneError::at(line, format!("property '{name}' of <{}> is given twice", self.what)));
+        }
+        self.list.push(Prop { name: name.to_string(), value, line, used: Cell::new(false) });
+        Ok(())
+    }
+
+    fn get(&self, name: &str) -> Option<&Prop> {
+        let p = self.list.iter().find(|p| p.name == name)?;
+        p.used.set(true);
+        Some(p)
+    }
+
+    /// Whether the property is present (marks it used).
+    pub fn has(&self, name: &str) -> bool {
+        self.get(name).is_some()
+    }
+
+    fn type_error(&self, p: &Prop, want: &str) -> SceneError {
+        SceneError::at(
+            p.line,
+            format!("property '{}' of <{}> must be {want}, found {}", p.name, self.what, p.value.kind()),
+        )
+    }
+
+    /// A float (an integer is accepted).
+    pub fn float(&self, name: &str, default: f64) -> Result<f64, SceneError> {
+        match self.get(name) {
+            None => Ok(default),
+            Some(p) => match p.value {
+                Value::Float(v) => Ok(v),
+                Value::Int(v) => Ok(v as f64),
+                _ => Err(self.type_error(p, "a float")),
+            },
+        }
+    }
+
+    /// A positive float.
+    pub fn positive(&self, name: &str, default: f64) -> Result<f64, SceneError> {
+        let v = self.float(name, default)?;
+        if !(v > 0.0 && v.is_finite()) {
+            let line = self.list.iter().find(|p| p.name == name).map_or(self.line, |p| p.line);
+            return Err(SceneError::at(line, format!("property '{name}' of <{}> must be positive, got {v}", self.what)));
+        }
+        Ok(v)
+    }
+
+    /// An integer.
+    pub fn int(&self, name: &str, default: i64) -> Result<i64, SceneError> {
+        match self.get(name) {
+            None => Ok(default),
+            Some(p) => match p.value {
+                Value::Int(v) => Ok(v),
+                _ => Err(self.type_error(p, "an integer")),
+            },
+        }
+    }
+
+    /// A boolean.
+    pub fn bool(&self, name: &str, default: bool) -> Result<bool, SceneError> {
+        match self.get(name) {
+            None => Ok(default),
+            Some(p) => match p.value {
+                Value::Bool(v) => Ok(v),
+                _ => Err(self.type_error(p, "a boolean")),
+            },
+        }
+    }
+
+    /// A string, with its line.
+    pub fn string(&self, name: &str) -> Result<Option<(String, u32)>, SceneError> {
+        match self.get(name) {
+            None => Ok(None),
+            Some(p) => match &p.value {
+                Value::Str(s) => Ok(Some((s.clone(), p.line))),
+                _ => Err(self.type_error(p, "a string")),
+            },
+        }
+    }
+
+    /// A colour: `rgb`, or a float/`spectrum` constant for all channels.
+    pub fn color(&self, name: &str, default: Color) -> Result<Color, SceneError> {
+        match self.get(name) {
+            None => Ok(default),
+            Some(p) => match p.value {
+                Value::Rgb(c) => Ok(Color::new(c[0], c[1], c[2])),
+                Value::Float(v) => Ok(Color::splat(v)),
+                Value::Int(v) => Ok(Color::splat(v as f64)),
+                _ => Err(self.type_error(p, "an rgb or float value")),
+            },
+        }
+    }
+
+    /// A point or vector.
+    pub fn vec3(&self, name: &str, default: [f64; 3]) -> Result<[f64; 3], SceneError> {
+        match self.get(name) {
+            None => Ok(default),
+            Some(p) => match p.value {
+                Value::Vec3(v) => Ok(v),
+                _ => Err(self.type_error(p, "a point or vector")),
+            },
+        }
+    }
+
+    /// A transform (identity by default).
+    pub fn transform(&self, name: &str) -> Result<Transform, SceneError> {
+        match self.get(name) {
+            None => Ok(Transform::IDENTITY),
+            Some(p) => match p.value {
+                Value::Transform(t) => Ok(t),
+                _ => Err(self.type_error(p, "a transform")),
+            },
+        }
+    }
+
+    /// Line of a property (or of the plugin when absent).
+    pub fn line_of(&self, name: &str) -> u32 {
+        self.list.iter().find(|p| p.name == name).map_or(self.line, |p| p.line)
+    }
+
+    /// Refuse properties the plugin never read (Mitsuba does the same: a typo in a
+    /// property name would otherwise silently render with the default).
+    pub fn finish(&self) -> Result<(), SceneError> {
+        match self.list.iter().find(|p| !p.used.get()) {
+            Some(p) => Err(SceneError::at(p.line, format!("unused property '{}' in <{}>", p.name, self.what))),
+            None => Ok(()),
+        }
+    }
+}

@@ -10,11 +10,17 @@
 
 pub mod attach;
 pub mod colormap;
+pub mod driver;
+pub mod interior;
 mod output;
 mod params;
+pub mod term;
 pub mod optim;
+pub mod perturb;
 pub mod primary;
 pub mod validate;
 
-pub use output::{Contraction, SampleOutput};
+pub use driver::{derivative_image, gradient, DerivativeImage, TermReport};
+pub use output::SampleOutput;
+pub use term::{Context, DerivativeTerm, PreparedTerm, Terms};
 pub use params::{ParamBlock, ParamKind, ParamSpace};

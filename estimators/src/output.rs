@@ -10,15 +10,6 @@
 
 use isopath_autodiff::{GradShard, NonFiniteGradient, Tape, Var};
 
-/// What the derivative is contracted with.
-#[derive(Clone, Copy)]
-pub enum Contraction<'a> {
-    /// A direction in parameter space: δπ_j = `direction(j)`.
-    Direction(&'a (dyn Fn(u32) -> f64 + Sync)),
-    /// Per-pixel RGB adjoints ∂Loss/∂I (row-major, width × height).
-    Adjoint(&'a [[f32; 3]]),
-}
-
 /// One worker's destination for samples: a derivative-image accumulator or a gradient
 /// shard, plus counters.
 pub enum SampleOutput<'a, 'g> {

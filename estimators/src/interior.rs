@@ -1,0 +1,270 @@
+//! The interior term for the unidirectional path integrator (MATH.md "Interior term";
+//! RESEARCH.md §1.3–1.4).
+//!
+//! A path is sampled at the current parameters by the render crate's own
+//! [`PathIntegrator::trace`] (same random streams as the forward render), recorded into a
+//! [`PathRecord`], and — only if one of its vertices lies on a moving implicit surface —
+//! replayed on the tape:
+//!
+//! - the first vertex stays on its camera ray ([`attach_ray_point`]); later vertices on
+//!   moving surfaces are re-attached in material form ([`attach_material_point`]);
+//!   vertices on static geometry are constants;
+//! - a BSDF-sampled segment x_{i−1} → x_i contributes f_s·G·J_i / (pdf_ω · detach(|cos θ_i|/r²)),
+//!   whose value is the usual f_s·|cos θ_o|/pdf_ω but which carries the derivative;
+//! - a next-event connection to a light point y contributes
+//!   f_s·|cos θ|·L_e·(|cos θ_y|/r²) / (pdf_ω · detach(|cos θ_y|/r²)) (area lights; I/r² for
+//!   point lights; direction-only for environment lights);
+//! - sampling densities, MIS weights and Russian-roulette probabilities are detached.
+//!
+//! The replayed value equals the forward estimate (checked by the tests), so the
+//! derivative is that of the very image the render produces.
+//!
+//! Limitations, by design of the material form: delta (specular) lobes keep their
+//! recorded weight (the reflected direction is not re-derived), and emitters are static.
+
+use glam::DVec3;
+use isopath_autodiff::{Real, Tape, Var, Vector3};
+use isopath_render::emitter::{area_radiance, Emitter};
+use isopath_render::integrator::{PathRecord, PathVertex};
+use isopath_render::scene::Scene;
+use isopath_render::spectrum::{Color, Rgb};
+use isopath_sdf::Stencil;
+use smallvec::SmallVec;
+
+use crate::attach::{attach_material_point, attach_ray_point, constant, AttachedVertex};
+use crate::params::ParamSpace;
+
+/// Buffers reused between samples (no allocation once warm).
+#[derive(Default)]
+pub struct InteriorScratch {
+    partials: Stencil,
+    stencil: Stencil,
+}
+
+/// `w` in the local frame of the unit normal `n` (Duff et al. 2017 basis). Isotropic
+/// BSDFs depend only on angles to `n`, so any continuous tangent frame gives the same
+/// values; this one is built from the recorded normal so that it follows it on the tape.
+fn to_local<T: Real>(n: Vector3<T>, w: Vector3<T>) -> Vector3<T> {
+    let sign = T::from_f64(1f64.copysign(n.z.value()));
+    let a = -(sign + n.z).recip();
+    let b = n.x * n.y * a;
+    let s = Vector3::new(T::one() + sign * n.x * n.x * a, sign * b, -(sign * n.x));
+    let t = Vector3::new(b, sign + n.y * n.y * a, -n.y);
+    Vector3::new(w.dot(s), w.dot(t), w.dot(n))
+}
+
+fn rgb_const<'t>(c: Color) -> Rgb<Var<'t>> {
+    Rgb::constant(c)
+}
+
+/// Whether any vertex of the record lies on a surface the parameters move.
+pub fn touches_moving_surface(rec: &PathRecord, space: &ParamSpace) -> bool {
+    rec.vertices.iter().any(|v| v.implicit && space.moves(v.shape as usize))
+}
+
+fn attach_vertex<'t>(
+    tape: &'t Tape,
+    scene: &Scene,
+    space: &ParamSpace,
+    index: usize,
+    v: &PathVertex,
+    camera: (DVec3, DVec3),
+    scratch: &mut InteriorScratch,
+) -> AttachedVertex<'t> {
+    let shape = &scene.shapes[v.shape as usize];
+    let surface = match shape.implicit() {
+        Some(s) if space.moves(v.shape as usize) => s,
+        _ => return AttachedVertex::fixed(v.p, v.n),
+    };
+    let (_, grad, hess) = surface.value_grad_hess(v.p);
+    space.partials_at(v.shape as usize, surface.as_ref(), v.p, grad, hess, &mut scratch.stencil, &mut scratch.partials);
+    let mut a = if index == 0 {
+        let (o, d) = camera;
+        attach_ray_point(tape, o, d, (v.p - o).dot(d), grad, hess, &scratch.partials)
+    } else {
+        attach_material_point(tape, v.p, grad, hess, &scratch.partials)
+    };
+    if shape.flip_normals {
+        a.normal = -a.normal;
+    }
+    a
+}
+
+/// |cos θ at `n` toward `w`| / r² for the segment `d` = w·r (the "area" factor).
+fn cos_over_r2<'t>(n: Vector3<Var<'t>>, d: Vector3<Var<'t>>) -> Var<'t> {
+    let r2 = d.length_squared();
+    n.dot(d).abs() / (r2 * r2.sqrt())
+}
+
+/// Replay `rec` on `tape`; returns the RGB contribution (radiance estimate, before the
+/// camera filter weight), or `None` when no vertex moves (nothing to differentiate).
+pub fn replay_path<'t>(
+    tape: &'t Tape,
+    scene: &Scene,
+    space: &ParamSpace,
+    rec: &PathRecord,
+    scratch: &mut InteriorScratch,
+) -> Option<[Var<'t>; 3]> {
+    if !touches_moving_surface(rec, space) {
+        return None;
+    }
+    let cam = rec.camera.as_ref()?;
+    let camera = (cam.origin, cam.dir);
+    let verts: SmallVec<[AttachedVertex<'t>; 8]> = rec
+        .vertices
+        .iter()
+        .enumerate()
+        .map(|(i, v)| attach_vertex(tape, scene, space, i, v, camera, scratch))
+        .collect();
+    let pos = |i: isize| if i < 0 { constant(cam.origin) } else { verts[i as usize].position };
+
+    // Throughput arriving at each vertex, on the tape.
+    let mut throughput: SmallVec<[Rgb<Var<'t>>; 8]> = SmallVec::new();
+    for (i, v) in rec.vertices.iter().enumerate() {
+        let t = if i == 0 {
+            rgb_const(v.throughput)
+        } else {
+            let prev = &rec.vertices[i - 1];
+            if v.delta_in || prev.throughput.is_black() {
+                // Delta lobe: the recorded weight, held fixed.
+                let ratio = Color::new(ratio(v.throughput.r, prev.throughput.r), ratio(v.throughput.g, prev.throughput.g), ratio(v.throughput.b, prev.throughput.b));
+                throughput[i - 1] * rgb_const(ratio)
+            } else {
+                let (xa, xb) = (pos(i as isize - 1), pos(i as isize));
+                let d = xb - xa;
+                let wo = d.normalize();
+                let wi = (pos(i as isize - 2) - xa).normalize();
+                let na = verts[i - 1].normal;
+                let bsdf = &scene.bsdfs[prev.bsdf as usize];
+                let f = bsdf.eval(to_local(na, wi), to_local(na, wo));
+                let cos_a = na.dot(wo).abs();
+                let area = cos_over_r2(verts[i].normal, d);
+                let weight = cos_a * area * verts[i].jacobian / (area.detach() * v.pdf_dir * prev.rr_continue);
+                throughput[i - 1] * f * weight
+            }
+        };
+        throughput.push(t);
+    }
+
+    let mut total: Rgb<Var<'t>> = Rgb::zero();
+    for e in &rec.emissions {
+        match e.vertex {
+            Some(k) => {
+                let k = k as usize;
+                let wi = (pos(k as isize - 1) - pos(k as isize)).normalize();
+                let le = area_radiance(e.radiance, verts[k].normal, wi);
+                total += throughput[k] * le * Var::constant(e.mis_weight);
+            }
+            None => {
+                // Escape to the environment after the last vertex: direction measure, the
+                // direction is the integration variable and stays fixed.
+                let Some(m) = rec.vertices.len().checked_sub(1) else { continue };
+                let last = &rec.vertices[m];
+                let wi = (pos(m as isize - 1) - pos(m as isize)).normalize();
+                let n = verts[m].normal;
+                let wo = constant(e.dir);
+                let bsdf = &scene.bsdfs[last.bsdf as usize];
+                let n0 = Vector3::<f64>::from_f64(last.n.to_array());
+                let pdf = bsdf.pdf(to_local(n0, Vector3::from_f64(last.wi.to_array())), to_local(n0, Vector3::from_f64(e.dir.to_array())));
+                if pdf <= 0.0 {
+                    continue;
+                }
+                let f = bsdf.eval(to_local(n, wi), to_local(n, wo));
+                let w = n.dot(wo).abs() * Var::constant(e.mis_weight / (pdf * last.rr_continue));
+                total += throughput[m] * f * rgb_const(e.radiance) * w;
+            }
+        }
+    }
+    for c in &rec.connections {
+        let k = c.vertex as usize;
+        let x = pos(k as isize);
+        let n = verts[k].normal;
+        let wi = (pos(k as isize - 1) - x).normalize();
+        let bsdf = &scene.bsdfs[rec.vertices[k].bsdf as usize];
+        let (wo, geometric) = if c.dist.is_finite() {
+            let d = constant(c.p) - x;
+            let wo = d.normalize();
+            let g = match &scene.emitters[c.emitter as usize] {
+                Emitter::Point { .. } => {
+                    let r2 = d.length_squared();
+                    r2.detach() / r2
+                }
+                _ => {
+                    let area = cos_over_r2(constant(c.n), d);
+                    area / area.detach()
+                }
+            };
+            (wo, g)
+        } else {
+            (constant(c.wi), Var::constant(1.0))
+        };
+        let f = bsdf.eval(to_local(n, wi), to_local(n, wo));
+        let w = n.dot(wo).abs() * geometric * Var::constant(c.mis_weight / c.pdf_emitter);
+        total += throughput[k] * f * rgb_const(c.value) * w;
+    }
+    Some([total.r, total.g, total.b])
+}
+
+fn ratio(a: f64, b: f64) -> f64 {
+    if b == 0.0 {
+        0.0
+    } else {
+        a / b
+    }
+}
+
+/// The interior term of the path integrator, as a [`DerivativeTerm`](crate::term::DerivativeTerm).
+pub struct InteriorTerm;
+
+/// The interior term prepared for one scene: one block per image row.
+pub struct PreparedInterior<'a> {
+    ctx: &'a crate::term::Context<'a>,
+    integrator: isopath_render::integrator::PathIntegrator,
+}
+
+impl crate::term::DerivativeTerm for InteriorTerm {
+    fn name(&self) -> &'static str {
+        "interior"
+    }
+
+    fn prepare<'a>(&self, ctx: &'a crate::term::Context<'a>) -> Option<Box<dyn crate::term::PreparedTerm + 'a>> {
+        let moves_implicit = ctx.scene.shapes.iter().enumerate().any(|(i, s)| s.is_implicit() && ctx.space.moves(i));
+        if !moves_implicit {
+            return None;
+        }
+        let integrator = isopath_render::integrator::PathIntegrator::from_settings(&ctx.scene.integrator);
+        Some(Box::new(PreparedInterior { ctx, integrator }))
+    }
+}
+
+impl crate::term::PreparedTerm for PreparedInterior<'_> {
+    fn blocks(&self) -> usize {
+        self.ctx.scene.film.height
+    }
+
+    fn run_block(&self, y: usize, tape: &mut Tape, out: &mut crate::output::SampleOutput<'_, '_>) {
+        use isopath_render::integrator::generate_camera_sample;
+        use isopath_render::sampler::SampleStream;
+        let scene = self.ctx.scene;
+        let w = scene.film.width;
+        let spp = self.ctx.spp.max(1);
+        let mut rec = PathRecord::new();
+        let mut scratch = InteriorScratch::default();
+        for x in 0..w {
+            let pixel = y * w + x;
+            for s in 0..spp {
+                let mut stream = SampleStream::new(self.ctx.seed, pixel as u64, s as u64, 0);
+                let cam = generate_camera_sample(scene, x as u32, y as u32, &mut stream);
+                self.integrator.trace(scene, &cam, &mut stream, &mut rec);
+                tape.clear();
+                if let Some(rgb) = replay_path(tape, scene, self.ctx.space, &rec, &mut scratch) {
+                    out.add(tape, &[(pixel, cam.weight / spp as f64)], rgb);
+                }
+            }
+        }
+    }
+
+    fn summary(&self) -> String {
+        format!("path replay, {} spp", self.ctx.spp)
+    }
+}

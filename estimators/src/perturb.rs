@@ -1,0 +1,165 @@
+//! Surfaces at perturbed parameters, for finite-difference references: the same
+//! motions the estimators differentiate (MATH.md table in [`crate::params`]), applied
+//! for real.
+//!
+//! [`Perturbed`] wraps any implicit surface as φ'(x) = φ(y) + δ·w_j(y) − r with
+//! y = R⁻¹(x − p − τ) + p: a rigid motion (rotation R about pivot p, translation τ), an
+//! offset r, and a change δ of one of the surface's own parameters j (a grid value,
+//! through its stencil). Value and gradient are exact; the Hessian omits the O(δ) term
+//! ∂H/∂θ_j (stencils carry no second derivatives), which only the estimators read, never
+//! the forward renderer.
+
+use std::sync::Arc;
+
+use glam::{DMat3, DQuat, DVec3};
+use isopath_sdf::trace::{generic_first_hit, generic_line_crossings, TraceParams};
+use isopath_sdf::{Aabb, ImplicitSurface, Interval, Ray, RayHit, Stencil};
+
+use crate::params::ParamKind;
+
+/// A surface moved, offset and/or with one parameter changed.
+pub struct Perturbed {
+    inner: Arc<dyn ImplicitSurface>,
+    rotation: DQuat,
+    pivot: DVec3,
+    translation: DVec3,
+    offset: f64,
+    param: Option<(usize, f64)>,
+    /// max |∇w_j| over space, bounding the Lipschitz change of a parameter step.
+    param_lipschitz: f64,
+}
+
+impl Perturbed {
+    /// The surface moved by `amount` along a scalar parameter kind (translation, rotation
+    /// in radians, offset).
+    pub fn along(inner: Arc<dyn ImplicitSurface>, kind: ParamKind, amount: f64) -> Self {
+        let mut p = Perturbed {
+            inner,
+            rotation: DQuat::IDENTITY,
+            pivot: DVec3::ZERO,
+            translation: DVec3::ZERO,
+            offset: 0.0,
+            param: None,
+            param_lipschitz: 0.0,
+        };
+        match kind {
+            ParamKind::Translate(e) => p.translation = e * amount,
+            ParamKind::Rotate { axis, centre } => {
+                p.rotation = DQuat::from_axis_angle(axis, amount);
+                p.pivot = centre;
+            }
+            ParamKind::Offset => p.offset = amount,
+            ParamKind::GridValues => panic!("Perturbed::along: use Perturbed::param for grid values"),
+        }
+        p
+    }
+
+    /// The surface with its own parameter `index` changed by `delta`.
+    pub fn param(inner: Arc<dyn ImplicitSurface>, index: usize, delta: f64) -> Self {
+        // A cubic B-spline weight has |dw/da| ≤ 1/2 per index unit along each axis (and the
+        // other two factors ≤ 1), so |∇w_j| ≤ √3/(2h) with h the voxel size: √3/h is safe.
+        let b = inner.bounding_box();
+        let n = (inner.param_count() as f64).cbrt().max(2.0);
+        let h = b.size().min_element() / n;
+        Perturbed {
+            inner,
+            rotation: DQuat::IDENTITY,
+            pivot: DVec3::ZERO,
+            translation: DVec3::ZERO,
+            offset: 0.0,
+            param: Some((index, delta)),
+            param_lipschitz: 3f64.sqrt() / h.max(1e-12) * delta.abs(),
+        }
+    }
+
+    #[inline]
+    fn to_inner(&self, x: DVec3) -> DVec3 {
+        self.rotation.inverse() * (x - self.pivot - self.translation) + self.pivot
+    }
+
+    fn is_rigid_only(&self) -> bool {
+        self.offset == 0.0 && self.param.is_none()
+    }
+
+    fn inner_box(&self, b: &Aabb) -> Aabb {
+        Aabb::from_points(b.corners().map(|c| self.to_inner(c)))
+    }
+
+    fn param_terms(&self, y: DVec3) -> (f64, DVec3) {
+        let Some((j, delta)) = self.param else { return (0.0, DVec3::ZERO) };
+        let mut s = Stencil::new();
+        self.inner.param_stencil(y, &mut s);
+        let (mut v, mut g) = (0.0, DVec3::ZERO);
+        for e in s.as_slice().iter().filter(|e| e.index == j) {
+            v += e.weight;
+            g += e.grad;
+        }
+        (delta * v, delta * g)
+    }
+}
+
+impl ImplicitSurface for Perturbed {
+    fn value(&self, x: DVec3) -> f64 {
+        let y = self.to_inner(x);
+        self.inner.value(y) + self.param_terms(y).0 - self.offset
+    }
+
+    fn value_grad(&self, x: DVec3) -> (f64, DVec3) {
+        let y = self.to_inner(x);
+        let (f, g) = self.inner.value_grad(y);
+        let (dv, dg) = self.param_terms(y);
+        (f + dv - self.offset, self.rotation * (g + dg))
+    }
+
+    fn value_grad_hess(&self, x: DVec3) -> (f64, DVec3, DMat3) {
+        let y = self.to_inner(x);
+        let (f, g, h) = self.inner.value_grad_hess(y);
+        let (dv, dg) = self.param_terms(y);
+        let r = DMat3::from_quat(self.rotation);
+        (f + dv - self.offset, r * (g + dg), r * h * r.transpose())
+    }
+
+    fn bounding_box(&self) -> Aabb {
+        let b = self.inner.bounding_box();
+        let moved = Aabb::from_points(b.corners().map(|c| self.rotation * (c - self.pivot) + self.pivot + self.translation));
+        moved.grown(2.0 * self.offset.abs() + self.param.map_or(0.0, |(_, d)| 2.0 * d.abs()))
+    }
+
+    fn lipschitz_bound(&self, b: &Aabb) -> f64 {
+        self.inner.lipschitz_bound(&self.inner_box(b)) + self.param_lipschitz
+    }
+
+    fn hessian_bound(&self, b: &Aabb) -> f64 {
+        if self.param.is_some() {
+            f64::INFINITY
+        } else {
+            self.inner.hessian_bound(&self.inner_box(b))
+        }
+    }
+
+    fn value_bounds(&self, b: &Aabb) -> Interval {
+        let i = self.inner.value_bounds(&self.inner_box(b));
+        let d = self.param.map_or(0.0, |(_, d)| d.abs());
+        Interval::new(i.lo - self.offset - d, i.hi - self.offset + d)
+    }
+
+    fn trace_params(&self) -> TraceParams {
+        self.inner.trace_params()
+    }
+
+    fn first_hit(&self, ray: &Ray, tmin: f64, tmax: f64) -> Option<RayHit> {
+        if self.is_rigid_only() {
+            let r = Ray::new(self.to_inner(ray.origin), self.rotation.inverse() * ray.dir);
+            return self.inner.first_hit(&r, tmin, tmax);
+        }
+        generic_first_hit(self, ray, tmin, tmax)
+    }
+
+    fn line_crossings(&self, ray: &Ray, out: &mut Vec<RayHit>) {
+        if self.is_rigid_only() {
+            let r = Ray::new(self.to_inner(ray.origin), self.rotation.inverse() * ray.dir);
+            return self.inner.line_crossings(&r, out);
+        }
+        generic_line_crossings(self, ray, out)
+    }
+}

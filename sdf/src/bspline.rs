@@ -15,17 +15,19 @@ pub const POWER: [[f64; 4]; 4] = [
 /// Tap weights at a (they are ≥ 0 and sum to 1: the convex-hull property).
 #[inline(always)]
 pub fn weights(a: f64) -> [f64; 4] {
+    const S: f64 = 1.0 / 6.0;
     let b = 1.0 - a;
     let a2 = a * a;
     let a3 = a2 * a;
-    [b * b * b / 6.0, (3.0 * a3 - 6.0 * a2 + 4.0) / 6.0, (-3.0 * a3 + 3.0 * a2 + 3.0 * a + 1.0) / 6.0, a3 / 6.0]
+    [b * b * b * S, (0.5 * a3 - a2) + 4.0 * S, (-0.5 * a3 + 0.5 * (a2 + a)) + S, a3 * S]
 }
 
 /// d/da of [`weights`]: (−3a² + 6a − 3, 9a² − 12a, −9a² + 6a + 3, 3a²)/6.
 #[inline(always)]
 pub fn dweights(a: f64) -> [f64; 4] {
     let a2 = a * a;
-    [(-3.0 * a2 + 6.0 * a - 3.0) / 6.0, (9.0 * a2 - 12.0 * a) / 6.0, (-9.0 * a2 + 6.0 * a + 3.0) / 6.0, 0.5 * a2]
+    let b = 1.0 - a;
+    [-0.5 * b * b, 1.5 * a2 - 2.0 * a, -1.5 * a2 + a + 0.5, 0.5 * a2]
 }
 
 /// d²/da² of [`weights`]: (1 − a, 3a − 2, 1 − 3a, a).

@@ -49,9 +49,10 @@ pub(crate) struct Axis<const T: usize> {
 
 #[inline(always)]
 fn cubic_axis(s: f64, n: usize, stride: usize) -> Axis<4> {
-    let fl = s.floor();
-    let a = s - fl;
-    let i = fl as isize;
+    // floor without a libm call (s ≥ −0.5 here, so the truncation fix-up suffices).
+    let tr = s as isize;
+    let i = if (tr as f64) > s { tr - 1 } else { tr };
+    let a = s - i as f64;
     let last = n as isize - 1;
     Axis {
         idx: std::array::from_fn(|t| ((i - 1 + t as isize).clamp(0, last) as usize) * stride),
@@ -63,7 +64,7 @@ fn cubic_axis(s: f64, n: usize, stride: usize) -> Axis<4> {
 
 #[inline(always)]
 fn linear_axis(s: f64, n: usize, stride: usize) -> Axis<2> {
-    let i = (s.floor().max(0.0) as usize).min(n - 2);
+    let i = (s.max(0.0) as usize).min(n - 2);
     let a = s - i as f64;
     Axis { idx: [i * stride, (i + 1) * stride], w: [1.0 - a, a], dw: [-1.0, 1.0], ddw: [0.0, 0.0] }
 }
@@ -255,88 +256,74 @@ impl GridSdf {
         (linear_axis(s.x, nx, 1), linear_axis(s.y, ny, nx), linear_axis(s.z, nz, nx * ny))
     }
 
+    /// The T x-taps of the row starting at `base`, as f64.
+    #[inline(always)]
+    fn row<const T: usize>(&self, base: usize, ax: &Axis<T>) -> [f64; T] {
+        std::array::from_fn(|i| self.get(base + ax.idx[i]))
+    }
+
+    /// Accumulate rows of x-taps weighted by their (y, z) weights, then contract
+    /// with the x weights once at the end: 3 multiply-adds of T-vectors per row for
+    /// value and gradient instead of scalar sums per row (vectorizes well).
     #[inline(always)]
     fn sum_v<const T: usize>(&self, ax: &Axis<T>, ay: &Axis<T>, az: &Axis<T>) -> f64 {
-        let mut v = 0.0;
+        let mut acc = [0.0f64; T];
         for k in 0..T {
-            let mut vy = 0.0;
             for j in 0..T {
-                let base = az.idx[k] + ay.idx[j];
-                let mut r = 0.0;
+                let w = ay.w[j] * az.w[k];
+                let r = self.row(az.idx[k] + ay.idx[j], ax);
                 for i in 0..T {
-                    r += ax.w[i] * self.get(base + ax.idx[i]);
+                    acc[i] += w * r[i];
                 }
-                vy += ay.w[j] * r;
             }
-            v += az.w[k] * vy;
         }
-        v
+        dot(&acc, &ax.w)
     }
 
     #[inline(always)]
     fn sum_vg<const T: usize>(&self, ax: &Axis<T>, ay: &Axis<T>, az: &Axis<T>) -> (f64, DVec3) {
-        let (mut v, mut gx, mut gy, mut gz) = (0.0, 0.0, 0.0, 0.0);
+        let (mut a, mut by, mut bz) = ([0.0f64; T], [0.0f64; T], [0.0f64; T]);
         for k in 0..T {
-            let (mut a00, mut a10, mut a01) = (0.0, 0.0, 0.0);
             for j in 0..T {
-                let base = az.idx[k] + ay.idx[j];
-                let (mut r0, mut r1) = (0.0, 0.0);
+                let (w, wy, wz) = (ay.w[j] * az.w[k], ay.dw[j] * az.w[k], ay.w[j] * az.dw[k]);
+                let r = self.row(az.idx[k] + ay.idx[j], ax);
                 for i in 0..T {
-                    let c = self.get(base + ax.idx[i]);
-                    r0 += ax.w[i] * c;
-                    r1 += ax.dw[i] * c;
+                    a[i] += w * r[i];
+                    by[i] += wy * r[i];
+                    bz[i] += wz * r[i];
                 }
-                a00 += ay.w[j] * r0;
-                a10 += ay.w[j] * r1;
-                a01 += ay.dw[j] * r0;
             }
-            v += az.w[k] * a00;
-            gx += az.w[k] * a10;
-            gy += az.w[k] * a01;
-            gz += az.dw[k] * a00;
         }
-        (v, DVec3::new(gx, gy, gz))
+        (dot(&a, &ax.w), DVec3::new(dot(&a, &ax.dw), dot(&by, &ax.w), dot(&bz, &ax.w)))
     }
 
     #[inline(always)]
     fn sum_vgh<const T: usize>(&self, ax: &Axis<T>, ay: &Axis<T>, az: &Axis<T>) -> (f64, DVec3, DMat3) {
-        let mut acc = [0.0f64; 10]; // v, gx, gy, gz, xx, yy, zz, xy, xz, yz
+        // Row accumulators weighted by w_y w_z, w'_y w_z, w_y w'_z, w''_y w_z, w_y w''_z, w'_y w'_z.
+        let mut acc = [[0.0f64; T]; 6];
         for k in 0..T {
-            let mut a = [0.0f64; 6]; // a00, a10, a01, a20, a11, a02
             for j in 0..T {
-                let base = az.idx[k] + ay.idx[j];
-                let (mut r0, mut r1, mut r2) = (0.0, 0.0, 0.0);
-                for i in 0..T {
-                    let c = self.get(base + ax.idx[i]);
-                    r0 += ax.w[i] * c;
-                    r1 += ax.dw[i] * c;
-                    r2 += ax.ddw[i] * c;
+                let ws = [
+                    ay.w[j] * az.w[k],
+                    ay.dw[j] * az.w[k],
+                    ay.w[j] * az.dw[k],
+                    ay.ddw[j] * az.w[k],
+                    ay.w[j] * az.ddw[k],
+                    ay.dw[j] * az.dw[k],
+                ];
+                let r = self.row(az.idx[k] + ay.idx[j], ax);
+                for (a, w) in acc.iter_mut().zip(ws) {
+                    for i in 0..T {
+                        a[i] += w * r[i];
+                    }
                 }
-                a[0] += ay.w[j] * r0;
-                a[1] += ay.w[j] * r1;
-                a[2] += ay.dw[j] * r0;
-                a[3] += ay.w[j] * r2;
-                a[4] += ay.dw[j] * r1;
-                a[5] += ay.ddw[j] * r0;
             }
-            let (w, dw, ddw) = (az.w[k], az.dw[k], az.ddw[k]);
-            acc[0] += w * a[0];
-            acc[1] += w * a[1];
-            acc[2] += w * a[2];
-            acc[3] += dw * a[0];
-            acc[4] += w * a[3];
-            acc[5] += w * a[5];
-            acc[6] += ddw * a[0];
-            acc[7] += w * a[4];
-            acc[8] += dw * a[1];
-            acc[9] += dw * a[2];
         }
-        let h = DMat3::from_cols(
-            DVec3::new(acc[4], acc[7], acc[8]),
-            DVec3::new(acc[7], acc[5], acc[9]),
-            DVec3::new(acc[8], acc[9], acc[6]),
-        );
-        (acc[0], DVec3::new(acc[1], acc[2], acc[3]), h)
+        let (xx, xy, xz) = (dot(&acc[0], &ax.ddw), dot(&acc[1], &ax.dw), dot(&acc[2], &ax.dw));
+        let (yy, zz, yz) = (dot(&acc[3], &ax.w), dot(&acc[4], &ax.w), dot(&acc[5], &ax.w));
+        let h = DMat3::from_cols(DVec3::new(xx, xy, xz), DVec3::new(xy, yy, yz), DVec3::new(xz, yz, zz));
+        let g = DVec3::new(dot(&acc[0], &ax.dw), dot(&acc[1], &ax.w), dot(&acc[2], &ax.w));
+        (dot(&acc[0], &ax.w), g, h)
     }
 
     fn stencil_t<const T: usize>(&self, ax: &Axis<T>, ay: &Axis<T>, az: &Axis<T>, out: &mut Stencil) {
@@ -421,6 +408,15 @@ impl GridSdf {
             (c, (self.from_index.transform_point3(c) - x).length())
         }
     }
+}
+
+#[inline(always)]
+fn dot<const T: usize>(a: &[f64; T], b: &[f64; T]) -> f64 {
+    let mut s = 0.0;
+    for i in 0..T {
+        s += a[i] * b[i];
+    }
+    s
 }
 
 /// Upper bound of the spectral norm of `m` (its Frobenius norm).

@@ -45,7 +45,12 @@ fn walk(g: &GridSdf, ray: &Ray, t0: f64, t1: f64, mut on_hit: impl FnMut(RayHit)
         return;
     };
     let lf = IndexLine { g, so, sd };
-    let mut se = Searcher::new(&g.trace_params(), &lf, ta, ray.dir.length());
+    let params = g.trace_params();
+    let dir_len = ray.dir.length();
+    // Created lazily: a ray that only crosses empty bricks never evaluates φ.
+    let mut searcher: Option<Searcher> = None;
+    let mut skipped_sign = 0.0;
+    let mut t_cur = ta;
     let bricks = &g.bricks;
     let bs = BRICK as f64;
     let o = bricks.origin;
@@ -70,13 +75,31 @@ fn walk(g: &GridSdf, ray: &Ray, t0: f64, t1: f64, mut on_hit: impl FnMut(RayHit)
     loop {
         let t_exit = tnext[0].min(tnext[1]).min(tnext[2]).min(tb);
         let info = bricks.get([b[0] as usize, b[1] as usize, b[2] as usize]);
-        if g.skip_empty && info.excludes_zero() && (info.vmin > 0.0) == (se.sigma > 0.0) {
-            se.skip_to(t_exit);
+        let brick_sign = if info.vmin > 0.0 { 1.0 } else { -1.0 };
+        let skip = g.skip_empty
+            && info.excludes_zero()
+            && match &searcher {
+                Some(se) => brick_sign == se.sigma,
+                None => skipped_sign == 0.0 || skipped_sign == brick_sign,
+            };
+        if skip {
+            match &mut searcher {
+                Some(se) => se.skip_to(t_exit),
+                None => skipped_sign = brick_sign,
+            }
+            t_cur = t_cur.max(t_exit);
         } else {
+            let se = searcher.get_or_insert_with(|| {
+                if skipped_sign == 0.0 {
+                    Searcher::new(&params, &lf, t_cur, dir_len)
+                } else {
+                    Searcher::with_side(&params, &lf, t_cur, dir_len, skipped_sign)
+                }
+            });
             let lip = info.lip_along(sdv);
             let hess = if cubic { info.hess_along(sdv) } else { f64::INFINITY };
             loop {
-                match se.advance(&lf, t_exit, lip, hess) {
+                match se.advance(&lf, t_exit, tb, lip, hess) {
                     Advance::Bracket(a, c) => {
                         let (hit, far) = se.refine(&lf, a, c);
                         if !on_hit(se.hit(hit)) {

@@ -2,18 +2,25 @@
 //!
 //! Sphere tracing made conservative and fast (RESEARCH.md §4.8, ARCHITECTURE.md
 //! "sdf"), on a segment where the caller knows a bound `L` on |dφ/dt| and
-//! (optionally) a bound `M` on |d²φ/dt²|:
+//! (optionally) a bound `M` on |d²φ/dt²|. Every step evaluates φ and dφ/dt
+//! together (for a grid they cost about one memory pass either way). With
+//! f = σφ > 0 (σ the sign of φ on the current side) and f′ = σ dφ/dt:
 //!
-//! 1. far from the surface, step by the first-order safe distance f/L (f = σφ > 0,
-//!    σ the sign of φ on the current side): no root can be closer;
-//! 2. near it (f/L below [`TraceParams::near`]), also use the second-order safe
-//!    distance, the positive root of f + f′s − ½Ms² = 0: a ray leaving the surface
-//!    tangentially (f ≈ 0, f′ ≈ 0⁺) then grows its step geometrically instead of
-//!    crawling with ≈ 2/(κ t₀) first-order steps (RESEARCH.md §4.8);
-//! 3. when approaching (f′ < 0) try the Newton point slightly overshot: a sign
-//!    change there brackets the root at once;
-//! 4. refine a bracket by the Illinois variant of regula falsi to |φ| ≤
-//!    [`TraceParams::tol_value`] or a bracket shorter than [`TraceParams::tol_len`].
+//! 1. the safe step is the larger of the first-order distance f/L and the
+//!    second-order one, the positive root of f + f′s − ½Ms² = 0: no root of φ can
+//!    be closer. The second one makes a ray that leaves the surface tangentially
+//!    (f ≈ 0, f′ ≈ 0⁺) grow its steps geometrically instead of crawling with
+//!    ≈ 2/(κ t₀) first-order steps (RESEARCH.md §4.8);
+//! 2. when approaching (f′ < 0), first try the Newton point t + f/|f′| overshot
+//!    by 2% (and at most [`TraceParams::newton_reach`] ahead): a sign change there
+//!    brackets the root at once; otherwise the point is accepted as the next
+//!    position only if the safe reach forward from t plus the safe reach backward
+//!    from t_N (same first- and second-order bounds) cover [t, t_N], proving it
+//!    root-free (this accepts the undershooting Newton steps of convex surfaces),
+//!    else the safe step is taken;
+//! 3. a bracket is refined by safeguarded Newton (bisection when Newton leaves
+//!    the bracket) to |φ| ≤ [`TraceParams::tol_value`] or a bracket shorter than
+//!    [`TraceParams::tol_len`].
 //!
 //! Steps never fall below [`TraceParams::min_step`]: that is the only place where a
 //! root can be stepped over, and only inside a feature thinner than `min_step`
@@ -34,23 +41,24 @@ pub struct TraceParams {
     pub tol_len: f64,
     /// Smallest step taken (features thinner than this along the ray may be missed).
     pub min_step: f64,
-    /// Below this first-order step length the second-order and Newton steps are used.
-    pub near: f64,
+    /// Longest Newton jump tried (it may reach past the current brick to find a
+    /// sign change).
+    pub newton_reach: f64,
     /// Most steps per query; a query that runs out reports no (further) hit.
     pub max_steps: u32,
 }
 
 impl TraceParams {
     /// Tolerances relative to a length scale `s` (an analytic surface's size):
-    /// tol_value = 1e-10 s, tol_len = 1e-11 s, min_step = 1e-6 s, near = 0.05 s.
+    /// tol_value = 1e-10 s, tol_len = 1e-11 s, min_step = 1e-6 s, newton_reach = 0.25 s.
     pub fn for_scale(s: f64) -> Self {
-        Self { tol_value: 1e-10 * s, tol_len: 1e-11 * s, min_step: 1e-6 * s, near: 0.05 * s, max_steps: 4000 }
+        Self { tol_value: 1e-10 * s, tol_len: 1e-11 * s, min_step: 1e-6 * s, newton_reach: 0.25 * s, max_steps: 4000 }
     }
 
     /// Tolerances relative to a grid's voxel size `h` (world units):
-    /// tol_value = 1e-7 h, tol_len = 1e-9 h, min_step = 1e-4 h, near = h.
+    /// tol_value = 1e-7 h, tol_len = 1e-9 h, min_step = 1e-4 h, newton_reach = 16 h.
     pub fn for_voxel(h: f64) -> Self {
-        Self { tol_value: 1e-7 * h, tol_len: 1e-9 * h, min_step: 1e-4 * h, near: h, max_steps: 2000 }
+        Self { tol_value: 1e-7 * h, tol_len: 1e-9 * h, min_step: 1e-4 * h, newton_reach: 16.0 * h, max_steps: 2000 }
     }
 }
 
@@ -81,24 +89,33 @@ pub(crate) struct Searcher {
     last_pos: f64,
     on_surface: bool,
     steps: u32,
+    cache: [(f64, f64, f64); 2],
     tol_value: f64,
     tol_t: f64,
     min_step_t: f64,
-    near_t: f64,
+    reach_t: f64,
     max_steps: u32,
 }
 
 impl Searcher {
+    /// Resume at `t0` on a side already known (after empty bricks were skipped
+    /// from the ray's start): no on-surface treatment.
+    pub fn with_side<F: LineFn>(p: &TraceParams, lf: &F, t0: f64, dir_len: f64, sigma: f64) -> Self {
+        let mut s = Self::new(p, lf, t0, dir_len);
+        s.sigma = sigma;
+        s.on_surface = false;
+        s
+    }
+
     /// Start at `t0`; `dir_len` = |dir| converts world lengths to parameters.
     pub fn new<F: LineFn>(p: &TraceParams, lf: &F, t0: f64, dir_len: f64) -> Self {
         let inv = if dir_len > 0.0 { 1.0 / dir_len } else { 0.0 };
-        let phi = lf.f(t0);
+        let (phi, d) = lf.fd(t0);
         let on_surface = phi.abs() <= p.tol_value;
         let sigma = if on_surface {
             // On the surface: the ray belongs to the side it leaves to, read from the
             // directional derivative when the ray is clearly transversal, else
             // (tangential: the curvature decides) from probes a few min_steps ahead.
-            let d = lf.fd(t0).1;
             let mut side = if d < 0.0 { -1.0 } else { 1.0 };
             if (d * p.min_step * inv).abs() <= p.tol_value {
                 for k in 0..4 {
@@ -121,12 +138,26 @@ impl Searcher {
             last_pos: t0,
             on_surface,
             steps: 0,
+            cache: [(t0, phi, d), (f64::NAN, 0.0, 0.0)],
             tol_value: p.tol_value,
             tol_t: p.tol_len * inv,
             min_step_t: p.min_step * inv,
-            near_t: p.near * inv,
+            reach_t: p.newton_reach * inv,
             max_steps: p.max_steps,
         }
+    }
+
+    #[inline]
+    fn eval<F: LineFn>(&mut self, lf: &F, t: f64) -> (f64, f64) {
+        if self.cache[0].0 == t {
+            return (self.cache[0].1, self.cache[0].2);
+        }
+        if self.cache[1].0 != t {
+            let (v, d) = lf.fd(t);
+            self.cache[1] = (t, v, d);
+        }
+        self.cache.swap(0, 1);
+        (self.cache[0].1, self.cache[0].2)
     }
 
     /// Move to `t` without searching (an empty brick was skipped: the bound proved
@@ -137,10 +168,14 @@ impl Searcher {
     }
 
     /// Search `[t, t_end]`, where `lip_t` bounds |dφ/dt| and `hess_t` bounds
-    /// |d²φ/dt²| (infinity: unknown).
-    pub fn advance<F: LineFn>(&mut self, lf: &F, t_end: f64, lip_t: f64, hess_t: f64) -> Advance {
+    /// |d²φ/dt²| (infinity: unknown); `t_max` ≥ `t_end` is the end of the whole
+    /// query (Newton tries may look up to there for a sign change).
+    pub fn advance<F: LineFn>(&mut self, lf: &F, t_end: f64, t_max: f64, lip_t: f64, hess_t: f64) -> Advance {
+        let mut newton_failed = false;
+        let mut tried_beyond = false;
         loop {
-            let f = self.sigma * lf.f(self.t);
+            let (phi, dphi) = self.eval(lf, self.t);
+            let f = self.sigma * phi;
             if self.on_surface {
                 // A ray that starts on the surface: no crossing is reported until it
                 // has left the surface's tolerance band.
@@ -149,6 +184,7 @@ impl Searcher {
                 return Advance::Bracket(self.last_pos, self.t);
             }
             let f = f.max(0.0);
+            let fp = self.sigma * dphi;
             self.last_pos = self.t;
             if self.t >= t_end {
                 return Advance::End;
@@ -157,69 +193,76 @@ impl Searcher {
                 return Advance::GaveUp;
             }
             self.steps += 1;
-            let mut step = if lip_t > 0.0 { f / lip_t } else { f64::INFINITY };
-            if step < self.near_t {
-                let fp = self.sigma * lf.fd(self.t).1;
-                if fp < 0.0 && !self.on_surface {
-                    let tn = f / -fp;
-                    if tn < self.near_t {
-                        let tt = (self.t + tn * 1.02 + 10.0 * self.tol_t).min(t_end);
-                        if self.sigma * lf.f(tt) <= 0.0 {
-                            return Advance::Bracket(self.t, tt);
+            let s1 = if lip_t > 0.0 { f / lip_t } else { f64::INFINITY };
+            let s2 = safe_reach(f, fp, hess_t);
+            let safe = s1.max(s2);
+            if fp < 0.0 && !self.on_surface && !newton_failed {
+                let tn = f / -fp;
+                if tn < self.reach_t && tn * 1.02 > safe {
+                    let free = self.t + tn * 1.02 + 10.0 * self.tol_t;
+                    if free > t_end && free <= t_max && !tried_beyond {
+                        // Past the segment the bounds do not hold, but a sign change
+                        // there still brackets a root: worth one evaluation.
+                        tried_beyond = true;
+                        if self.sigma * self.eval(lf, free).0 <= 0.0 {
+                            return Advance::Bracket(self.t, free);
                         }
                     }
+                    let tt = free.min(t_end);
+                    let (p2, d2) = self.eval(lf, tt);
+                    let (f2, fp2) = (self.sigma * p2, self.sigma * d2);
+                    if f2 <= 0.0 {
+                        return Advance::Bracket(self.t, tt);
+                    }
+                    // Root-free backward reach from tt (same bounds, reversed).
+                    let b1 = if lip_t > 0.0 { f2 / lip_t } else { f64::INFINITY };
+                    let b2 = safe_reach(f2, -fp2, hess_t);
+                    if safe + b1.max(b2) >= tt - self.t {
+                        self.t = tt;
+                        continue;
+                    }
+                    newton_failed = true;
                 }
-                let s2 = if hess_t.is_finite() && hess_t > 0.0 {
-                    (fp + (fp * fp + 2.0 * hess_t * f).sqrt()) / hess_t
-                } else if hess_t == 0.0 {
-                    if fp < 0.0 { f / -fp } else { f64::INFINITY }
-                } else {
-                    0.0
-                };
-                step = step.max(s2);
+            } else {
+                newton_failed = false;
             }
-            step = step.max(self.min_step_t);
-            self.t = (self.t + step).min(t_end);
+            self.t = (self.t + safe.max(self.min_step_t)).min(t_end);
         }
     }
 
     /// Locate the root in the bracket `[a, b]`. Returns (hit, far): `hit` with
     /// |φ| ≤ tol_value or within tol_len of the root, `far` ≥ hit a point where φ
     /// already has the new sign (where the search resumes after [`Searcher::cross`]).
-    pub fn refine<F: LineFn>(&self, lf: &F, a: f64, b: f64) -> (f64, f64) {
+    pub fn refine<F: LineFn>(&mut self, lf: &F, a: f64, b: f64) -> (f64, f64) {
         let s = self.sigma;
         let (mut a, mut b) = (a, b);
-        let (mut fa, mut fb) = (s * lf.f(a), s * lf.f(b));
-        let mut side = 0i8;
-        for _ in 0..200 {
+        let (pa, da) = self.eval(lf, a);
+        let (pb, db) = self.eval(lf, b);
+        let (fa, fb) = (s * pa, s * pb);
+        // Start Newton from the end with the smaller |f|.
+        let (mut x, mut fx, mut dx) = if fa.abs() < fb.abs() { (a, fa, s * da) } else { (b, fb, s * db) };
+        for _ in 0..100 {
+            if fx.abs() <= self.tol_value {
+                return (x, if fx <= 0.0 { x } else { b });
+            }
             if b - a <= self.tol_t {
                 break;
             }
-            let mut m = if fa - fb > 0.0 { a + (b - a) * fa / (fa - fb) } else { 0.5 * (a + b) };
-            if !(m > a && m < b) {
-                m = 0.5 * (a + b);
+            let mut xn = if dx != 0.0 { x - fx / dx } else { f64::NAN };
+            if !(xn > a && xn < b) {
+                xn = 0.5 * (a + b);
             }
-            let fm = s * lf.f(m);
-            if fm.abs() <= self.tol_value {
-                return (m, if fm <= 0.0 { m } else { b });
-            }
-            if fm > 0.0 {
-                a = m;
-                fa = fm;
-                if side == 1 {
-                    fb *= 0.5;
-                }
-                side = 1;
+            let (p, d) = self.eval(lf, xn);
+            (x, fx, dx) = (xn, s * p, s * d);
+            if fx > 0.0 {
+                a = x;
             } else {
-                b = m;
-                fb = fm;
-                if side == -1 {
-                    fa *= 0.5;
-                }
-                side = -1;
+                b = x;
             }
         }
-        (if fa.abs() < fb.abs() { a } else { b }, b)
+        let (pa, _) = self.eval(lf, a);
+        let (pb, _) = self.eval(lf, b);
+        (if pa.abs() < pb.abs() { a } else { b }, b)
     }
 
     /// Record a crossing resolved at `far`: continue on the other side.
@@ -232,6 +275,19 @@ impl Searcher {
     /// The hit record for a crossing refined at `t` from the current side.
     pub fn hit(&self, t: f64) -> RayHit {
         RayHit { t, entering: self.sigma > 0.0 }
+    }
+}
+
+/// Second-order root-free reach: the positive root of f + f′s − ½Ms² (f ≥ 0),
+/// within which φ cannot vanish when |φ″| ≤ M; 0 when M is unknown (infinite).
+#[inline]
+fn safe_reach(f: f64, fp: f64, m: f64) -> f64 {
+    if m.is_finite() && m > 0.0 {
+        (fp + (fp * fp + 2.0 * m * f).sqrt()) / m
+    } else if m == 0.0 {
+        if fp < 0.0 { f / -fp } else { f64::INFINITY }
+    } else {
+        0.0
     }
 }
 
@@ -265,8 +321,11 @@ pub fn generic_first_hit<S: ImplicitSurface + ?Sized>(s: &S, ray: &Ray, tmin: f6
     let (lip, hess) = segment_bounds(s, ray, t0, t1);
     let lf = SurfaceLine { s, ray: *ray };
     let mut se = Searcher::new(&s.trace_params(), &lf, t0, ray.dir.length());
-    match se.advance(&lf, t1, lip, hess) {
-        Advance::Bracket(a, b) => Some(se.hit(se.refine(&lf, a, b).0)),
+    match se.advance(&lf, t1, t1, lip, hess) {
+        Advance::Bracket(a, b) => {
+            let t = se.refine(&lf, a, b).0;
+            Some(se.hit(t))
+        }
         _ => None,
     }
 }
@@ -280,7 +339,7 @@ pub fn generic_line_crossings<S: ImplicitSurface + ?Sized>(s: &S, ray: &Ray, out
     let (lip, hess) = segment_bounds(s, ray, t0, t1);
     let lf = SurfaceLine { s, ray: *ray };
     let mut se = Searcher::new(&s.trace_params(), &lf, t0, ray.dir.length());
-    while let Advance::Bracket(a, b) = se.advance(&lf, t1, lip, hess) {
+    while let Advance::Bracket(a, b) = se.advance(&lf, t1, t1, lip, hess) {
         let (hit, far) = se.refine(&lf, a, b);
         out.push(se.hit(hit));
         se.cross(far);

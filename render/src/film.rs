@@ -162,6 +162,36 @@ impl Film {
     pub fn aspect(&self) -> f64 {
         self.width as f64 / self.height as f64
     }
+
+    /// Call `f(pixel index, weight)` for every pixel whose reconstruction filter covers
+    /// film position `film_pos` ∈ [0,1]², with the normalized filter weight f_j(ξ) (pixel
+    /// units, ∫ f_j dξ = 1): a point contribution of value v per unit pixel area adds
+    /// v · f_j(ξ) to pixel j. Pixels outside the image are skipped.
+    pub fn footprint(&self, film_pos: [f64; 2], mut f: impl FnMut(usize, f64)) {
+        let (w, h) = (self.width as i64, self.height as i64);
+        let r = self.filter.radius();
+        let px = film_pos[0] * w as f64;
+        let py = film_pos[1] * h as f64;
+        if !(px.is_finite() && py.is_finite()) {
+            return;
+        }
+        let x0 = (px - 0.5 - r).ceil() as i64;
+        let x1 = (px - 0.5 + r).floor() as i64;
+        let y0 = (py - 0.5 - r).ceil() as i64;
+        let y1 = (py - 0.5 + r).floor() as i64;
+        for y in y0.max(0)..=y1.min(h - 1) {
+            let wy = self.filter.eval_normalized(py - (y as f64 + 0.5));
+            if wy == 0.0 {
+                continue;
+            }
+            for x in x0.max(0)..=x1.min(w - 1) {
+                let wgt = wy * self.filter.eval_normalized(px - (x as f64 + 0.5));
+                if wgt != 0.0 {
+                    f((y * w + x) as usize, wgt);
+                }
+            }
+        }
+    }
 }
 
 /// A finished image: linear RGB, f32, row-major from the top-left pixel.

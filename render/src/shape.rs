@@ -60,8 +60,13 @@ pub struct Shape {
     pub emitter: Option<u32>,
     /// Mitsuba `flip_normals`.
     pub flip_normals: bool,
-    /// World bounding box (ray culling).
+    /// World bounding box (ray culling; for implicit surfaces the tight box of
+    /// [`tight_bounds`]).
     pub bbox: Aabb,
+    /// Surface area, computed once (0 where the shape cannot be sampled).
+    area: f64,
+    /// Unit normal of a planar shape (`rectangle`, `disk`) before `flip_normals`.
+    plane_normal: DVec3,
     /// The XML `id`, or empty.
     pub name: String,
 }
@@ -79,6 +84,40 @@ pub struct Hit {
     pub n: DVec3,
     /// Which shape.
     pub shape: ShapeId,
+}
+
+/// Octree depth of [`tight_bounds`] (up to 16³ leaves).
+const TIGHT_DEPTH: u32 = 4;
+
+/// A box containing the zero set of `s`, usually much tighter than its declared
+/// bounding box (a grid's box is the whole grid domain): the union of the octree
+/// leaves (depth [`TIGHT_DEPTH`]) whose conservative range bound
+/// ([`ImplicitSurface::value_bounds`]) contains 0. Rays that miss it cannot hit the
+/// surface, so they skip the sphere tracer entirely.
+pub fn tight_bounds(s: &dyn ImplicitSurface) -> Aabb {
+    fn rec(s: &dyn ImplicitSurface, b: &Aabb, depth: u32, acc: &mut Option<Aabb>) {
+        let r = s.value_bounds(b);
+        if r.lo > 0.0 || r.hi < 0.0 {
+            return;
+        }
+        if depth == 0 {
+            *acc = Some(match acc {
+                Some(a) => a.union(b),
+                None => *b,
+            });
+            return;
+        }
+        for o in b.octants() {
+            rec(s, &o, depth - 1, acc);
+        }
+    }
+    let full = s.bounding_box();
+    let mut acc = None;
+    rec(s, &full, TIGHT_DEPTH, &mut acc);
+    match acc {
+        Some(a) => a.intersection(&full),
+        None => Aabb::new(full.center(), full.center()),
+    }
 }
 
 /// Slab test of a ray against a box: the parameter interval inside it.
@@ -99,7 +138,7 @@ impl Shape {
     /// A shape with geometry, BSDF index and no emitter; computes its bounding box.
     pub fn new(geometry: Geometry, bsdf: u32) -> Self {
         let bbox = match &geometry {
-            Geometry::Implicit { surface, .. } => surface.bounding_box(),
+            Geometry::Implicit { surface, .. } => tight_bounds(surface.as_ref()),
             Geometry::Rectangle(t) | Geometry::Disk(t) => {
                 let pts = [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)]
                     .map(|(x, y)| t.point(DVec3::new(x, y, 0.0)));
@@ -108,7 +147,22 @@ impl Shape {
             Geometry::Cube(t) => Aabb::from_points(Aabb::new(DVec3::NEG_ONE, DVec3::ONE).corners().map(|c| t.point(c))),
         };
         let pad = 1e-7 * (1.0 + bbox.max.abs().max(bbox.min.abs()).max_element());
-        Shape { geometry, bsdf, emitter: None, flip_normals: false, bbox: bbox.grown(pad), name: String::new() }
+        let plane_normal = match &geometry {
+            Geometry::Rectangle(t) | Geometry::Disk(t) => t.normal(DVec3::Z).normalize(),
+            _ => DVec3::ZERO,
+        };
+        let mut s = Shape {
+            geometry,
+            bsdf,
+            emitter: None,
+            flip_normals: false,
+            bbox: bbox.grown(pad),
+            name: String::new(),
+            area: 0.0,
+            plane_normal,
+        };
+        s.area = s.compute_area();
+        s
     }
 
     /// Whether this shape is an implicit surface (a differentiable vertex in the
@@ -164,7 +218,7 @@ impl Shape {
                 if !inside {
                     return None;
                 }
-                Some((tt, t.normal(DVec3::Z).normalize()))
+                Some((tt, self.plane_normal))
             }
             Geometry::Cube(t) => {
                 let lo_ = t.inv.transform_point3(o);
@@ -198,8 +252,31 @@ impl Shape {
         }
     }
 
+    /// Whether the ray o + t d hits this shape for t ∈ (tmin, tmax) (shadow rays: no
+    /// normal is computed).
+    #[inline]
+    pub fn occludes(&self, o: DVec3, d: DVec3, inv_d: DVec3, tmin: f64, tmax: f64) -> bool {
+        match &self.geometry {
+            Geometry::Implicit { surface, .. } => {
+                let Some((lo, hi)) = ray_box(&self.bbox, o, inv_d, tmax) else { return false };
+                if hi < tmin {
+                    return false;
+                }
+                surface
+                    .first_hit(&Ray::new(o, d), tmin.max(lo * 0.999_999), hi.min(tmax))
+                    .is_some_and(|h| h.t > tmin && h.t < tmax)
+            }
+            _ => self.intersect(o, d, inv_d, tmin, tmax).is_some_and(|(t, _)| t < tmax),
+        }
+    }
+
     /// Surface area (0 for an implicit surface other than a sphere: not sampleable).
+    #[inline]
     pub fn area(&self) -> f64 {
+        self.area
+    }
+
+    fn compute_area(&self) -> f64 {
         match &self.geometry {
             Geometry::Implicit { sphere, .. } => sphere.map_or(0.0, |(_, r)| 4.0 * std::f64::consts::PI * r * r),
             Geometry::Rectangle(t) => 4.0 * t.vector(DVec3::X).cross(t.vector(DVec3::Y)).length(),
@@ -224,11 +301,11 @@ impl Shape {
             }
             Geometry::Rectangle(t) => {
                 let q = DVec3::new(2.0 * u.x - 1.0, 2.0 * u.y - 1.0, 0.0);
-                (t.point(q), t.normal(DVec3::Z).normalize())
+                (t.point(q), self.plane_normal)
             }
             Geometry::Disk(t) => {
                 let q = square_to_uniform_disk_concentric(u);
-                (t.point(DVec3::new(q.x, q.y, 0.0)), t.normal(DVec3::Z).normalize())
+                (t.point(DVec3::new(q.x, q.y, 0.0)), self.plane_normal)
             }
             Geometry::Cube(t) => {
                 let w: [f64; 3] = [0, 1, 2].map(|a| cube_face_area(t, a));

@@ -86,31 +86,12 @@ impl<'a> SplatSink<'a> {
             return;
         }
         let Some(buf) = self.buf.as_deref_mut() else { return };
-        let (w, h) = (self.film.width as i64, self.film.height as i64);
-        let f = &self.film.filter;
-        let r = f.radius();
-        let px = film_pos[0] * w as f64;
-        let py = film_pos[1] * h as f64;
-        let x0 = (px - 0.5 - r).ceil() as i64;
-        let x1 = (px - 0.5 + r).floor() as i64;
-        let y0 = (py - 0.5 - r).ceil() as i64;
-        let y1 = (py - 0.5 + r).floor() as i64;
-        for y in y0.max(0)..=y1.min(h - 1) {
-            let wy = f.eval_normalized(py - (y as f64 + 0.5));
-            if wy == 0.0 {
-                continue;
-            }
-            for x in x0.max(0)..=x1.min(w - 1) {
-                let wgt = wy * f.eval_normalized(px - (x as f64 + 0.5));
-                if wgt == 0.0 {
-                    continue;
-                }
-                let p = &mut buf[(y * w + x) as usize];
-                p[0] += value.r * wgt;
-                p[1] += value.g * wgt;
-                p[2] += value.b * wgt;
-            }
-        }
+        self.film.footprint(film_pos, |i, wgt| {
+            let p = &mut buf[i];
+            p[0] += value.r * wgt;
+            p[1] += value.g * wgt;
+            p[2] += value.b * wgt;
+        });
     }
     /// Non-finite splats dropped so far.
     pub fn nonfinite(&self) -> u64 {

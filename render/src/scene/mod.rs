@@ -135,7 +135,9 @@ impl Scene {
     #[inline]
     pub fn occluded(&self, o: DVec3, d: DVec3, tmax: f64) -> bool {
         let inv_d = d.recip();
-        self.shapes.iter().any(|s| s.intersect(o, d, inv_d, 0.0, tmax).is_some())
+        // Cheap analytic shapes first, implicit surfaces (sphere tracing) last.
+        self.shapes.iter().filter(|s| !s.is_implicit()).any(|s| s.occludes(o, d, inv_d, 0.0, tmax))
+            || self.shapes.iter().filter(|s| s.is_implicit()).any(|s| s.occludes(o, d, inv_d, 0.0, tmax))
     }
 
     /// Mutual visibility of two surface points (normals `na`, `nb`; zero normal for a

@@ -44,57 +44,49 @@ pub fn sample_surface_points(mesh: &TriMesh, n: usize, seed: u64) -> Vec<DVec3> 
         .collect()
 }
 
-/// A uniform bucket grid over points for nearest-neighbour distance queries.
-pub struct PointGrid {
+/// A uniform grid of buckets over a box, with a ring search for nearest queries
+/// (shared by [`PointGrid`] and [`TriangleGrid`]).
+struct Buckets {
     bbox: Aabb,
     cell: f64,
     dims: [usize; 3],
-    start: Vec<usize>,
-    points: Vec<DVec3>,
 }
 
-impl PointGrid {
-    /// Index `points` (about 2 points per bucket).
-    pub fn new(points: &[DVec3]) -> Self {
-        let bbox = Aabb::from_points(points.iter().copied()).grown(1e-9);
-        let vol = bbox.size().x.max(1e-9) * bbox.size().y.max(1e-9) * bbox.size().z.max(1e-9);
-        let cell = (2.0 * vol / points.len().max(1) as f64).cbrt().max(bbox.size().max_element() / 256.0);
-        let dims = (bbox.size() / cell).ceil().to_array().map(|d| (d as usize).clamp(1, 1024));
-        let key = |p: DVec3| {
-            let c = ((p - bbox.min) / cell).floor();
-            let c: [usize; 3] = std::array::from_fn(|d| (c[d].max(0.0) as usize).min(dims[d] - 1));
-            (c[2] * dims[1] + c[1]) * dims[0] + c[0]
-        };
-        let ncell = dims[0] * dims[1] * dims[2];
-        let mut count = vec![0usize; ncell + 1];
-        for &p in points {
-            count[key(p) + 1] += 1;
-        }
-        for i in 0..ncell {
-            count[i + 1] += count[i];
-        }
-        let mut fill = count.clone();
-        let mut sorted = vec![DVec3::ZERO; points.len()];
-        for &p in points {
-            let k = key(p);
-            sorted[fill[k]] = p;
-            fill[k] += 1;
-        }
-        Self { bbox, cell, dims, start: count, points: sorted }
+impl Buckets {
+    /// About `items / per_cell` cells over `bbox`, at most 256 per axis.
+    fn new(bbox: Aabb, items: usize, per_cell: f64) -> Self {
+        let s = bbox.size();
+        let vol = s.x.max(1e-9) * s.y.max(1e-9) * s.z.max(1e-9);
+        let cell = (per_cell * vol / items.max(1) as f64).cbrt().max(s.max_element() / 256.0);
+        let dims = (s / cell).ceil().to_array().map(|d| (d as usize).clamp(1, 256));
+        Self { bbox, cell, dims }
     }
 
-    /// Distance from `p` to the nearest indexed point (infinity if none).
-    pub fn nearest_distance(&self, p: DVec3) -> f64 {
-        if self.points.is_empty() {
-            return f64::INFINITY;
-        }
+    fn count(&self) -> usize {
+        self.dims[0] * self.dims[1] * self.dims[2]
+    }
+
+    /// Cell coordinates of `p` (clamped).
+    fn coord(&self, p: DVec3) -> [usize; 3] {
         let c = ((p - self.bbox.min) / self.cell).floor();
-        let c: [i64; 3] = std::array::from_fn(|d| (c[d] as i64).clamp(0, self.dims[d] as i64 - 1));
+        std::array::from_fn(|d| (c[d].max(0.0) as usize).min(self.dims[d] - 1))
+    }
+
+    fn index(&self, c: [usize; 3]) -> usize {
+        (c[2] * self.dims[1] + c[1]) * self.dims[0] + c[0]
+    }
+
+    /// Visit buckets in rings of growing Chebyshev radius around `p`'s cell until
+    /// no closer item can remain; `visit(bucket, best)` returns the updated best
+    /// distance.
+    fn nearest(&self, p: DVec3, mut visit: impl FnMut(usize, f64) -> f64) -> f64 {
+        let c = self.coord(p).map(|v| v as i64);
         let mut best = f64::INFINITY;
         let maxr = *self.dims.iter().max().unwrap_or(&1) as i64;
+        let outside = self.bbox.distance(p);
         for r in 0..=maxr {
-            // Points in rings beyond r are at least (r − 1)·cell + dist-to-box away.
-            if best.is_finite() && ((r - 1).max(0) as f64) * self.cell > best + self.bbox.distance(p) {
+            // Items in rings ≥ r are at least (r − 1)·cell away (beyond the box distance).
+            if best.is_finite() && ((r - 1).max(0) as f64) * self.cell > best + outside {
                 break;
             }
             for dz in -r..=r {
@@ -107,15 +99,92 @@ impl PointGrid {
                         if (0..3).any(|d| q[d] < 0 || q[d] >= self.dims[d] as i64) {
                             continue;
                         }
-                        let k = ((q[2] as usize) * self.dims[1] + q[1] as usize) * self.dims[0] + q[0] as usize;
-                        for pt in &self.points[self.start[k]..self.start[k + 1]] {
-                            best = best.min((*pt - p).length());
-                        }
+                        best = visit(self.index(q.map(|v| v as usize)), best);
                     }
                 }
             }
         }
         best
+    }
+}
+
+/// A uniform bucket grid over points for nearest-neighbour distance queries.
+pub struct PointGrid {
+    grid: Buckets,
+    start: Vec<usize>,
+    points: Vec<DVec3>,
+}
+
+impl PointGrid {
+    /// Index `points` (about 2 points per bucket).
+    pub fn new(points: &[DVec3]) -> Self {
+        let grid = Buckets::new(Aabb::from_points(points.iter().copied()).grown(1e-9), points.len(), 2.0);
+        let n = grid.count();
+        let mut start = vec![0usize; n + 1];
+        for &p in points {
+            start[grid.index(grid.coord(p)) + 1] += 1;
+        }
+        for i in 0..n {
+            start[i + 1] += start[i];
+        }
+        let mut fill = start.clone();
+        let mut sorted = vec![DVec3::ZERO; points.len()];
+        for &p in points {
+            let k = grid.index(grid.coord(p));
+            sorted[fill[k]] = p;
+            fill[k] += 1;
+        }
+        Self { grid, start, points: sorted }
+    }
+
+    /// Distance from `p` to the nearest indexed point (infinity if none).
+    pub fn nearest_distance(&self, p: DVec3) -> f64 {
+        if self.points.is_empty() {
+            return f64::INFINITY;
+        }
+        self.grid.nearest(p, |k, best| {
+            self.points[self.start[k]..self.start[k + 1]].iter().fold(best, |b, q| b.min((*q - p).length()))
+        })
+    }
+}
+
+/// A uniform bucket grid over the triangles of a mesh for point-to-mesh distance.
+pub struct TriangleGrid<'a> {
+    mesh: &'a TriMesh,
+    grid: Buckets,
+    buckets: Vec<Vec<u32>>,
+}
+
+impl<'a> TriangleGrid<'a> {
+    /// Bucket every triangle into the cells its bounding box meets.
+    pub fn new(mesh: &'a TriMesh) -> Self {
+        let grid = Buckets::new(mesh.bounding_box().grown(1e-9), mesh.triangles.len(), 1.0);
+        let mut buckets = vec![Vec::new(); grid.count()];
+        for t in 0..mesh.triangles.len() {
+            let tb = Aabb::from_points(mesh.triangle(t));
+            let (lo, hi) = (grid.coord(tb.min), grid.coord(tb.max));
+            for z in lo[2]..=hi[2] {
+                for y in lo[1]..=hi[1] {
+                    for x in lo[0]..=hi[0] {
+                        buckets[grid.index([x, y, z])].push(t as u32);
+                    }
+                }
+            }
+        }
+        Self { mesh, grid, buckets }
+    }
+
+    /// Distance from `p` to the nearest triangle (infinity for an empty mesh).
+    pub fn distance(&self, p: DVec3) -> f64 {
+        if self.mesh.triangles.is_empty() {
+            return f64::INFINITY;
+        }
+        self.grid.nearest(p, |k, best| {
+            self.buckets[k].iter().fold(best, |b, &t| {
+                let tri = self.mesh.triangle(t as usize);
+                b.min((closest_point_on_triangle(p, tri) - p).length())
+            })
+        })
     }
 }
 
@@ -128,72 +197,6 @@ pub fn one_sided_distance(a: &[DVec3], b: &[DVec3]) -> f64 {
 /// Symmetric Chamfer distance between two point sets (see the module docs).
 pub fn chamfer_distance(a: &[DVec3], b: &[DVec3]) -> f64 {
     0.5 * (one_sided_distance(a, b) + one_sided_distance(b, a))
-}
-
-/// A uniform bucket grid over the triangles of a mesh for point-to-mesh distance.
-pub struct TriangleGrid<'a> {
-    mesh: &'a TriMesh,
-    bbox: Aabb,
-    cell: f64,
-    dims: [usize; 3],
-    buckets: Vec<Vec<u32>>,
-}
-
-impl<'a> TriangleGrid<'a> {
-    /// Bucket every triangle into the cells its bounding box meets.
-    pub fn new(mesh: &'a TriMesh) -> Self {
-        let bbox = mesh.bounding_box().grown(1e-9);
-        let cell = (bbox.size().x * bbox.size().y * bbox.size().z / mesh.triangles.len().max(1) as f64)
-            .cbrt()
-            .max(bbox.size().max_element() / 128.0);
-        let dims = (bbox.size() / cell).ceil().to_array().map(|d| (d as usize).clamp(1, 256));
-        let mut buckets = vec![Vec::new(); dims[0] * dims[1] * dims[2]];
-        let cl = |v: f64, d: usize| (v.max(0.0) as usize).min(dims[d] - 1);
-        for t in 0..mesh.triangles.len() {
-            let tb = Aabb::from_points(mesh.triangle(t));
-            let (lo, hi) = ((tb.min - bbox.min) / cell, (tb.max - bbox.min) / cell);
-            for z in cl(lo.z, 2)..=cl(hi.z, 2) {
-                for y in cl(lo.y, 1)..=cl(hi.y, 1) {
-                    for x in cl(lo.x, 0)..=cl(hi.x, 0) {
-                        buckets[(z * dims[1] + y) * dims[0] + x].push(t as u32);
-                    }
-                }
-            }
-        }
-        Self { mesh, bbox, cell, dims, buckets }
-    }
-
-    /// Distance from `p` to the nearest triangle (infinity for an empty mesh).
-    pub fn distance(&self, p: DVec3) -> f64 {
-        let c = ((p - self.bbox.min) / self.cell).floor();
-        let c: [i64; 3] = std::array::from_fn(|d| (c[d] as i64).clamp(0, self.dims[d] as i64 - 1));
-        let mut best = f64::INFINITY;
-        let maxr = *self.dims.iter().max().unwrap_or(&1) as i64;
-        for r in 0..=maxr {
-            if best.is_finite() && ((r - 1).max(0) as f64) * self.cell > best + self.bbox.distance(p) {
-                break;
-            }
-            for dz in -r..=r {
-                for dy in -r..=r {
-                    for dx in -r..=r {
-                        if dx.abs().max(dy.abs()).max(dz.abs()) != r {
-                            continue;
-                        }
-                        let q = [c[0] + dx, c[1] + dy, c[2] + dz];
-                        if (0..3).any(|d| q[d] < 0 || q[d] >= self.dims[d] as i64) {
-                            continue;
-                        }
-                        let k = ((q[2] as usize) * self.dims[1] + q[1] as usize) * self.dims[0] + q[0] as usize;
-                        for &t in &self.buckets[k] {
-                            let tri = self.mesh.triangle(t as usize);
-                            best = best.min((closest_point_on_triangle(p, tri) - p).length());
-                        }
-                    }
-                }
-            }
-        }
-        best
-    }
 }
 
 /// Symmetric Chamfer distance between two meshes: `n` area-uniform points on each

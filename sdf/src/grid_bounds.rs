@@ -81,22 +81,10 @@ pub fn value_bounds(g: &GridSdf, b: &Aabb, method: BoundMethod) -> Interval {
     let (clo, chi) = (lo.clamp(dlo, dhi), hi.clamp(dlo, dhi));
     let inside = lo == clo && hi == chi;
     let base = match cell_range(g, clo, chi) {
-        Some((a, e)) => {
-            let mut r = Interval::new(f64::INFINITY, f64::NEG_INFINITY);
-            for k in a[2]..=e[2] {
-                for j in a[1]..=e[1] {
-                    for i in a[0]..=e[0] {
-                        let cell = [i, j, k];
-                        let (alo, ahi) = sub_box(cell, clo, chi);
-                        r = r.hull(&match g.interp() {
-                            Interp::Cubic => cubic_cell(g, cell, alo, ahi, None, method),
-                            Interp::Linear => linear_cell(g, cell, alo, ahi, None),
-                        });
-                    }
-                }
-            }
-            r
-        }
+        Some(range) => over_cells(range, clo, chi, |cell, alo, ahi| match g.interp() {
+            Interp::Cubic => cubic_cell(g, cell, alo, ahi, None, method),
+            Interp::Linear => linear_cell(g, cell, alo, ahi, None),
+        }),
         None => {
             let m = g.bricks.merged(clo.to_array(), chi.to_array());
             Interval::new(m.vmin, m.vmax)
@@ -113,27 +101,37 @@ pub fn orientation_bounds(g: &GridSdf, b: &Aabb, c: DVec3, method: BoundMethod) 
     let (clo, chi) = (lo.clamp(dlo, dhi), hi.clamp(dlo, dhi));
     let inside = lo == clo && hi == chi;
     if inside {
-        if let Some((a, e)) = cell_range(g, clo, chi) {
-            let mut r = Interval::new(f64::INFINITY, f64::NEG_INFINITY);
-            for k in a[2]..=e[2] {
-                for j in a[1]..=e[1] {
-                    for i in a[0]..=e[0] {
-                        let cell = [i, j, k];
-                        let (alo, ahi) = sub_box(cell, clo, chi);
-                        r = r.hull(&match g.interp() {
-                            Interp::Cubic => cubic_cell(g, cell, alo, ahi, Some(cs), method),
-                            Interp::Linear => linear_cell(g, cell, alo, ahi, Some(cs)),
-                        });
-                    }
-                }
-            }
-            return r;
+        if let Some(range) = cell_range(g, clo, chi) {
+            return over_cells(range, clo, chi, |cell, alo, ahi| match g.interp() {
+                Interp::Cubic => cubic_cell(g, cell, alo, ahi, Some(cs), method),
+                Interp::Linear => linear_cell(g, cell, alo, ahi, Some(cs)),
+            });
         }
     }
     let m = g.bricks.merged(clo.to_array(), chi.to_array());
     let mut r = Interval::point(0.0);
     for d in 0..3 {
         r = r + Interval::new(m.gmin[d], m.gmax[d]) * Interval::new(cs[d] - hi[d], cs[d] - lo[d]);
+    }
+    r
+}
+
+/// Hull of `f(cell, alo, ahi)` over the cells of `range` meeting [clo, chi].
+fn over_cells(
+    (a, e): ([isize; 3], [isize; 3]),
+    clo: DVec3,
+    chi: DVec3,
+    mut f: impl FnMut([isize; 3], DVec3, DVec3) -> Interval,
+) -> Interval {
+    let mut r = Interval::new(f64::INFINITY, f64::NEG_INFINITY);
+    for k in a[2]..=e[2] {
+        for j in a[1]..=e[1] {
+            for i in a[0]..=e[0] {
+                let cell = [i, j, k];
+                let (alo, ahi) = sub_box(cell, clo, chi);
+                r = r.hull(&f(cell, alo, ahi));
+            }
+        }
     }
     r
 }

@@ -22,6 +22,8 @@
 //! All public quantities are `f64` (`glam::DVec3`, `DMat3`); grid coefficients are
 //! stored as `f32` so that 512³ grids fit in memory (512 MiB).
 
+#![warn(missing_docs)]
+
 pub mod aabb;
 pub mod affine;
 pub mod analytic;

@@ -10,6 +10,7 @@ use rayon::prelude::*;
 
 use crate::interior::InteriorTerm;
 use crate::output::SampleOutput;
+use crate::primary::PrimaryTerm;
 use crate::term::{Context, DerivativeTerm, PreparedTerm, Terms};
 
 /// Shards used by the drivers (fixed, so results do not depend on the machine).
@@ -20,6 +21,9 @@ pub fn terms_for(terms: Terms) -> Vec<Box<dyn DerivativeTerm>> {
     let mut v: Vec<Box<dyn DerivativeTerm>> = Vec::new();
     if terms.interior {
         v.push(Box::new(InteriorTerm));
+    }
+    if terms.primary {
+        v.push(Box::new(PrimaryTerm::default()));
     }
     v
 }

@@ -1,5 +1,7 @@
 //! The primary boundary term: camera silhouettes of implicit surfaces.
 
+mod estimator;
 pub mod silhouette;
 
+pub use estimator::{PreparedPrimary, PrimaryTerm};
 pub use silhouette::{leaf_depth, Silhouette, SilhouetteBox, SilhouetteSample};

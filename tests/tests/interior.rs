@@ -1,0 +1,106 @@
+//! The interior term against finite differences on scenes where it is the whole
+//! derivative (nothing that moves has a silhouette or a shadow on screen), and the
+//! replayed paths against the forward estimates.
+
+use std::sync::Arc;
+
+use glam::DVec3;
+use isopath_estimators::{ParamKind, ParamSpace, Terms};
+use isopath_render::bsdf::Bsdf;
+use isopath_render::emitter::Emitter;
+use isopath_render::film::Filter;
+use isopath_render::integrator::{PathIntegrator, PathRecord};
+use isopath_render::scene::{IntegratorSettings, Scene, SceneBuilder};
+use isopath_render::shape::Geometry;
+use isopath_render::Color;
+use isopath_sdf::{Aabb, ImplicitSurface, Plane, Sphere};
+use isopath_tests::{check_fd, rectangle_light, single_surface_scene, FdSettings};
+
+const ALBEDO: Color = Color { r: 0.8, g: 0.6, b: 0.4 };
+
+fn interior_only(h: f64) -> FdSettings {
+    FdSettings { h, terms: Terms { interior: true, primary: false, secondary: false }, ..FdSettings::default() }
+}
+
+fn plane_under_point_light(surface: Arc<dyn ImplicitSurface>) -> Scene {
+    let light = |b: &mut SceneBuilder| {
+        b.add_emitter(Emitter::Point { position: DVec3::new(0.3, 1.0, 0.2), intensity: Color::splat(2.0) });
+    };
+    single_surface_scene(surface, ALBEDO, (DVec3::new(0.0, 2.0, 0.05), DVec3::ZERO, 30.0), 24, 2, &light)
+}
+
+fn plane() -> Arc<dyn ImplicitSurface> {
+    Arc::new(Plane::new(DVec3::Y, 0.0, Aabb::new(DVec3::new(-3.0, -0.01, -3.0), DVec3::new(3.0, 0.01, 3.0))))
+}
+
+#[test]
+fn plane_moving_under_a_point_light() {
+    // Only shading changes (distance and angle to the light): no silhouette in view.
+    let s = interior_only(1e-3);
+    check_fd("plane offset", &plane_under_point_light, plane(), ParamKind::Offset, s);
+    check_fd("plane translation", &plane_under_point_light, plane(), ParamKind::Translate(DVec3::new(0.3, 1.0, -0.2).normalize()), s);
+    check_fd("plane rotation", &plane_under_point_light, plane(), ParamKind::Rotate { axis: DVec3::X, centre: DVec3::ZERO }, s);
+}
+
+fn sphere_filling_the_view(surface: Arc<dyn ImplicitSurface>) -> Scene {
+    let light = |b: &mut SceneBuilder| rectangle_light(b, DVec3::new(0.8, 1.5, 1.6), DVec3::ZERO, 0.4, 6.0);
+    // Camera 1.2 from the centre of a radius-0.5 sphere: its angular radius (24.6°)
+    // exceeds the 15° half field of view, so every pixel sees the sphere.
+    single_surface_scene(surface, ALBEDO, (DVec3::new(0.0, 0.3, 1.2), DVec3::ZERO, 30.0), 24, 2, &light)
+}
+
+#[test]
+fn sphere_moving_under_an_area_light() {
+    let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::ZERO, 0.5));
+    // A larger step: with common random numbers, a BSDF-sampled ray that crosses the
+    // light's edge makes an FD spike of size ΔL/2h with probability ∝ h, so FD variance
+    // falls as 1/h, while the truncation error (∝ h²) stays far below the noise.
+    check_fd("sphere offset", &sphere_filling_the_view, sphere.clone(), ParamKind::Offset, interior_only(1e-2));
+    check_fd("sphere translation", &sphere_filling_the_view, sphere, ParamKind::Translate(DVec3::X), interior_only(1e-2));
+}
+
+#[test]
+fn replayed_paths_equal_the_forward_estimate() {
+    // Depth 4 with a floor: NEE, BSDF-sampled emission hits, several bounces.
+    let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::ZERO, 0.5));
+    let mut b = SceneBuilder::new();
+    b.look_at(DVec3::new(0.0, 1.0, 2.5), DVec3::ZERO, DVec3::Y, 40.0).film(16, 16, Filter::Box { radius: 0.5 }).sampler(8, 3);
+    b.integrator(IntegratorSettings { max_depth: 4, ..IntegratorSettings::default() });
+    let white = b.add_bsdf(Bsdf::diffuse(Color::splat(0.7)));
+    b.add_shape(Geometry::Implicit { surface: sphere, sphere: None }, white);
+    let floor_t = isopath_render::math::Transform::new(glam::DAffine3::from_scale_rotation_translation(
+        DVec3::splat(3.0),
+        glam::DQuat::from_rotation_x(-std::f64::consts::FRAC_PI_2),
+        DVec3::new(0.0, -0.5, 0.0),
+    ))
+    .unwrap();
+    b.add_shape(Geometry::Rectangle(floor_t), white);
+    let lt = isopath_render::scene::look_at(DVec3::new(0.0, 2.0, 0.0), DVec3::ZERO, DVec3::Z).unwrap();
+    let light = b.add_shape(Geometry::Rectangle(lt), white);
+    b.area_light(light, Color::splat(4.0));
+    let scene = b.build().unwrap();
+    let mut space = ParamSpace::new();
+    space.add_offset(0);
+    let integ = PathIntegrator::from_settings(&scene.integrator);
+    let mut rec = PathRecord::new();
+    let mut scratch = isopath_estimators::interior::InteriorScratch::default();
+    let mut replayed = 0;
+    for pixel in 0..256u64 {
+        for s in 0..8 {
+            let mut stream = isopath_render::sampler::SampleStream::new(3, pixel, s, 0);
+            let cam = isopath_render::integrator::generate_camera_sample(&scene, (pixel % 16) as u32, (pixel / 16) as u32, &mut stream);
+            let l = integ.trace(&scene, &cam, &mut stream, &mut rec);
+            let tape = isopath_autodiff::Tape::new();
+            if let Some(rgb) = isopath_estimators::interior::replay_path(&tape, &scene, &space, &rec, &mut scratch) {
+                replayed += 1;
+                for (c, v) in [l.r, l.g, l.b].into_iter().enumerate() {
+                    // Directions are rebuilt from vertex to vertex, while the forward
+                    // pass used rays offset from the surface by 1e-5·(1 + |p|): agreement
+                    // to that order, not to rounding.
+                    assert!((rgb[c].val() - v).abs() <= 2e-4 * (1.0 + v.abs()), "pixel {pixel}: replay {} vs forward {v}", rgb[c].val());
+                }
+            }
+        }
+    }
+    assert!(replayed > 300, "only {replayed} paths touched the sphere");
+}

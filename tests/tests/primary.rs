@@ -1,0 +1,43 @@
+//! The primary boundary term against finite differences on scenes where it is the whole
+//! derivative: a diffuse shape under a constant environment shades uniformly whatever
+//! its position (so the interior term is zero) and is seen against that environment.
+
+use std::sync::Arc;
+
+use glam::DVec3;
+use isopath_estimators::{ParamKind, Terms};
+use isopath_render::emitter::Emitter;
+use isopath_render::scene::{Scene, SceneBuilder};
+use isopath_render::Color;
+use isopath_sdf::{ImplicitSurface, Sphere};
+use isopath_tests::{check_fd, single_surface_scene, FdSettings};
+
+fn against_constant_background(surface: Arc<dyn ImplicitSurface>) -> Scene {
+    let env = |b: &mut SceneBuilder| {
+        b.add_emitter(Emitter::Constant { radiance: Color::splat(1.0) });
+    };
+    single_surface_scene(surface, Color::new(0.2, 0.5, 0.8), (DVec3::new(0.0, 0.3, 3.0), DVec3::ZERO, 30.0), 24, 2, &env)
+}
+
+/// FD of a moving edge is noisy (a sample changes sides with probability ∝ h and then
+/// jumps by ΔL/2h), so the comparison uses many samples; the step moves the edge by
+/// under 0.1 pixel, so that the FD does not blur the derivative across pixels.
+fn primary(h: f64) -> FdSettings {
+    FdSettings { h, spp: 64, batches: 16, block: 3, terms: Terms { interior: false, primary: true, secondary: false }, ..FdSettings::default() }
+}
+
+#[test]
+fn sphere_silhouette_translation_rotation_dilation() {
+    let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.1, 0.0, 0.0), 0.5));
+    let s = primary(5e-3);
+    check_fd("sphere offset", &against_constant_background, sphere.clone(), ParamKind::Offset, s);
+    check_fd("sphere translation x", &against_constant_background, sphere.clone(), ParamKind::Translate(DVec3::X), s);
+    check_fd("sphere translation y", &against_constant_background, sphere.clone(), ParamKind::Translate(DVec3::Y), s);
+    check_fd(
+        "sphere rotation",
+        &against_constant_background,
+        sphere,
+        ParamKind::Rotate { axis: DVec3::Z, centre: DVec3::new(-0.3, 0.2, 0.0) },
+        s,
+    );
+}

@@ -427,7 +427,20 @@ impl Reader<'_> {
         if data.iter().any(|v| !v.is_finite()) {
             return Err(SceneError::at(p.line, "sdfgrid has non-finite values"));
         }
-        Ok(GridSdf::new(res, data, interp, to_world.m))
+        // Mitsuba puts sample (i, j, k) at (i, j, k)/(N − 1) of [0,1]³ for both
+        // interpretations of the file. `GridSdf`'s cubic mode places coefficient i at
+        // (i + 0.5)/N of its own local cube, so compose to_world with the per-axis map
+        // u' ↦ (u'·N − 0.5)/(N − 1), which sends (i + 0.5)/N to i/(N − 1).
+        let m = match interp {
+            Interp::Linear => to_world.m,
+            Interp::Cubic => {
+                let n = DVec3::new(res[0] as f64, res[1] as f64, res[2] as f64);
+                let scale = n / (n - DVec3::ONE);
+                let shift = -0.5 / (n - DVec3::ONE);
+                to_world.m * glam::DAffine3::from_scale_rotation_translation(scale, glam::DQuat::IDENTITY, shift)
+            }
+        };
+        Ok(GridSdf::new(res, data, interp, m))
     }
 
     fn surface(&self, n: Node) -> Result<Built, SceneError> {

@@ -42,6 +42,8 @@ pub enum Interp {
 #[derive(Clone, Copy)]
 pub(crate) struct Axis<const T: usize> {
     pub idx: [usize; T],
+    /// Whether idx[i] = idx[0] + i·stride (no clamped tap).
+    pub contiguous: bool,
     pub w: [f64; T],
     pub dw: [f64; T],
     pub ddw: [f64; T],
@@ -56,6 +58,7 @@ fn cubic_axis(s: f64, n: usize, stride: usize) -> Axis<4> {
     let last = n as isize - 1;
     Axis {
         idx: std::array::from_fn(|t| ((i - 1 + t as isize).clamp(0, last) as usize) * stride),
+        contiguous: i >= 1 && i + 2 <= last,
         w: bspline::weights(a),
         dw: bspline::dweights(a),
         ddw: bspline::ddweights(a),
@@ -66,7 +69,7 @@ fn cubic_axis(s: f64, n: usize, stride: usize) -> Axis<4> {
 fn linear_axis(s: f64, n: usize, stride: usize) -> Axis<2> {
     let i = (s.max(0.0) as usize).min(n - 2);
     let a = s - i as f64;
-    Axis { idx: [i * stride, (i + 1) * stride], w: [1.0 - a, a], dw: [-1.0, 1.0], ddw: [0.0, 0.0] }
+    Axis { idx: [i * stride, (i + 1) * stride], contiguous: true, w: [1.0 - a, a], dw: [-1.0, 1.0], ddw: [0.0, 0.0] }
 }
 
 /// A dense grid SDF. See the module documentation for coordinates and conventions.
@@ -259,7 +262,15 @@ impl GridSdf {
     /// The T x-taps of the row starting at `base`, as f64.
     #[inline(always)]
     fn row<const T: usize>(&self, base: usize, ax: &Axis<T>) -> [f64; T] {
-        std::array::from_fn(|i| self.get(base + ax.idx[i]))
+        if ax.contiguous {
+            let b = base + ax.idx[0];
+            // SAFETY: contiguous taps are in range by construction (see `get`).
+            debug_assert!(b + T <= self.data.len());
+            let r: &[f32; T] = unsafe { &*(self.data.as_ptr().add(b) as *const [f32; T]) };
+            r.map(|v| v as f64)
+        } else {
+            std::array::from_fn(|i| self.get(base + ax.idx[i]))
+        }
     }
 
     /// Accumulate rows of x-taps weighted by their (y, z) weights, then contract
@@ -441,6 +452,10 @@ impl ImplicitSurface for GridSdf {
     }
     fn param_count(&self) -> usize {
         self.data.len()
+    }
+
+    fn grid_resolution(&self) -> Option<[usize; 3]> {
+        Some(self.res)
     }
     fn max_stencil_len(&self) -> usize {
         match self.interp {

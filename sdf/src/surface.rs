@@ -135,6 +135,12 @@ pub trait ImplicitSurface: Send + Sync {
         0
     }
 
+    /// For a grid, its resolution (x, y, z), whose coefficient (i, j, k) is parameter
+    /// (k·ny + j)·nx + i; `None` for surfaces whose parameters are not a grid.
+    fn grid_resolution(&self) -> Option<[usize; 3]> {
+        None
+    }
+
     /// The most entries [`ImplicitSurface::param_stencil`] ever writes (64 for a
     /// tricubic grid, 8 for trilinear, 0 for analytic surfaces).
     fn max_stencil_len(&self) -> usize {

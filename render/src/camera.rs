@@ -1,7 +1,7 @@
 //! The `perspective` sensor: a pinhole camera with Mitsuba 3's conventions.
 //!
 //! Camera space looks along +z; `lookat` puts camera +x to the left (x = up × dir),
-//! +y up. Film coordinates (sx, sy) ∈ [0,1]², (0,0) the top-left corner, map to the
+//! +y up. Film coordinates (sx, sy) ∈ \[0,1\]², (0,0) the top-left corner, map to the
 //! z = 1 plane point (x', y') = (tan(fov_x/2)(1 − 2 sx), tan(fov_x/2)(1 − 2 sy)/aspect)
 //! (Mitsuba's `perspective_projection`: scale(−½, −½·aspect)·translate(−1, −1/aspect)·
 //! perspective(fov_x)). `fov_axis` converts the given `fov` to fov_x.
@@ -47,7 +47,7 @@ pub struct PerspectiveCamera {
 /// Where a world direction from the camera lands on the film, and its importance.
 #[derive(Clone, Copy, Debug)]
 pub struct FilmProjection {
-    /// Film coordinates in [0,1]².
+    /// Film coordinates in \[0,1\]².
     pub film: [f64; 2],
     /// W_e(ω) = 1/(A cos³θ) in solid-angle measure without the camera-side cosine, A
     /// the area of the image rectangle on the z = 1 plane (normalized so that
@@ -116,7 +116,7 @@ impl PerspectiveCamera {
         Vector3::new((one - two * sx) * t, (one - two * sy) * t / T::from_f64(self.aspect), one)
     }
 
-    /// World-space unit direction through film point (sx, sy) ∈ [0,1]².
+    /// World-space unit direction through film point (sx, sy) ∈ \[0,1\]².
     #[inline]
     pub fn direction(&self, sx: f64, sy: f64) -> DVec3 {
         self.to_world.vector(to_dvec(self.local_direction(sx, sy))).normalize()
@@ -129,7 +129,7 @@ impl PerspectiveCamera {
     }
 
     /// Project a world direction leaving the camera onto the film plane; `None` only
-    /// behind the camera (film coordinates outside [0,1]² are returned too, since a
+    /// behind the camera (film coordinates outside \[0,1\]² are returned too, since a
     /// reconstruction filter reaches past the border; the splatter clips pixels).
     pub fn project(&self, dir: DVec3) -> Option<FilmProjection> {
         let d = self.to_world.inv.transform_vector3(dir);

@@ -25,6 +25,9 @@ impl ImplicitSurface for DynSurface {
     fn param_count(&self) -> usize {
         self.0.param_count()
     }
+    fn grid_resolution(&self) -> Option<[usize; 3]> {
+        self.0.grid_resolution()
+    }
     fn max_stencil_len(&self) -> usize {
         self.0.max_stencil_len()
     }

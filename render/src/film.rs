@@ -164,7 +164,7 @@ impl Film {
     }
 
     /// Call `f(pixel index, weight)` for every pixel whose reconstruction filter covers
-    /// film position `film_pos` ∈ [0,1]², with the normalized filter weight f_j(ξ) (pixel
+    /// film position `film_pos` ∈ \[0,1\]², with the normalized filter weight f_j(ξ) (pixel
     /// units, ∫ f_j dξ = 1): a point contribution of value v per unit pixel area adds
     /// v · f_j(ξ) to pixel j. Pixels outside the image are skipped.
     pub fn footprint(&self, film_pos: [f64; 2], mut f: impl FnMut(usize, f64)) {

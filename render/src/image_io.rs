@@ -14,7 +14,7 @@ pub fn write_exr(img: &Image, path: &Path) -> Result<(), String> {
     .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
-/// The sRGB transfer function of a linear value in [0, 1].
+/// The sRGB transfer function of a linear value in \[0, 1\].
 #[inline]
 pub fn srgb_encode(v: f32) -> f32 {
     let v = v.clamp(0.0, 1.0);
@@ -25,7 +25,7 @@ pub fn srgb_encode(v: f32) -> f32 {
     }
 }
 
-/// Write `img` as an 8-bit sRGB PNG (linear values clamped to [0, 1], then encoded:
+/// Write `img` as an 8-bit sRGB PNG (linear values clamped to \[0, 1\], then encoded:
 /// the same "tonemapping" Mitsuba applies when it writes PNG).
 pub fn write_png(img: &Image, path: &Path) -> Result<(), String> {
     let mut buf = image::RgbImage::new(img.width as u32, img.height as u32);

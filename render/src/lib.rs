@@ -17,6 +17,8 @@
 //!   [`integrator::PathRecord`] for the estimators.
 //! * Output: [`image_io`] (EXR f32 RGB, PNG sRGB).
 
+#![warn(missing_docs)]
+
 pub mod bsdf;
 pub mod camera;
 pub mod dyn_surface;

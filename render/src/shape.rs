@@ -2,8 +2,8 @@
 //! analytic primitives (`rectangle`, `disk`, `cube`: not differentiable), with ray
 //! intersection and uniform area sampling (for area emitters).
 //!
-//! Mitsuba conventions: `rectangle` is [−1,1]² in the z = 0 plane with normal +z,
-//! `disk` the unit disk in z = 0 with normal +z, `cube` [−1,1]³ with outward normals,
+//! Mitsuba conventions: `rectangle` is \[−1,1\]² in the z = 0 plane with normal +z,
+//! `disk` the unit disk in z = 0 with normal +z, `cube` \[−1,1\]³ with outward normals,
 //! each placed by `to_world`; `sphere` (`center`, `radius`) is an implicit analytic
 //! sphere here so that it can be differentiated later. `flip_normals` inverts the
 //! normal (and so which side a one-sided BSDF or an area emitter faces).
@@ -30,11 +30,11 @@ pub enum Geometry {
         /// Centre and radius when the surface is an analytic sphere.
         sphere: Option<(DVec3, f64)>,
     },
-    /// `rectangle`: [−1,1]², z = 0, normal +z, placed by the transform.
+    /// `rectangle`: \[−1,1\]², z = 0, normal +z, placed by the transform.
     Rectangle(Transform),
     /// `disk`: unit disk, z = 0, normal +z.
     Disk(Transform),
-    /// `cube`: [−1,1]³.
+    /// `cube`: \[−1,1\]³.
     Cube(Transform),
 }
 
@@ -87,7 +87,7 @@ pub struct Hit {
 }
 
 /// Octree depth of [`tight_bounds`] (up to 16³ leaves).
-const TIGHT_DEPTH: u32 = 4;
+pub const TIGHT_DEPTH: u32 = 4;
 
 /// A box containing the zero set of `s`, usually much tighter than its declared
 /// bounding box (a grid's box is the whole grid domain): the union of the octree

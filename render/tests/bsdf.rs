@@ -55,7 +55,7 @@ fn sampling_matches_eval_and_pdf() {
     for (name, b) in models() {
         let mut rng = SampleStream::new(1, 2, 3, 0);
         for _ in 0..2000 {
-            let wi = dir(rng.next_1d() * 1.5, rng.next_1d() * 6.28);
+            let wi = dir(rng.next_1d() * 1.5, rng.next_1d() * std::f64::consts::TAU);
             let Some(s) = b.sample(wi, rng.next_1d(), rng.next_2d()) else { continue };
             if s.delta {
                 continue;
@@ -126,8 +126,8 @@ fn reciprocity_and_one_sidedness() {
     for (name, b) in models() {
         let mut rng = SampleStream::new(4, 5, 6, 0);
         for _ in 0..500 {
-            let a = dir(rng.next_1d() * 1.5, rng.next_1d() * 6.28);
-            let c = dir(rng.next_1d() * 1.5, rng.next_1d() * 6.28);
+            let a = dir(rng.next_1d() * 1.5, rng.next_1d() * std::f64::consts::TAU);
+            let c = dir(rng.next_1d() * 1.5, rng.next_1d() * std::f64::consts::TAU);
             let (f1, _) = b.eval_pdf(a, c);
             let (f2, _) = b.eval_pdf(c, a);
             assert!((f1.r - f2.r).abs() <= 1e-9 * f1.r.max(1.0), "{name}: f(a,c) {f1:?} ≠ f(c,a) {f2:?}");

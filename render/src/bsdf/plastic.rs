@@ -101,7 +101,7 @@ impl Plastic {
     }
 }
 
-/// Number of entries of the rough coating's transmittance table over cos θ ∈ [0, 1].
+/// Number of entries of the rough coating's transmittance table over cos θ ∈ \[0, 1\].
 const TABLE_RES: usize = 33;
 /// Stratified samples per table entry (per axis).
 const TABLE_STRATA: usize = 24;
@@ -171,9 +171,9 @@ impl RoughPlastic {
         // R_int = 1 − 2∫ T_int(μ) μ dμ (cosine-weighted hemisphere average), trapezoid rule.
         let h = 1.0 / (TABLE_RES - 1) as f64;
         let mut avg = 0.0;
-        for i in 0..TABLE_RES {
+        for (i, t) in int.iter().enumerate() {
             let w = if i == 0 || i == TABLE_RES - 1 { 0.5 } else { 1.0 };
-            avg += w * int[i] * (i as f64 * h);
+            avg += w * t * (i as f64 * h);
         }
         let internal_reflectance = (1.0 - 2.0 * avg * h).clamp(0.0, 1.0);
         RoughPlastic {

@@ -45,11 +45,11 @@ impl Distribution1D {
     pub fn is_empty(&self) -> bool {
         self.func.is_empty()
     }
-    /// Mean of the bin values (the integral over [0,1)).
+    /// Mean of the bin values (the integral over \[0,1)).
     pub fn integral(&self) -> f64 {
         self.integral
     }
-    /// Sample: (x ∈ [0,1), density at x, bin index).
+    /// Sample: (x ∈ \[0,1), density at x, bin index).
     pub fn sample(&self, u: f64) -> (f64, f64, usize) {
         let n = self.func.len();
         let i = self.cdf.partition_point(|&c| c <= u).clamp(1, n) - 1;
@@ -71,7 +71,7 @@ impl Distribution1D {
     }
 }
 
-/// A piecewise-constant density on [0,1)² (rows: marginal in v, conditionals in u).
+/// A piecewise-constant density on \[0,1)² (rows: marginal in v, conditionals in u).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Distribution2D {
     conditional: Vec<Distribution1D>,

@@ -2,7 +2,7 @@
 //! luminance × sin θ.
 //!
 //! Direction ↔ image convention (Mitsuba 3 `envmap.cpp`): with v = to_world⁻¹ d
-//! (d pointing away from the scene), u = atan2(v.x, −v.z)/(2π) wrapped to [0,1),
+//! (d pointing away from the scene), u = atan2(v.x, −v.z)/(2π) wrapped to \[0,1),
 //! t = acos(v.y)/π; texel lookup is bilinear, wrapping in u and clamping in t.
 
 use std::f64::consts::PI;

@@ -23,7 +23,7 @@ const SPLAT_BUDGET_BYTES: usize = 256 << 20;
 pub struct CameraSample {
     /// Pixel (x, y).
     pub pixel: [u32; 2],
-    /// Film position in [0,1]² (may lie slightly outside: filter support).
+    /// Film position in \[0,1\]² (may lie slightly outside: filter support).
     pub film: [f64; 2],
     /// Ray origin (the pinhole).
     pub origin: DVec3,
@@ -79,7 +79,7 @@ impl<'a> SplatSink<'a> {
         SplatSink { buf: Some(buf), film, nonfinite: 0 }
     }
     /// Add `value` (already carrying W_e = 1/(A cos³θ)) at film position `film_pos`
-    /// ∈ [0,1]², spread over the filter support with the normalized filter weights.
+    /// ∈ \[0,1\]², spread over the filter support with the normalized filter weights.
     pub fn splat(&mut self, film_pos: [f64; 2], value: Color) {
         if !value.is_finite() {
             self.nonfinite += 1;
@@ -137,6 +137,10 @@ pub fn render(scene: &Scene, opts: &RenderOptions) -> RenderOutput {
     let integrator = integrator_for(scene);
     render_with(scene, integrator.as_ref(), opts)
 }
+
+/// One splat group's output: (tile index, tile pixel sums) for its tiles, and its
+/// splat buffer.
+type GroupResult = (Vec<(usize, Vec<[f64; 3]>)>, Vec<[f64; 3]>);
 
 struct Tile {
     x0: usize,
@@ -230,7 +234,7 @@ fn render_inner(scene: &Scene, integ: &dyn Integrator, opts: &RenderOptions) -> 
         // Fixed group count (a function of the image size only): tile i goes to group
         // i mod G, each group owns a splat buffer, buffers are summed in group order.
         let groups = (SPLAT_BUDGET_BYTES / (w * h * 24).max(1)).clamp(1, 32).min(tiles.len());
-        let results: Vec<(Vec<(usize, Vec<[f64; 3]>)>, Vec<[f64; 3]>)> = (0..groups)
+        let results: Vec<GroupResult> = (0..groups)
             .into_par_iter()
             .map(|g| {
                 let mut buf = vec![[0.0f64; 3]; w * h];

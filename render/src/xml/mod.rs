@@ -2,13 +2,37 @@
 //! substitution, `ref`/`id`, `integrator` (`path`, `bdpt`, `direct`), `sensor`
 //! `perspective` with `film` `hdrfilm` (`rfilter` `box`/`tent`/`gaussian`) and
 //! `sampler` `independent`, shapes `sdfgrid`, `sphere`, `rectangle`, `cube`, `disk`
-//! and isopath's `implicit` (an analytic implicit surface or smooth CSG tree, see
-//! [`plugins`]), BSDFs `diffuse`, `roughconductor`, `plastic`, `roughplastic`,
+//! and isopath's `implicit` (an analytic implicit surface or smooth CSG tree, below),
+//! BSDFs `diffuse`, `roughconductor`, `plastic`, `roughplastic`,
 //! `twosided`, emitters `area`, `point`, `constant`, `envmap`.
 //!
 //! Anything else — a malformed file, an unknown element or plugin, a property of the
 //! wrong type or one the plugin does not use, a missing file — is refused with a
 //! [`SceneError`] naming the line and the reason.
+//!
+//! `sdfgrid` follows Mitsuba: a `.vol` file (`filename`) — or isopath's inline `data`
+//! with `res_x`, `res_y`, `res_z`, x fastest — whose sample (i, j, k) sits at
+//! (i, j, k)/(N − 1) of \[0,1\]³, placed by `to_world`. `interpolation` is `cubic`
+//! (default: the C² B-spline of `isopath-sdf`, differentiable, with the values as
+//! coefficients at the sample positions) or `linear` (trilinear, Mitsuba's surface).
+//! `sphere` is an implicit analytic sphere (differentiable later).
+//!
+//! isopath extension: `<shape type="implicit">` holds one `<surface>` element, a tree
+//! of analytic implicit surfaces, e.g.
+//!
+//! ```xml
+//! <shape type="implicit">
+//!     <surface type="csg">
+//!         <string name="op" value="difference"/>   <!-- union | intersection | difference -->
+//!         <float name="smoothness" value="0.05"/>  <!-- blend radius k, 0 = sharp -->
+//!         <surface type="box"><point name="center" value="0,0,0"/><vector name="half_size" value="0.5,0.5,0.5"/></surface>
+//!         <surface type="sphere"><point name="center" value="0,0,0"/><float name="radius" value="0.6"/></surface>
+//!     </surface>
+//! </shape>
+//! ```
+//!
+//! with `sphere` (`center`, `radius`), `box` (`center`, `half_size`), `torus`
+//! (`center`, `major_radius`, `minor_radius`, axis +y) and `csg` (two children).
 
 mod plugins;
 mod props;
@@ -189,7 +213,7 @@ impl Reader<'_> {
                     props.insert(&name, v, line)?;
                     continue;
                 }
-                "transform" => Value::Transform(self.transform(c)?),
+                "transform" => Value::Transform(Box::new(self.transform(c)?)),
                 "ref" | "bsdf" | "emitter" | "film" | "sampler" | "rfilter" | "surface" => {
                     objects.push(c);
                     continue;

@@ -1,22 +1,5 @@
 //! Plugin constructors of the XML reader, one per Mitsuba element type, with
-//! Mitsuba's parameter names and defaults.
-//!
-//! isopath extension: `<shape type="implicit">` holds one `<surface>` element, a tree
-//! of analytic implicit surfaces, e.g.
-//!
-//! ```xml
-//! <shape type="implicit">
-//!     <surface type="csg">
-//!         <string name="op" value="difference"/>   <!-- union | intersection | difference -->
-//!         <float name="smoothness" value="0.05"/>  <!-- blend radius k, 0 = sharp -->
-//!         <surface type="box"><point name="center" value="0,0,0"/><vector name="half_size" value="0.5,0.5,0.5"/></surface>
-//!         <surface type="sphere"><point name="center" value="0,0,0"/><float name="radius" value="0.6"/></surface>
-//!     </surface>
-//! </shape>
-//! ```
-//!
-//! with `sphere` (`center`, `radius`), `box` (`center`, `half_size`), `torus`
-//! (`center`, `major_radius`, `minor_radius`, axis +y) and `csg` (two children).
+//! Mitsuba's parameter names and defaults (syntax documented in `xml/mod.rs`).
 
 use std::sync::Arc;
 
@@ -427,7 +410,7 @@ impl Reader<'_> {
         if data.iter().any(|v| !v.is_finite()) {
             return Err(SceneError::at(p.line, "sdfgrid has non-finite values"));
         }
-        // Mitsuba puts sample (i, j, k) at (i, j, k)/(N − 1) of [0,1]³ for both
+        // Mitsuba puts sample (i, j, k) at (i, j, k)/(N − 1) of \[0,1\]³ for both
         // interpretations of the file. `GridSdf`'s cubic mode places coefficient i at
         // (i + 0.5)/N of its own local cube, so compose to_world with the per-axis map
         // u' ↦ (u'·N − 0.5)/(N − 1), which sends (i + 0.5)/N to i/(N − 1).

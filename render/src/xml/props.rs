@@ -17,7 +17,7 @@ pub(crate) enum Value {
     Rgb([f64; 3]),
     /// `point` or `vector`.
     Vec3([f64; 3]),
-    Transform(Transform),
+    Transform(Box<Transform>),
 }
 
 impl Value {
@@ -172,7 +172,7 @@ impl Props {
         match self.get(name) {
             None => Ok(Transform::IDENTITY),
             Some(p) => match p.value {
-                Value::Transform(t) => Ok(t),
+                Value::Transform(ref t) => Ok(**t),
                 _ => Err(self.type_error(p, "a transform")),
             },
         }

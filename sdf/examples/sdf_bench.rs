@@ -1,6 +1,8 @@
 //! Single-core throughput of the sdf crate's hot paths (not a timed test).
 //!
 //! Run: `cargo run --release -p isopath-sdf --example sdf_bench`
+//! (add `--features count-evals` to also print grid evaluations per ray; that
+//! build is slightly slower)
 //! (set RAYON_NUM_THREADS=1 to keep the grid construction single-threaded too; the
 //! timed loops are single-threaded either way).
 //!
@@ -51,6 +53,8 @@ fn bench_rays(name: &str, g: &mut GridSdf, n: usize) {
     for skip in [true, false] {
         g.set_empty_space_skipping(skip);
         let mut hits = 0usize;
+        #[cfg(feature = "count-evals")]
+        let e0 = isopath_sdf::grid_trace::EVALS.load(std::sync::atomic::Ordering::Relaxed);
         let r = rate(n, || {
             for ray in &rays {
                 hits += g.first_hit(black_box(ray), 0.0, f64::INFINITY).is_some() as usize;
@@ -62,6 +66,11 @@ fn bench_rays(name: &str, g: &mut GridSdf, n: usize) {
             r / 1e6,
             1e9 / r,
             100.0 * hits as f64 / n as f64
+        );
+        #[cfg(feature = "count-evals")]
+        println!(
+            "    {:.2} grid evaluations per ray",
+            (isopath_sdf::grid_trace::EVALS.load(std::sync::atomic::Ordering::Relaxed) - e0) as f64 / n as f64
         );
     }
     g.set_empty_space_skipping(true);

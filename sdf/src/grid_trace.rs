@@ -16,6 +16,11 @@ use crate::grid::{GridSdf, Interp};
 use crate::surface::{ImplicitSurface, Ray, RayHit};
 use crate::trace::{Advance, LineFn, Searcher};
 
+/// Number of grid evaluations made by ray queries (feature `count-evals`, for
+/// profiling the tracer).
+#[cfg(feature = "count-evals")]
+pub static EVALS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
 struct IndexLine<'a> {
     g: &'a GridSdf,
     so: DVec3,
@@ -29,6 +34,8 @@ impl LineFn for IndexLine<'_> {
     }
     #[inline]
     fn fd(&self, t: f64) -> (f64, f64) {
+        #[cfg(feature = "count-evals")]
+        EVALS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let (v, g) = self.g.value_grad_index(self.so + t * self.sd);
         (v, g.dot(self.sd))
     }
@@ -82,12 +89,16 @@ fn walk(g: &GridSdf, ray: &Ray, t0: f64, t1: f64, mut on_hit: impl FnMut(RayHit)
                 Some(se) => brick_sign == se.sigma,
                 None => skipped_sign == 0.0 || skipped_sign == brick_sign,
             };
+        let lip = info.lip_along(sdv);
+        let hess = if cubic { info.hess_along(sdv) } else { f64::INFINITY };
         if skip {
             match &mut searcher {
-                Some(se) => se.skip_to(t_exit),
+                Some(se) => se.skip_to(t_exit, lip, hess),
                 None => skipped_sign = brick_sign,
             }
             t_cur = t_cur.max(t_exit);
+        } else if searcher.as_mut().is_some_and(|se| se.skip_proven(t_exit, lip, hess)) {
+            // The last evaluation already proves this brick root-free along the ray.
         } else {
             let se = searcher.get_or_insert_with(|| {
                 if skipped_sign == 0.0 {
@@ -96,8 +107,6 @@ fn walk(g: &GridSdf, ray: &Ray, t0: f64, t1: f64, mut on_hit: impl FnMut(RayHit)
                     Searcher::with_side(&params, &lf, t_cur, dir_len, skipped_sign)
                 }
             });
-            let lip = info.lip_along(sdv);
-            let hess = if cubic { info.hess_along(sdv) } else { f64::INFINITY };
             loop {
                 match se.advance(&lf, t_exit, tb, lip, hess) {
                     Advance::Bracket(a, c) => {

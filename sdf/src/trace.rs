@@ -90,6 +90,11 @@ pub(crate) struct Searcher {
     on_surface: bool,
     steps: u32,
     cache: [(f64, f64, f64); 2],
+    /// Last exact evaluation (t, f, f′) on the current side, and the largest
+    /// bounds L, M met since: everything up to its safe reach is root-free.
+    anchor: (f64, f64, f64),
+    acc_l: f64,
+    acc_m: f64,
     tol_value: f64,
     tol_t: f64,
     min_step_t: f64,
@@ -139,6 +144,9 @@ impl Searcher {
             on_surface,
             steps: 0,
             cache: [(t0, phi, d), (f64::NAN, 0.0, 0.0)],
+            anchor: (t0, f64::NAN, 0.0),
+            acc_l: 0.0,
+            acc_m: 0.0,
             tol_value: p.tol_value,
             tol_t: p.tol_len * inv,
             min_step_t: p.min_step * inv,
@@ -161,10 +169,32 @@ impl Searcher {
     }
 
     /// Move to `t` without searching (an empty brick was skipped: the bound proved
-    /// φ keeps its sign there).
-    pub fn skip_to(&mut self, t: f64) {
+    /// φ keeps its sign there); `lip_t`, `hess_t` are that brick's bounds.
+    pub fn skip_to(&mut self, t: f64, lip_t: f64, hess_t: f64) {
         self.t = self.t.max(t);
         self.last_pos = self.t;
+        self.acc_l = self.acc_l.max(lip_t);
+        self.acc_m = self.acc_m.max(hess_t);
+    }
+
+    /// Before searching a segment ending at `t_end` with bounds `lip_t`, `hess_t`:
+    /// move as far as the last exact evaluation proves root-free (with the largest
+    /// bounds met since it). Returns true when that covers the whole segment, which
+    /// then needs no evaluation at all.
+    pub fn skip_proven(&mut self, t_end: f64, lip_t: f64, hess_t: f64) -> bool {
+        let (ta, f, fp) = self.anchor;
+        if self.on_surface || f.is_nan() {
+            return false;
+        }
+        self.acc_l = self.acc_l.max(lip_t);
+        self.acc_m = self.acc_m.max(hess_t);
+        let s1 = if self.acc_l > 0.0 { f / self.acc_l } else { f64::INFINITY };
+        let reach = ta + s1.max(safe_reach(f, fp, self.acc_m));
+        if reach > self.t {
+            self.t = reach.min(t_end);
+            self.last_pos = self.t;
+        }
+        reach >= t_end
     }
 
     /// Search `[t, t_end]`, where `lip_t` bounds |dφ/dt| and `hess_t` bounds
@@ -186,6 +216,11 @@ impl Searcher {
             let f = f.max(0.0);
             let fp = self.sigma * dphi;
             self.last_pos = self.t;
+            if !self.on_surface {
+                self.anchor = (self.t, f, fp);
+                self.acc_l = lip_t;
+                self.acc_m = hess_t;
+            }
             if self.t >= t_end {
                 return Advance::End;
             }
@@ -267,6 +302,7 @@ impl Searcher {
 
     /// Record a crossing resolved at `far`: continue on the other side.
     pub fn cross(&mut self, far: f64) {
+        self.anchor.1 = f64::NAN;
         self.sigma = -self.sigma;
         self.t = far;
         self.last_pos = far;

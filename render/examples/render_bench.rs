@@ -61,16 +61,32 @@ fn bunny_grid() -> Option<GridSdf> {
     Some(mesh_to_sdf(&mesh, to_world, &MeshToSdfOptions::cubic(128)))
 }
 
+/// CPU seconds used by this process so far (all threads), from /proc/self/stat
+/// (Linux; `None` elsewhere). The machine is shared, so wall time alone misleads:
+/// samples per CPU-second times the core count is the figure for an idle machine.
+fn cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let rest = &s[s.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 fn bench(name: &str, scene: &Scene, spp: u32) {
     // Warm-up (page faults, thread pool).
     let _ = render(scene, &RenderOptions { spp: Some(1), ..Default::default() });
+    let c0 = cpu_seconds();
     let t = Instant::now();
     let out = render(scene, &RenderOptions { spp: Some(spp), ..Default::default() });
     let s = t.elapsed().as_secs_f64();
+    let cpu = match (c0, cpu_seconds()) {
+        (Some(a), Some(b)) if b > a => format!("{:>6.3} M samples/CPU-s", out.stats.samples as f64 / (b - a) / 1e6),
+        _ => String::new(),
+    };
     let n = out.stats.samples as f64;
     let mean = out.image.mean();
     println!(
-        "{name:<18} {:>5}x{:<5} spp {spp:>4}  threads {}  {:>8.3} s  {:>9.2} ms/frame(1 spp)  {:>7.3} M samples/s  mean {:.4}  nonfinite {}",
+        "{name:<18} {:>5}x{:<5} spp {spp:>4}  threads {}  {:>8.3} s  {:>9.2} ms/frame(1 spp)  {:>7.3} M samples/s  {cpu}  mean {:.4}  nonfinite {}",
         scene.film.width,
         scene.film.height,
         rayon::current_num_threads(),

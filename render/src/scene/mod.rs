@@ -117,11 +117,18 @@ impl Scene {
         let inv_d = d.recip();
         let mut best: Option<(f64, DVec3, usize)> = None;
         let mut tbest = tmax;
-        for (i, s) in self.shapes.iter().enumerate() {
-            if let Some((t, n)) = s.intersect(o, d, inv_d, 0.0, tbest) {
-                if t < tbest {
-                    tbest = t;
-                    best = Some((t, n, i));
+        // Analytic shapes first: their hits shorten the interval the (much costlier)
+        // sphere tracing of implicit surfaces has to search, often to nothing.
+        for pass_implicit in [false, true] {
+            for (i, s) in self.shapes.iter().enumerate() {
+                if s.is_implicit() != pass_implicit {
+                    continue;
+                }
+                if let Some((t, n)) = s.intersect(o, d, inv_d, 0.0, tbest) {
+                    if t < tbest {
+                        tbest = t;
+                        best = Some((t, n, i));
+                    }
                 }
             }
         }

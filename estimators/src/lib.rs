@@ -18,6 +18,7 @@ pub mod term;
 pub mod optim;
 pub mod perturb;
 pub mod primary;
+pub mod spec;
 pub mod validate;
 
 pub use driver::{derivative_image, gradient, DerivativeImage, TermReport};

@@ -119,6 +119,25 @@ impl ImplicitSurface for Perturbed {
         (f + dv - self.offset, r * (g + dg), r * h * r.transpose())
     }
 
+    fn param_count(&self) -> usize {
+        self.inner.param_count()
+    }
+
+    fn grid_resolution(&self) -> Option<[usize; 3]> {
+        self.inner.grid_resolution()
+    }
+
+    fn max_stencil_len(&self) -> usize {
+        self.inner.max_stencil_len()
+    }
+
+    fn param_stencil(&self, x: DVec3, out: &mut Stencil) {
+        self.inner.param_stencil(self.to_inner(x), out);
+        for e in out.as_mut_slice() {
+            e.grad = self.rotation * e.grad;
+        }
+    }
+
     fn bounding_box(&self) -> Aabb {
         let b = self.inner.bounding_box();
         let moved = Aabb::from_points(b.corners().map(|c| self.rotation * (c - self.pivot) + self.pivot + self.translation));

@@ -1,0 +1,121 @@
+//! Naming a parameter on the command line — `translate:ID:x|y|z`, `rotate:ID:x|y|z`,
+//! `offset:ID`, `voxel:ID:i,j,k` (ID a shape's `id` in the scene file) — and building the
+//! scene at a perturbed value of it for finite-difference references.
+
+use std::sync::Arc;
+
+use glam::DVec3;
+use isopath_render::shape::{Geometry, Shape};
+use isopath_render::Scene;
+use isopath_sdf::ImplicitSurface;
+
+use crate::params::{ParamKind, ParamSpace};
+use crate::perturb::Perturbed;
+
+/// A parsed parameter specification.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamSpec {
+    /// Index of the shape in the scene.
+    pub shape: usize,
+    /// What the parameter does.
+    pub target: SpecTarget,
+}
+
+/// The parameter itself.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SpecTarget {
+    /// A scalar motion (translation, rotation about the bounding-box centre, offset).
+    Scalar(ParamKind),
+    /// One grid value, by its flat index in the grid (x fastest).
+    Voxel(usize),
+}
+
+fn axis(name: &str) -> Result<DVec3, String> {
+    match name {
+        "x" => Ok(DVec3::X),
+        "y" => Ok(DVec3::Y),
+        "z" => Ok(DVec3::Z),
+        other => Err(format!("unknown axis '{other}' (expected x, y or z)")),
+    }
+}
+
+impl ParamSpec {
+    /// Parse `spec` against `scene`'s shape ids.
+    pub fn parse(spec: &str, scene: &Scene) -> Result<ParamSpec, String> {
+        let parts: Vec<&str> = spec.split(':').collect();
+        let find = |id: &str| -> Result<(usize, &Shape), String> {
+            let found = scene.shapes.iter().enumerate().find(|(_, s)| s.name == id);
+            let (i, s) = found.ok_or_else(|| {
+                let ids: Vec<&str> = scene.shapes.iter().map(|s| s.name.as_str()).filter(|n| !n.is_empty()).collect();
+                format!("no shape with id '{id}' (ids in the scene: {})", if ids.is_empty() { "none".to_string() } else { ids.join(", ") })
+            })?;
+            if s.implicit().is_none() {
+                return Err(format!("shape '{id}' is not an implicit surface; only implicit surfaces are differentiable"));
+            }
+            Ok((i, s))
+        };
+        let bad = || format!("bad parameter '{spec}': expected translate:ID:x|y|z, rotate:ID:x|y|z, offset:ID or voxel:ID:i,j,k");
+        match parts.as_slice() {
+            ["translate", id, a] => Ok(ParamSpec { shape: find(id)?.0, target: SpecTarget::Scalar(ParamKind::Translate(axis(a)?)) }),
+            ["rotate", id, a] => {
+                let (i, s) = find(id)?;
+                let centre = s.implicit().expect("checked").bounding_box().center();
+                Ok(ParamSpec { shape: i, target: SpecTarget::Scalar(ParamKind::Rotate { axis: axis(a)?, centre }) })
+            }
+            ["offset", id] => Ok(ParamSpec { shape: find(id)?.0, target: SpecTarget::Scalar(ParamKind::Offset) }),
+            ["voxel", id, ijk] => {
+                let (i, s) = find(id)?;
+                let surface = s.implicit().expect("checked");
+                let res = surface.grid_resolution().ok_or_else(|| format!("shape '{id}' is not a grid: it has no voxels"))?;
+                let c: Vec<usize> = ijk.split(',').map(|v| v.trim().parse::<usize>()).collect::<Result<_, _>>().map_err(|_| bad())?;
+                if c.len() != 3 {
+                    return Err(bad());
+                }
+                if (0..3).any(|d| c[d] >= res[d]) {
+                    return Err(format!("voxel {},{},{} is outside the {}×{}×{} grid of '{id}'", c[0], c[1], c[2], res[0], res[1], res[2]));
+                }
+                Ok(ParamSpec { shape: i, target: SpecTarget::Voxel((c[2] * res[1] + c[1]) * res[0] + c[0]) })
+            }
+            _ => Err(bad()),
+        }
+    }
+
+    /// The parameter space of this one parameter and the direction selecting it.
+    pub fn space(&self, scene: &Scene) -> (ParamSpace, u32) {
+        let mut space = ParamSpace::new();
+        let index = match self.target {
+            SpecTarget::Scalar(ParamKind::Translate(e)) => space.add_translation(self.shape, e).first,
+            SpecTarget::Scalar(ParamKind::Rotate { axis, centre }) => space.add_rotation(self.shape, axis, centre).first,
+            SpecTarget::Scalar(ParamKind::Offset) => space.add_offset(self.shape).first,
+            SpecTarget::Scalar(ParamKind::GridValues) => unreachable!("not produced by parse"),
+            SpecTarget::Voxel(j) => {
+                let surface = scene.shapes[self.shape].implicit().expect("checked by parse");
+                space.add_grid_values(self.shape, surface.as_ref()).first + j as u32
+            }
+        };
+        (space, index)
+    }
+
+    /// `scene` with the parameter changed by `amount`.
+    pub fn perturbed_scene(&self, scene: &Scene, amount: f64) -> Scene {
+        let surface = scene.shapes[self.shape].implicit().expect("checked by parse").clone();
+        let moved: Arc<dyn ImplicitSurface> = match self.target {
+            SpecTarget::Scalar(kind) => Arc::new(Perturbed::along(surface, kind, amount)),
+            SpecTarget::Voxel(j) => Arc::new(Perturbed::param(surface, j, amount)),
+        };
+        replace_surface(scene, self.shape, moved)
+    }
+}
+
+/// `scene` with the surface of shape `shape` replaced (bounding box recomputed, material,
+/// emitter, flip and name kept).
+pub fn replace_surface(scene: &Scene, shape: usize, surface: Arc<dyn ImplicitSurface>) -> Scene {
+    let mut out = scene.clone();
+    let old = &scene.shapes[shape];
+    let mut s = Shape::new(Geometry::Implicit { surface, sphere: None }, old.bsdf);
+    s.emitter = old.emitter;
+    s.flip_normals = old.flip_normals;
+    s.name = old.name.clone();
+    out.shapes[shape] = s;
+    out
+}

@@ -219,6 +219,18 @@ impl GridSdf {
         g
     }
 
+    /// A grid of resolution `res` representing the same surface (see
+    /// [`crate::upsample`]; coarse-to-fine optimization).
+    pub fn upsampled(&self, res: [usize; 3]) -> GridSdf {
+        crate::redistance::upsample(self, res)
+    }
+
+    /// This grid brought back to |∇φ| ≈ 1 with its zero set kept (see
+    /// [`crate::redistance`]).
+    pub fn redistanced(&self) -> GridSdf {
+        crate::redistance::redistance(self)
+    }
+
     /// Turn empty-space skipping in ray queries on (default) or off (for
     /// benchmarking: every brick is then searched with its own step bounds).
     pub fn set_empty_space_skipping(&mut self, on: bool) {

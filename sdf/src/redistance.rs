@@ -13,7 +13,6 @@
 //! Spacing: the world length of one index step per axis (assumes the placement's
 //! axes are orthogonal: scale, rotation, translation; not shear).
 
-use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::grid::{GridSdf, Interp};
@@ -142,11 +141,13 @@ pub fn redistance(g: &GridSdf) -> GridSdf {
     let [nx, ny, _] = res;
     let n = g.data().len();
     let node = |id: usize| (id % nx, (id / nx) % ny, id / (nx * ny));
-    let vals: Vec<(f64, DVec3)> = (0..n)
+    // (φ, |∇φ|) at every node: 16 bytes a node.
+    let vals: Vec<(f64, f64)> = (0..n)
         .into_par_iter()
         .map(|id| {
             let (i, j, k) = node(id);
-            g.value_grad(g.node_position(i, j, k))
+            let (v, gr) = g.value_grad(g.node_position(i, j, k));
+            (v, gr.length())
         })
         .collect();
     let mut d = vec![f64::INFINITY; n];
@@ -166,7 +167,7 @@ pub fn redistance(g: &GridSdf) -> GridSdf {
             }
         }
         if near {
-            let gl = vals[id].1.length();
+            let gl = vals[id].1;
             // |∇φ| ≈ 0 at an interface node: fall back to the value itself.
             d[id] = if gl > 1e-12 { vals[id].0.abs() / gl } else { vals[id].0.abs() };
             frozen[id] = true;

@@ -229,3 +229,29 @@ pub fn default_orientation_bounds<S: ImplicitSurface + ?Sized>(s: &S, b: &Aabb, 
     }
     prod.meet(&centred)
 }
+
+/// Forwarding implementations so that boxed, shared and borrowed surfaces (e.g.
+/// `Arc<dyn ImplicitSurface>` in a scene, `Box<dyn ImplicitSurface>` inside a
+/// [`crate::SmoothCsg`]) are surfaces too.
+macro_rules! forward_surface {
+    ($($ptr:ty),*) => {$(
+        impl<S: ImplicitSurface + ?Sized> ImplicitSurface for $ptr {
+            fn value(&self, x: DVec3) -> f64 { (**self).value(x) }
+            fn value_grad(&self, x: DVec3) -> (f64, DVec3) { (**self).value_grad(x) }
+            fn value_grad_hess(&self, x: DVec3) -> (f64, DVec3, DMat3) { (**self).value_grad_hess(x) }
+            fn param_count(&self) -> usize { (**self).param_count() }
+            fn max_stencil_len(&self) -> usize { (**self).max_stencil_len() }
+            fn param_stencil(&self, x: DVec3, out: &mut Stencil) { (**self).param_stencil(x, out) }
+            fn bounding_box(&self) -> Aabb { (**self).bounding_box() }
+            fn lipschitz_bound(&self, b: &Aabb) -> f64 { (**self).lipschitz_bound(b) }
+            fn hessian_bound(&self, b: &Aabb) -> f64 { (**self).hessian_bound(b) }
+            fn value_bounds(&self, b: &Aabb) -> Interval { (**self).value_bounds(b) }
+            fn orientation_bounds(&self, b: &Aabb, c: DVec3) -> Interval { (**self).orientation_bounds(b, c) }
+            fn trace_params(&self) -> TraceParams { (**self).trace_params() }
+            fn first_hit(&self, ray: &Ray, tmin: f64, tmax: f64) -> Option<RayHit> { (**self).first_hit(ray, tmin, tmax) }
+            fn line_crossings(&self, ray: &Ray, out: &mut Vec<RayHit>) { (**self).line_crossings(ray, out) }
+        }
+    )*};
+}
+
+forward_surface!(Box<S>, std::sync::Arc<S>, &S);

@@ -164,3 +164,51 @@ fn csg_stencil_uses_the_chain_rule() {
     assert!(((vp - vm) / (2.0 * h) - wj).abs() < 1e-4, "{} vs {wj}", (vp - vm) / (2.0 * h));
     assert!(((gp - gm) / (2.0 * h) - gj).abs().max_element() < 1e-3 * gj.length().max(1.0));
 }
+
+#[test]
+fn trilinear_mode_is_mitsubas_sdfgrid() {
+    // Values at voxel corners: sample (i, j, k) at (i, j, k)/(N − 1) of [0,1]³.
+    let mut r = rng(5);
+    let res = [4, 5, 3];
+    let data: Vec<f32> = (0..60).map(|_| r.range(-1.0, 1.0) as f32).collect();
+    let g = GridSdf::new(res, data.clone(), Interp::Linear, DAffine3::IDENTITY);
+    let at = |i: usize, j: usize, k: usize| data[(k * 5 + j) * 4 + i] as f64;
+    for k in 0..3 {
+        for j in 0..5 {
+            for i in 0..4 {
+                let u = DVec3::new(i as f64 / 3.0, j as f64 / 4.0, k as f64 / 2.0);
+                assert_eq!(g.node_position(i, j, k), u);
+                assert!((g.value(u) - at(i, j, k)).abs() < 1e-12);
+            }
+        }
+    }
+    // Trilinear in between.
+    let u = DVec3::new((1.0 + 0.25) / 3.0, (2.0 + 0.5) / 4.0, (0.0 + 0.75) / 2.0);
+    let lerp = |a: f64, b: f64, t: f64| a + (b - a) * t;
+    let x00 = lerp(at(1, 2, 0), at(2, 2, 0), 0.25);
+    let x10 = lerp(at(1, 3, 0), at(2, 3, 0), 0.25);
+    let x01 = lerp(at(1, 2, 1), at(2, 2, 1), 0.25);
+    let x11 = lerp(at(1, 3, 1), at(2, 3, 1), 0.25);
+    let want = lerp(lerp(x00, x10, 0.5), lerp(x01, x11, 0.5), 0.75);
+    assert!((g.value(u) - want).abs() < 1e-12);
+}
+
+#[test]
+fn grid_outside_its_box_is_finite_and_continuous() {
+    let (g, _) = sphere_grid(16, 0.3, Interp::Cubic, 0.0, 1.0);
+    let mut st = Stencil::new();
+    for x in [DVec3::new(-2.0, 0.5, 0.5), DVec3::new(1.5, 1.5, -3.0), DVec3::splat(1e6)] {
+        let (v, gr, h) = g.value_grad_hess(x);
+        assert!(v.is_finite() && gr.is_finite() && h.is_finite() && v > 0.0);
+        g.param_stencil(x, &mut st);
+        assert!(st.as_slice().iter().all(|e| e.weight.is_finite() && e.grad.is_finite()));
+    }
+    // Continuous across the box face.
+    let (a, b) = (g.value(DVec3::new(1.0 - 1e-9, 0.4, 0.6)), g.value(DVec3::new(1.0 + 1e-9, 0.4, 0.6)));
+    assert!((a - b).abs() < 1e-8);
+    // Boxed and shared surfaces forward every query.
+    let shared: std::sync::Arc<dyn ImplicitSurface> = std::sync::Arc::new(g.clone());
+    assert_eq!(shared.value(DVec3::splat(0.3)), g.value(DVec3::splat(0.3)));
+    assert_eq!(shared.param_count(), 16 * 16 * 16);
+    assert_eq!(g.upsampled([20, 20, 20]).res(), [20, 20, 20]);
+}

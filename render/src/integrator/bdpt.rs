@@ -510,12 +510,9 @@ impl Integrator for BdptIntegrator {
                     if !matches!(pt.kind, Kind::Surface { .. }) {
                         continue;
                     }
-                    let k = ((stream.next_1d() * scene.emitters.len() as f64) as usize).min(scene.emitters.len() - 1);
-                    let u = stream.next_2d();
-                    let em = &scene.emitters[k];
-                    let Some(ds) = em.sample_direct(&scene.shapes, pt.p, u) else { continue };
+                    let Some((k, ds)) = scene.sample_emitter_direct(pt.p, stream) else { continue };
                     let mut lv = Vertex::new(
-                        Kind::Light { emitter: k as u32 },
+                        Kind::Light { emitter: k },
                         if ds.dist.is_finite() { ds.p } else { pt.p + ds.wi },
                         ds.n,
                         ds.value.scale(1.0 / (ds.pdf * ctx.pick)),
@@ -529,11 +526,7 @@ impl Integrator for BdptIntegrator {
                     if f.is_black() {
                         continue;
                     }
-                    let vis = if ds.dist.is_finite() {
-                        scene.visible(pt.p, pt.n, ds.p, ds.n)
-                    } else {
-                        scene.escapes(pt.p, pt.n, ds.wi)
-                    };
+                    let vis = scene.light_visible(pt.p, pt.n, &ds);
                     if !vis {
                         continue;
                     }

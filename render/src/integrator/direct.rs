@@ -55,19 +55,13 @@ impl Integrator for DirectIntegrator {
         let (ne, nb) = (self.emitter_samples as f64, self.bsdf_samples as f64);
         let (frac_e, frac_b) = (ne / (ne + nb), nb / (ne + nb));
         for _ in 0..self.emitter_samples {
-            let k = ((stream.next_1d() * scene.emitters.len() as f64) as usize).min(scene.emitters.len() - 1);
-            let u = stream.next_2d();
-            let Some(ds) = scene.emitters[k].sample_direct(&scene.shapes, hit.p, u) else { continue };
+            let Some((_, ds)) = scene.sample_emitter_direct(hit.p, stream) else { continue };
             let wo = frame.to_local(ds.wi);
             let (f, pdf_b) = bsdf.eval_pdf(wi, wo);
             if f.is_black() {
                 continue;
             }
-            let vis = if ds.dist.is_finite() {
-                scene.visible(hit.p, hit.n, ds.p, ds.n)
-            } else {
-                scene.escapes(hit.p, hit.n, ds.wi)
-            };
+            let vis = scene.light_visible(hit.p, hit.n, &ds);
             if !vis {
                 continue;
             }

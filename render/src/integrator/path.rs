@@ -314,18 +314,11 @@ impl PathIntegrator {
             let wi = frame.to_local(wi_world);
             // Next-event estimation.
             if !scene.emitters.is_empty() && !bsdf.is_pure_delta() {
-                let k = ((stream.next_1d() * scene.emitters.len() as f64) as usize).min(scene.emitters.len() - 1);
-                let u = stream.next_2d();
-                let em = &scene.emitters[k];
-                if let Some(ds) = em.sample_direct(&scene.shapes, hit.p, u) {
+                if let Some((k, ds)) = scene.sample_emitter_direct(hit.p, stream) {
                     let wo = frame.to_local(ds.wi);
                     let (f, pdf_b) = bsdf.eval_pdf(wi, wo);
                     if !f.is_black() {
-                        let vis = if ds.dist.is_finite() {
-                            scene.visible(hit.p, hit.n, ds.p, ds.n)
-                        } else {
-                            scene.escapes(hit.p, hit.n, ds.wi)
-                        };
+                        let vis = scene.light_visible(hit.p, hit.n, &ds);
                         if vis {
                             let pdf_l = ds.pdf * pick;
                             let w = if ds.delta { 1.0 } else { mis_power(pdf_l, pdf_b) };
@@ -333,7 +326,7 @@ impl PathIntegrator {
                             result += c;
                             rec.connection(ConnectionEvent {
                                 vertex: vi,
-                                emitter: k as u32,
+                                emitter: k,
                                 p: ds.p,
                                 n: ds.n,
                                 wi: ds.wi,

@@ -10,7 +10,8 @@ pub use builder::{look_at, SceneBuilder};
 
 use crate::bsdf::Bsdf;
 use crate::camera::PerspectiveCamera;
-use crate::emitter::Emitter;
+use crate::emitter::{DirectSample, Emitter};
+use crate::sampler::SampleStream;
 use crate::film::Film;
 use crate::shape::{Hit, Shape, ShapeId};
 
@@ -181,6 +182,30 @@ impl Scene {
             0.0
         } else {
             1.0 / self.emitters.len() as f64
+        }
+    }
+
+    /// Pick an emitter uniformly (one number) and draw a NEE sample of it toward `p`
+    /// (two numbers): (emitter index, sample), the sample's density not yet multiplied
+    /// by the selection probability [`Scene::emitter_pick_pdf`].
+    #[inline]
+    pub fn sample_emitter_direct(&self, p: DVec3, stream: &mut SampleStream) -> Option<(u32, DirectSample)> {
+        if self.emitters.is_empty() {
+            return None;
+        }
+        let n = self.emitters.len();
+        let k = ((stream.next_1d() * n as f64) as usize).min(n - 1);
+        let u = stream.next_2d();
+        self.emitters[k].sample_direct(&self.shapes, p, u).map(|ds| (k as u32, ds))
+    }
+
+    /// Whether the light sample `ds` is unoccluded from surface point `p` (normal `n`).
+    #[inline]
+    pub fn light_visible(&self, p: DVec3, n: DVec3, ds: &DirectSample) -> bool {
+        if ds.dist.is_finite() {
+            self.visible(p, n, ds.p, ds.n)
+        } else {
+            self.escapes(p, n, ds.wi)
         }
     }
 

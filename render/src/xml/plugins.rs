@@ -118,17 +118,14 @@ impl Reader<'_> {
         if fov.is_nan() {
             return Err(SceneError::at(p.line, "perspective sensor needs 'fov'"));
         }
-        let axis = match p.string("fov_axis")? {
-            None => FovAxis::X,
-            Some((s, line)) => match s.as_str() {
-                "x" => FovAxis::X,
-                "y" => FovAxis::Y,
-                "diagonal" => FovAxis::Diagonal,
-                "smaller" => FovAxis::Smaller,
-                "larger" => FovAxis::Larger,
-                _ => return Err(SceneError::at(line, format!("unknown fov_axis '{s}' (x, y, diagonal, smaller, larger)"))),
-            },
-        };
+        let axes = [
+            ("x", FovAxis::X),
+            ("y", FovAxis::Y),
+            ("diagonal", FovAxis::Diagonal),
+            ("smaller", FovAxis::Smaller),
+            ("larger", FovAxis::Larger),
+        ];
+        let axis = p.choice("fov_axis", &axes)?.unwrap_or(FovAxis::X);
         let to_world = p.transform("to_world")?;
         let near = p.positive("near_clip", 1e-2)?;
         let far = p.positive("far_clip", 1e4)?;
@@ -213,14 +210,9 @@ impl Reader<'_> {
         }
         self.no_objects(&objects, &p.what)?;
         let distribution = |p: &Props| -> Result<Microfacet, SceneError> {
-            let kind = match p.string("distribution")? {
-                None => MicrofacetKind::Beckmann,
-                Some((s, l)) => match s.as_str() {
-                    "beckmann" => MicrofacetKind::Beckmann,
-                    "ggx" => MicrofacetKind::Ggx,
-                    _ => return Err(SceneError::at(l, format!("unknown distribution '{s}' (beckmann, ggx)"))),
-                },
-            };
+            let kind = p
+                .choice("distribution", &[("beckmann", MicrofacetKind::Beckmann), ("ggx", MicrofacetKind::Ggx)])?
+                .unwrap_or(MicrofacetKind::Beckmann);
             let alpha = p.positive("alpha", 0.1)?;
             if p.has("alpha_u") || p.has("alpha_v") {
                 let (u, v) = (p.positive("alpha_u", alpha)?, p.positive("alpha_v", alpha)?);
@@ -375,14 +367,8 @@ impl Reader<'_> {
     }
 
     fn sdfgrid(&self, p: &Props, to_world: Transform) -> Result<GridSdf, SceneError> {
-        let interp = match p.string("interpolation")? {
-            None => Interp::Cubic,
-            Some((s, l)) => match s.as_str() {
-                "cubic" => Interp::Cubic,
-                "linear" => Interp::Linear,
-                _ => return Err(SceneError::at(l, format!("unknown interpolation '{s}' (cubic, linear)"))),
-            },
-        };
+        let interp =
+            p.choice("interpolation", &[("cubic", Interp::Cubic), ("linear", Interp::Linear)])?.unwrap_or(Interp::Cubic);
         let (res, data) = if let Some((f, l)) = p.string("filename")? {
             let path = self.file(&f, l)?;
             let v = isopath_sdf::read_vol(&path).map_err(|e| SceneError::at(l, format!("cannot read grid {}: {e:?}", path.display())))?;
@@ -452,15 +438,8 @@ impl Reader<'_> {
                 Built::Other(Arc::new(Torus::new(c, maj, min)))
             }
             "csg" => {
-                let op = match p.string("op")? {
-                    Some((s, l)) => match s.as_str() {
-                        "union" => CsgOp::Union,
-                        "intersection" => CsgOp::Intersection,
-                        "difference" => CsgOp::Difference,
-                        _ => return Err(SceneError::at(l, format!("unknown csg op '{s}' (union, intersection, difference)"))),
-                    },
-                    None => return Err(SceneError::at(line, "csg needs 'op'")),
-                };
+                let ops = [("union", CsgOp::Union), ("intersection", CsgOp::Intersection), ("difference", CsgOp::Difference)];
+                let op = p.choice("op", &ops)?.ok_or_else(|| SceneError::at(line, "csg needs 'op'"))?;
                 let k = p.float("smoothness", 0.0)?;
                 if k < 0.0 {
                     return Err(SceneError::at(p.line_of("smoothness"), "smoothness must be ≥ 0"));

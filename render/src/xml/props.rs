@@ -143,6 +143,18 @@ impl Props {
         }
     }
 
+    /// A string property that must be one of `options` (name → value).
+    pub fn choice<T: Copy>(&self, name: &str, options: &[(&str, T)]) -> Result<Option<T>, SceneError> {
+        let Some((s, line)) = self.string(name)? else { return Ok(None) };
+        match options.iter().find(|(k, _)| *k == s) {
+            Some((_, v)) => Ok(Some(*v)),
+            None => {
+                let names: Vec<&str> = options.iter().map(|(k, _)| *k).collect();
+                Err(SceneError::at(line, format!("unknown {name} '{s}' ({})", names.join(", "))))
+            }
+        }
+    }
+
     /// A colour: `rgb`, or a float/`spectrum` constant for all channels.
     pub fn color(&self, name: &str, default: Color) -> Result<Color, SceneError> {
         match self.get(name) {

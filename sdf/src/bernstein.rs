@@ -16,32 +16,60 @@ pub fn from_taylor(q: [f64; 4]) -> [f64; 4] {
 /// where `x[i]` are the four Bernstein coefficients of the factor X_i (same for
 /// y, z) and `c` is indexed `(k·4 + j)·4 + i`. Output indexed `(n·4 + m)·4 + l`.
 pub fn tensor(c: &[f64; 64], x: &[[f64; 4]; 4], y: &[[f64; 4]; 4], z: &[[f64; 4]; 4]) -> [f64; 64] {
-    let mut t1 = [0.0f64; 64]; // [k][j][l]
+    zpass(&ypass(&xpass(c, x), y), z)
+}
+
+/// Contract the x index (fastest) with the factors `x`: [k][j][i] → [k][j][l].
+pub fn xpass(c: &[f64; 64], x: &[[f64; 4]; 4]) -> [f64; 64] {
+    let mut t = [0.0f64; 64];
     for kj in 0..16 {
         for l in 0..4 {
-            t1[kj * 4 + l] = (0..4).map(|i| c[kj * 4 + i] * x[i][l]).sum();
+            let r = &c[kj * 4..kj * 4 + 4];
+            t[kj * 4 + l] = r[0] * x[0][l] + r[1] * x[1][l] + r[2] * x[2][l] + r[3] * x[3][l];
         }
     }
-    let mut t2 = [0.0f64; 64]; // [k][m][l]
+    t
+}
+
+/// Contract the y index: [k][j][l] → [k][m][l].
+pub fn ypass(t1: &[f64; 64], y: &[[f64; 4]; 4]) -> [f64; 64] {
+    let mut t = [0.0f64; 64];
     for k in 0..4 {
         for m in 0..4 {
             for l in 0..4 {
-                t2[(k * 4 + m) * 4 + l] = (0..4).map(|j| t1[(k * 4 + j) * 4 + l] * y[j][m]).sum();
+                let b = k * 16 + l;
+                t[(k * 4 + m) * 4 + l] =
+                    t1[b] * y[0][m] + t1[b + 4] * y[1][m] + t1[b + 8] * y[2][m] + t1[b + 12] * y[3][m];
             }
         }
     }
-    let mut out = [0.0f64; 64]; // [n][m][l]
+    t
+}
+
+/// Contract the z index: [k][m][l] → [n][m][l].
+pub fn zpass(t2: &[f64; 64], z: &[[f64; 4]; 4]) -> [f64; 64] {
+    let mut out = [0.0f64; 64];
     for n in 0..4 {
         for ml in 0..16 {
-            out[n * 16 + ml] = (0..4).map(|k| t2[k * 16 + ml] * z[k][n]).sum();
+            out[n * 16 + ml] = t2[ml] * z[0][n] + t2[16 + ml] * z[1][n] + t2[32 + ml] * z[2][n] + t2[48 + ml] * z[3][n];
         }
     }
     out
 }
 
+/// Element-wise sum.
+pub fn add(a: &[f64; 64], b: &[f64; 64]) -> [f64; 64] {
+    std::array::from_fn(|i| a[i] + b[i])
+}
+
 /// [min, max] of the coefficients: a sound range bound.
 pub fn range(b: &[f64]) -> Interval {
-    b.iter().fold(Interval::new(f64::INFINITY, f64::NEG_INFINITY), |r, &v| Interval::new(r.lo.min(v), r.hi.max(v)))
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &v in b {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    Interval::new(lo, hi)
 }
 
 #[cfg(test)]

@@ -179,13 +179,11 @@ fn cubic_cell(g: &GridSdf, cell: [isize; 3], alo: DVec3, ahi: DVec3, cs: Option<
                         bernstein::from_taylor(shift_scale(deriv_times_lever(POWER[t], gamma), alo[d], ahi[d] - alo[d]))
                     })
                 });
-                let (bx, by, bz) = (
-                    bernstein::tensor(&c, &gf[0], &w[1], &w[2]),
-                    bernstein::tensor(&c, &w[0], &gf[1], &w[2]),
-                    bernstein::tensor(&c, &w[0], &w[1], &gf[2]),
-                );
-                let sum: [f64; 64] = std::array::from_fn(|i| bx[i] + by[i] + bz[i]);
-                bernstein::range(&sum)
+                // ψ = T(c; Gx, Wy, Wz) + T(c; Wx, Gy, Wz) + T(c; Wx, Wy, Gz), sharing passes.
+                let (xw, xg) = (bernstein::xpass(&c, &w[0]), bernstein::xpass(&c, &gf[0]));
+                let yww = bernstein::ypass(&xw, &w[1]);
+                let ymix = bernstein::add(&bernstein::ypass(&xg, &w[1]), &bernstein::ypass(&xw, &gf[1]));
+                bernstein::range(&bernstein::add(&bernstein::zpass(&yww, &gf[2]), &bernstein::zpass(&ymix, &w[2])))
             }
         }
     };

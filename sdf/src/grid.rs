@@ -442,9 +442,26 @@ fn dot<const T: usize>(a: &[f64; T], b: &[f64; T]) -> f64 {
     s
 }
 
-/// Upper bound of the spectral norm of `m` (its Frobenius norm).
-fn spectral_bound(m: &DMat3) -> f64 {
-    (m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared()).sqrt()
+/// An upper bound of the spectral norm ‖m‖₂: the square root of the largest
+/// eigenvalue of mᵀm (closed form for symmetric 3×3, Smith 1961), padded by a
+/// relative 1e-9 for rounding, and never above the Frobenius norm.
+pub(crate) fn spectral_bound(m: &DMat3) -> f64 {
+    let b = m.transpose() * *m;
+    let frob2 = m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared();
+    let (a00, a11, a22) = (b.x_axis.x, b.y_axis.y, b.z_axis.z);
+    let (a01, a02, a12) = (b.y_axis.x, b.z_axis.x, b.z_axis.y);
+    let p1 = a01 * a01 + a02 * a02 + a12 * a12;
+    let lmax = if p1 <= 1e-30 * frob2 * frob2 {
+        a00.max(a11).max(a22)
+    } else {
+        let q = (a00 + a11 + a22) / 3.0;
+        let p2 = (a00 - q).powi(2) + (a11 - q).powi(2) + (a22 - q).powi(2) + 2.0 * p1;
+        let p = (p2 / 6.0).sqrt();
+        let c = (b - DMat3::from_diagonal(DVec3::splat(q))) * (1.0 / p);
+        let r = (0.5 * c.determinant()).clamp(-1.0, 1.0);
+        q + 2.0 * p * (r.acos() / 3.0).cos()
+    };
+    (lmax * (1.0 + 1e-9)).min(frob2).max(0.0).sqrt()
 }
 
 impl ImplicitSurface for GridSdf {
@@ -530,5 +547,28 @@ impl ImplicitSurface for GridSdf {
     }
     fn line_crossings(&self, ray: &Ray, out: &mut Vec<RayHit>) {
         crate::grid_trace::line_crossings(self, ray, out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spectral_bound_is_tight_and_safe() {
+        let d = DMat3::from_diagonal(DVec3::new(64.0, 32.0, 16.0));
+        assert!((spectral_bound(&d) - 64.0).abs() < 1e-6);
+        let m = DMat3::from_cols(DVec3::new(1.0, 2.0, 0.5), DVec3::new(-0.3, 1.0, 2.0), DVec3::new(0.7, 0.1, -1.0));
+        let s = spectral_bound(&m);
+        // No unit vector is stretched by more than the bound, and some nearly are.
+        let mut best: f64 = 0.0;
+        for i in 0..2000 {
+            let (th, ph) = (i as f64 * 0.137, i as f64 * 0.0731);
+            let v = DVec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos());
+            let l = (m * v).length();
+            assert!(l <= s * (1.0 + 1e-12));
+            best = best.max(l);
+        }
+        assert!(best > 0.99 * s);
     }
 }

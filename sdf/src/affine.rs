@@ -5,7 +5,7 @@
 
 use crate::interval::Interval;
 
-/// x = c + Σ_d d[d]·ε_d ± e.
+/// x = c + Σ_d d\[d\]·ε_d ± e.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Aff {
     /// Centre.
@@ -65,7 +65,7 @@ impl Aff {
     }
 }
 
-/// Σ c[k][j][i] X_i Y_j Z_k in affine arithmetic, summing over i exactly, then
+/// Σ c\[k\]\[j\]\[i\] X_i Y_j Z_k in affine arithmetic, summing over i exactly, then
 /// multiplying by Y_j and Z_k (the natural nested evaluation); `c` indexed
 /// `(k·4 + j)·4 + i`.
 pub fn tensor(c: &[f64; 64], x: &[Aff; 4], y: &[Aff; 4], z: &[Aff; 4]) -> Aff {

@@ -12,14 +12,14 @@ pub fn from_taylor(q: [f64; 4]) -> [f64; 4] {
     [q[0], q[0] + q[1] / 3.0, q[0] + (2.0 * q[1] + q[2]) / 3.0, q[0] + q[1] + q[2] + q[3]]
 }
 
-/// Bernstein coefficients of the tensor-product polynomial Σ c[k][j][i] X_i Y_j Z_k,
+/// Bernstein coefficients of the tensor-product polynomial Σ c\[k\]\[j\]\[i\] X_i Y_j Z_k,
 /// where `x[i]` are the four Bernstein coefficients of the factor X_i (same for
 /// y, z) and `c` is indexed `(k·4 + j)·4 + i`. Output indexed `(n·4 + m)·4 + l`.
 pub fn tensor(c: &[f64; 64], x: &[[f64; 4]; 4], y: &[[f64; 4]; 4], z: &[[f64; 4]; 4]) -> [f64; 64] {
     zpass(&ypass(&xpass(c, x), y), z)
 }
 
-/// Contract the x index (fastest) with the factors `x`: [k][j][i] → [k][j][l].
+/// Contract the x index (fastest) with the factors `x`: \[k\]\[j\]\[i\] → \[k\]\[j\]\[l\].
 pub fn xpass(c: &[f64; 64], x: &[[f64; 4]; 4]) -> [f64; 64] {
     let mut t = [0.0f64; 64];
     for kj in 0..16 {
@@ -31,7 +31,7 @@ pub fn xpass(c: &[f64; 64], x: &[[f64; 4]; 4]) -> [f64; 64] {
     t
 }
 
-/// Contract the y index: [k][j][l] → [k][m][l].
+/// Contract the y index: \[k\]\[j\]\[l\] → \[k\]\[m\]\[l\].
 pub fn ypass(t1: &[f64; 64], y: &[[f64; 4]; 4]) -> [f64; 64] {
     let mut t = [0.0f64; 64];
     for k in 0..4 {
@@ -46,7 +46,7 @@ pub fn ypass(t1: &[f64; 64], y: &[[f64; 4]; 4]) -> [f64; 64] {
     t
 }
 
-/// Contract the z index: [k][m][l] → [n][m][l].
+/// Contract the z index: \[k\]\[m\]\[l\] → \[n\]\[m\]\[l\].
 pub fn zpass(t2: &[f64; 64], z: &[[f64; 4]; 4]) -> [f64; 64] {
     let mut out = [0.0f64; 64];
     for n in 0..4 {

@@ -12,7 +12,7 @@
 //! H_x = Aᵀ H_s A (the inverse-transpose rule of RESEARCH.md §2.1, since A is the
 //! inverse of the index-to-world map; finite-difference tested).
 //!
-//! Values are world distances by convention (what [`crate::mesh_to_sdf`] and
+//! Values are world distances by convention (what [`crate::mesh_to_sdf()`] and
 //! [`GridSdf::from_fn`] produce). Outside the grid box φ is extended as
 //! φ(p) + |x − p| with p the nearest point of the box, and ∇φ, H and the parameter
 //! stencil are those at p (the surface must lie inside the box).
@@ -94,7 +94,7 @@ pub struct GridSdf {
 
 impl GridSdf {
     /// A grid of resolution `res` (x fastest: value (i, j, k) at
-    /// `data[(k·ny + j)·nx + i]`) placed by `to_world` (local [0,1]³ → world).
+    /// `data[(k·ny + j)·nx + i]`) placed by `to_world` (local \[0,1\]³ → world).
     /// Panics if a resolution is below 2, `data` has the wrong length, a value is
     /// not finite, or `to_world` is not invertible.
     pub fn new(res: [usize; 3], data: Vec<f32>, interp: Interp, to_world: DAffine3) -> Self {
@@ -226,7 +226,7 @@ impl GridSdf {
     }
 
     /// This grid brought back to |∇φ| ≈ 1 with its zero set kept (see
-    /// [`crate::redistance`]).
+    /// [`crate::redistance()`]).
     pub fn redistanced(&self) -> GridSdf {
         crate::redistance::redistance(self)
     }

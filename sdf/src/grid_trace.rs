@@ -3,7 +3,7 @@
 //! bounds exclude φ = 0 and searching the others with the brick's own bounds on
 //! |dφ/dt| and |d²φ/dt²| along the ray (see [`crate::trace`]).
 //!
-//! Hit tolerance ([`TraceParams::for_voxel`], h = voxel size): |φ(hit)| ≤ 1e-7·h or
+//! Hit tolerance ([`crate::TraceParams::for_voxel`], h = voxel size): |φ(hit)| ≤ 1e-7·h or
 //! the root is bracketed within 1e-9·h; crossings closer together than 1e-4·h may
 //! be missed (no tunnelling through anything thicker). The second-order step is
 //! used for the cubic mode only (the trilinear gradient jumps across cell faces).

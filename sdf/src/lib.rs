@@ -5,22 +5,33 @@
 //! scenes or light:
 //!
 //! * [`ImplicitSurface`]: value, gradient, Hessian, the sparse derivative with respect
-//!   to the surface's own parameters ([`Stencil`]), bounding box, range bounds of φ
-//!   and of the orientation function ψ_c(x) = ∇φ(x)·(c − x) over a box (silhouette
-//!   search, MATH.md "Primary boundary"), and ray queries (first hit, every crossing
-//!   of a line: MATH.md "Sampling p_B: proxy surface").
-//! * [`GridSdf`]: a dense grid read either as a C² uniform cubic B-spline with
+//!   to the surface's own parameters ([`Stencil`]: for a grid, the 64 tuples
+//!   (j, w_j, ∇w_j) with ∂φ/∂θ_j = w_j, ∂∇φ/∂θ_j = ∇w_j), bounding box, range bounds
+//!   of φ and of the orientation function ψ_c(x) = ∇φ(x)·(c − x) over a box
+//!   (silhouette search, MATH.md "Finding S"), and ray queries (first hit, every
+//!   crossing of a line: MATH.md "Sampling p_B: proxy surface"). Implemented for
+//!   `Box`, `Arc` and references of surfaces too.
+//! * [`GridSdf`]: a dense f32 grid read either as a C² uniform cubic B-spline with
 //!   cell-centred coefficients (RESEARCH.md §2.1, diffsdf/Dr.Jit convention) or as
-//!   Mitsuba's trilinear `sdfgrid` (RESEARCH.md §1.5), with bricks for empty-space
-//!   skipping, upsampling, redistancing and Mitsuba `.vol` I/O.
+//!   Mitsuba's trilinear `sdfgrid` (RESEARCH.md §1.5), placed by an affine map, with
+//!   8³-cell bricks for empty-space skipping, [`upsample()`], [`redistance()`] and
+//!   Mitsuba `.vol` I/O ([`read_vol`], [`write_vol`]).
 //! * Analytic surfaces ([`Sphere`], [`BoxSdf`], [`Torus`], [`Plane`]) and smooth CSG
 //!   ([`SmoothCsg`]) with exact derivatives.
-//! * Meshes: OBJ loading ([`TriMesh`]), mesh → grid SDF with robust sign
-//!   ([`mesh_to_sdf`]), mesh extraction ([`extract_mesh`]) and Chamfer distance
-//!   ([`chamfer_distance`]).
+//! * Meshes: OBJ loading ([`TriMesh`]), mesh → grid SDF with a robust sign
+//!   ([`mesh_to_sdf()`]), mesh extraction ([`extract_mesh`]) and Chamfer distance
+//!   ([`mesh_chamfer`], [`chamfer_distance`]).
+//!
+//! Ray queries ([`trace`], [`grid_trace`]) are conservative sphere tracing with
+//! first- and second-order safe steps, Newton jumps and Newton refinement; a grid
+//! hit has |φ| ≤ 1e-7·h (h the voxel size) or a bracket below 1e-9·h, and only
+//! features thinner than 1e-4·h along the ray can be stepped over
+//! ([`TraceParams::for_voxel`]).
 //!
 //! All public quantities are `f64` (`glam::DVec3`, `DMat3`); grid coefficients are
-//! stored as `f32` so that 512³ grids fit in memory (512 MiB).
+//! stored as `f32` so that 512³ grids fit in memory (512 MiB, plus 31 MiB of brick
+//! bounds). No function returns NaN or infinity for finite input; where |∇φ| = 0
+//! the gradient is returned as zero (see [`ImplicitSurface`]).
 
 #![warn(missing_docs)]
 

@@ -1,6 +1,6 @@
 //! Redistancing: bring a grid back to |∇φ| ≈ 1 without moving its zero set by
 //! more than a small fraction of a voxel (RESEARCH.md §2.3 and §7 item 7), and the
-//! fast-sweeping Eikonal solver it and [`crate::mesh_to_sdf`] share.
+//! fast-sweeping Eikonal solver it and [`crate::mesh_to_sdf()`] share.
 //!
 //! Steps: (1) at nodes next to a sign change of φ (evaluated with the grid's own
 //! interpolation at the nodes) set d = φ/|∇φ|, the first-order distance to the zero

@@ -170,7 +170,7 @@ impl VolGrid {
     }
 
     /// A single-channel grid as a [`GridSdf`] placed in the header's box (local
-    /// [0,1]³ mapped onto it by scale and translation).
+    /// \[0,1\]³ mapped onto it by scale and translation).
     pub fn to_grid(&self, interp: Interp) -> Result<GridSdf, VolError> {
         if self.channels != 1 {
             return Err(VolError::NotScalar(self.channels));

@@ -110,7 +110,8 @@ fn walk(g: &GridSdf, ray: &Ray, t0: f64, t1: f64, mut on_hit: impl FnMut(RayHit)
             loop {
                 match se.advance(&lf, t_exit, tb, lip, hess) {
                     Advance::Bracket(a, c) => {
-                        let (hit, far) = se.refine(&lf, a, c);
+                        // The brick's curvature bound holds only inside the brick.
+                        let (hit, far) = se.refine(&lf, a, c, if c <= t_exit { hess } else { f64::INFINITY });
                         if !on_hit(se.hit(hit)) {
                             return;
                         }

@@ -268,7 +268,11 @@ impl Searcher {
     /// Locate the root in the bracket `[a, b]`. Returns (hit, far): `hit` with
     /// |φ| ≤ tol_value or within tol_len of the root, `far` ≥ hit a point where φ
     /// already has the new sign (where the search resumes after [`Searcher::cross`]).
-    pub fn refine<F: LineFn>(&mut self, lf: &F, a: f64, b: f64) -> (f64, f64) {
+    ///
+    /// `hess_t` (a bound on |d²φ/dt²| over the bracket, or infinity) lets the last
+    /// Newton step go unevaluated when Taylor's bound ½·M·δ² (δ the step) already
+    /// certifies |φ| ≤ tol_value at its end.
+    pub fn refine<F: LineFn>(&mut self, lf: &F, a: f64, b: f64, hess_t: f64) -> (f64, f64) {
         let s = self.sigma;
         let (mut a, mut b) = (a, b);
         let (pa, da) = self.eval(lf, a);
@@ -284,6 +288,10 @@ impl Searcher {
                 break;
             }
             let mut xn = if dx != 0.0 { x - fx / dx } else { f64::NAN };
+            let step = xn - x;
+            if xn > a && xn < b && 0.5 * hess_t * step * step <= self.tol_value {
+                return (xn, if fx <= 0.0 { x } else { b });
+            }
             if !(xn > a && xn < b) {
                 xn = 0.5 * (a + b);
             }
@@ -359,7 +367,7 @@ pub fn generic_first_hit<S: ImplicitSurface + ?Sized>(s: &S, ray: &Ray, tmin: f6
     let mut se = Searcher::new(&s.trace_params(), &lf, t0, ray.dir.length());
     match se.advance(&lf, t1, t1, lip, hess) {
         Advance::Bracket(a, b) => {
-            let t = se.refine(&lf, a, b).0;
+            let t = se.refine(&lf, a, b, hess).0;
             Some(se.hit(t))
         }
         _ => None,
@@ -376,7 +384,7 @@ pub fn generic_line_crossings<S: ImplicitSurface + ?Sized>(s: &S, ray: &Ray, out
     let lf = SurfaceLine { s, ray: *ray };
     let mut se = Searcher::new(&s.trace_params(), &lf, t0, ray.dir.length());
     while let Advance::Bracket(a, b) = se.advance(&lf, t1, t1, lip, hess) {
-        let (hit, far) = se.refine(&lf, a, b);
+        let (hit, far) = se.refine(&lf, a, b, hess);
         out.push(se.hit(hit));
         se.cross(far);
     }

@@ -11,6 +11,7 @@ use rayon::prelude::*;
 use crate::interior::InteriorTerm;
 use crate::output::SampleOutput;
 use crate::primary::PrimaryTerm;
+use crate::secondary::SecondaryTerm;
 use crate::term::{Context, DerivativeTerm, PreparedTerm, Terms};
 
 /// Shards used by the drivers (fixed, so results do not depend on the machine).
@@ -24,6 +25,9 @@ pub fn terms_for(terms: Terms) -> Vec<Box<dyn DerivativeTerm>> {
     }
     if terms.primary {
         v.push(Box::new(PrimaryTerm::default()));
+    }
+    if terms.secondary {
+        v.push(Box::new(SecondaryTerm::default()));
     }
     v
 }

@@ -18,6 +18,7 @@ pub mod term;
 pub mod optim;
 pub mod perturb;
 pub mod primary;
+pub mod secondary;
 pub mod spec;
 pub mod validate;
 

@@ -1,0 +1,404 @@
+//! Multi-view inverse rendering of one grid SDF: the loop of RESEARCH.md §2.3 (diffsdf)
+//! with the path-space gradient.
+//!
+//! Each iteration takes a mini-batch of views ([`super::views::batch`]), renders each at
+//! the current grid, forms the L2 adjoint against its target ([`super::loss::l2`]), and
+//! accumulates ∂Loss/∂θ of every grid value with [`crate::gradient`] (all the terms the
+//! scene needs). The reduced gradient plus the optional regularizers drives one Adam step
+//! with the learning-rate schedule; then the box constraint keeps the surface inside the
+//! grid, and every few iterations the grid is redistanced. The resolution follows a
+//! coarse-to-fine schedule: at each stage start the grid is upsampled, redistanced and
+//! Adam is reset.
+//!
+//! Random streams are keyed by (seed, iteration, view, purpose) and batches by
+//! (seed, epoch), and the state between iterations is exactly what a [`Checkpoint`]
+//! holds, so a run resumed from a checkpoint reproduces the uninterrupted run bit for
+//! bit. The optimizer reads nothing but the reduced gradient (ARCHITECTURE.md, "Beyond
+//! one machine").
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use glam::{DAffine3, DMat3, DVec3};
+use isopath_autodiff::GradBuffer;
+use isopath_render::sampler::mix64;
+use isopath_render::{render, Image, RenderOptions, Scene};
+use isopath_sdf::{Aabb, GridSdf, ImplicitSurface, Interp};
+
+use super::checkpoint::Checkpoint;
+use super::regularize::{eikonal, laplacian, Dims};
+use super::{loss, views, Adam, LearningRate};
+use crate::driver::SHARDS;
+use crate::spec::replace_surface;
+use crate::{gradient, Context, ParamSpace, Terms};
+
+/// One view of the job: a complete scene (camera, film, lights, other shapes; the
+/// optimized shape's surface is replaced every iteration) and the image it should render.
+#[derive(Clone, Debug)]
+pub struct View {
+    /// The scene seen by this view. Shape [`Optimizer::shape`] is the optimized one.
+    pub scene: Scene,
+    /// The target image (same size as the scene's film).
+    pub target: Image,
+}
+
+/// Everything that steers an optimization (defaults: diffsdf's choices where they apply,
+/// scaled to two CPU cores).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    /// Total iterations.
+    pub iterations: usize,
+    /// Views per iteration.
+    pub batch: usize,
+    /// Samples per pixel of the gradient pass.
+    pub spp: u32,
+    /// Samples per pixel of the render the adjoint is formed from (independent of the
+    /// gradient's samples, so the L2 gradient is unbiased).
+    pub render_spp: u32,
+    /// Base seed of every random stream.
+    pub seed: u64,
+    /// Coarse-to-fine schedule: (first iteration, resolution N of an N³ grid), sorted by
+    /// iteration, the first entry at iteration 0.
+    pub stages: Vec<(usize, usize)>,
+    /// Learning rate schedule (rescaled by resolution).
+    pub lr: LearningRate,
+    /// Redistance after every `redistance_every` iterations (0: never).
+    pub redistance_every: usize,
+    /// Weight of the discrete Laplacian regularizer (0: off).
+    pub laplacian: f64,
+    /// Weight of the eikonal regularizer (0: off).
+    pub eikonal: f64,
+    /// Which derivative terms to evaluate.
+    pub terms: Terms,
+    /// Gradient clamp of Adam (±clip; infinity: off).
+    pub clip: f64,
+    /// Keep the surface this many voxels away from the faces of the grid box (the box
+    /// constraint φ ≥ φ_box of diffsdf).
+    pub box_margin_voxels: f64,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            iterations: 200,
+            batch: 2,
+            spp: 4,
+            render_spp: 4,
+            seed: 0,
+            stages: vec![(0, 16), (50, 32), (120, 64)],
+            lr: LearningRate { base: 4e-2, decay: 0.01, reference_res: 32.0 },
+            redistance_every: 1,
+            laplacian: 0.0,
+            eikonal: 0.0,
+            terms: Terms::default(),
+            clip: f64::INFINITY,
+            box_margin_voxels: 1.5,
+        }
+    }
+}
+
+impl Settings {
+    /// The grid resolution used at iteration `i`.
+    pub fn resolution_at(&self, i: usize) -> usize {
+        self.stages.iter().take_while(|(start, _)| *start <= i).last().or(self.stages.first()).map(|s| s.1).unwrap_or(32)
+    }
+
+    /// Check the settings; the message says what is wrong.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.stages.is_empty() {
+            return Err("no resolution stages".into());
+        }
+        if self.stages[0].0 != 0 {
+            return Err("the first resolution stage must start at iteration 0".into());
+        }
+        if self.stages.windows(2).any(|w| w[1].0 <= w[0].0) {
+            return Err("resolution stages must start at increasing iterations".into());
+        }
+        if self.stages.iter().any(|s| s.1 < 4) {
+            return Err("grid resolutions must be at least 4".into());
+        }
+        if self.batch == 0 || self.spp == 0 || self.render_spp == 0 {
+            return Err("batch, spp and render_spp must be positive".into());
+        }
+        if !(self.lr.base > 0.0 && self.lr.base.is_finite() && self.lr.decay >= 0.0) {
+            return Err("the learning rate must be positive and its decay non-negative".into());
+        }
+        if !(self.laplacian >= 0.0 && self.eikonal >= 0.0 && self.clip > 0.0 && self.box_margin_voxels >= 0.0) {
+            return Err("regularizer weights, clip and box margin must be non-negative".into());
+        }
+        Ok(())
+    }
+}
+
+/// What one iteration did.
+#[derive(Clone, Debug)]
+pub struct StepReport {
+    /// The iteration (0-based) just completed.
+    pub iteration: usize,
+    /// Image loss: mean over the batch of the per-view L2 loss, at the parameters before
+    /// the step.
+    pub loss: f64,
+    /// Regularizer value (before the step).
+    pub regularizer: f64,
+    /// Learning rate used.
+    pub lr: f64,
+    /// Grid resolution during the step.
+    pub res: usize,
+    /// The views used.
+    pub views: Vec<usize>,
+    /// Whether the grid was upsampled before the step.
+    pub upsampled: bool,
+    /// Whether the grid was redistanced after the step.
+    pub redistanced: bool,
+    /// Derivative samples dropped as non-finite.
+    pub rejected: u64,
+    /// Wall time of the step in seconds.
+    pub seconds: f64,
+}
+
+/// A running optimization: the views, the settings and the state between iterations.
+pub struct Optimizer {
+    views: Vec<View>,
+    shape: usize,
+    settings: Settings,
+    grid: GridSdf,
+    adam: Adam,
+    iteration: usize,
+    losses: Vec<f64>,
+}
+
+/// The seed of a random stream for (iteration, view, purpose) of a run with base seed
+/// `seed`.
+pub fn stream_seed(seed: u64, iteration: usize, view: usize, purpose: u64) -> u64 {
+    mix64(mix64(mix64(seed ^ 0x6f70_7469_6d69_7a65) ^ iteration as u64) ^ ((view as u64) << 8 | purpose))
+}
+
+/// A cube of half-extent `half` centred at `center`, as the grid placement (local
+/// [0,1]³ → world).
+pub fn cube_placement(center: DVec3, half: f64) -> DAffine3 {
+    DAffine3::from_translation(center - DVec3::splat(half)) * DAffine3::from_scale(DVec3::splat(2.0 * half))
+}
+
+/// A redistanced cubic N³ grid of the sphere of radius `radius` about the centre of the
+/// grid box placed by `to_world` (diffsdf's initial shape is radius 0.3 in a unit box).
+pub fn sphere_grid(n: usize, to_world: DAffine3, radius: f64) -> GridSdf {
+    let c = to_world.transform_point3(DVec3::splat(0.5));
+    GridSdf::from_fn([n; 3], Interp::Cubic, to_world, |x| (x - c).length() - radius).redistanced()
+}
+
+fn placement_array(t: DAffine3) -> [f64; 12] {
+    let m = t.matrix3.to_cols_array();
+    let mut p = [0.0; 12];
+    p[..9].copy_from_slice(&m);
+    p[9..].copy_from_slice(&t.translation.to_array());
+    p
+}
+
+fn placement_from(p: &[f64; 12]) -> DAffine3 {
+    DAffine3 { matrix3: DMat3::from_cols_array(&p[..9].try_into().unwrap()), translation: DVec3::new(p[9], p[10], p[11]) }
+}
+
+/// Signed distance to the box `b` shrunk by `margin` (negative inside).
+fn box_sdf(b: &Aabb, margin: f64, x: DVec3) -> f64 {
+    let c = b.center();
+    let h = (b.size() * 0.5 - DVec3::splat(margin)).max(DVec3::ZERO);
+    let q = (x - c).abs() - h;
+    q.max(DVec3::ZERO).length() + q.max_element().min(0.0)
+}
+
+impl Optimizer {
+    /// Start from `initial` (resampled to the first stage's resolution if needed); shape
+    /// `shape` of every view's scene is the one optimized. Errors when the settings or
+    /// views are inconsistent.
+    pub fn new(views: Vec<View>, shape: usize, initial: GridSdf, settings: Settings) -> Result<Optimizer, String> {
+        Self::check(&views, shape, &settings)?;
+        let n = settings.resolution_at(0);
+        let grid = if initial.res() == [n; 3] { initial } else { initial.upsampled([n; 3]).redistanced() };
+        let adam = Self::fresh_adam(&settings, grid.data().len());
+        Ok(Optimizer { views, shape, settings, grid, adam, iteration: 0, losses: Vec::new() })
+    }
+
+    fn check(views: &[View], shape: usize, settings: &Settings) -> Result<(), String> {
+        settings.validate()?;
+        if views.is_empty() {
+            return Err("no views".into());
+        }
+        for (i, v) in views.iter().enumerate() {
+            if v.scene.shapes.get(shape).and_then(|s| s.implicit()).is_none() {
+                return Err(format!("view {i}: shape {shape} is not an implicit surface"));
+            }
+            if v.scene.film.width != v.target.width || v.scene.film.height != v.target.height {
+                return Err(format!(
+                    "view {i}: the target is {}×{} but the film is {}×{}",
+                    v.target.width, v.target.height, v.scene.film.width, v.scene.film.height
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Continue from a checkpoint written by [`Optimizer::checkpoint`] of a run with the
+    /// same views and settings. Errors when the checkpoint cannot belong to this job.
+    pub fn resume(views: Vec<View>, shape: usize, settings: Settings, ckpt: Checkpoint) -> Result<Optimizer, String> {
+        Self::check(&views, shape, &settings)?;
+        if ckpt.seed != settings.seed {
+            return Err(format!("the checkpoint was written with seed {} but the job has seed {}", ckpt.seed, settings.seed));
+        }
+        let it = ckpt.iteration as usize;
+        if ckpt.losses.len() != it {
+            return Err("the checkpoint's loss history does not match its iteration count".into());
+        }
+        let stage_res = settings.resolution_at(it.saturating_sub(1));
+        if ckpt.res != [stage_res; 3] {
+            return Err(format!("the checkpoint's grid is {:?} but the schedule has {stage_res}³ before iteration {it}", ckpt.res));
+        }
+        let grid = GridSdf::new(ckpt.res, ckpt.values, Interp::Cubic, placement_from(&ckpt.placement));
+        let mut adam = Self::fresh_adam(&settings, grid.data().len());
+        adam.restore(ckpt.adam_m, ckpt.adam_v, ckpt.adam_step);
+        Ok(Optimizer { views, shape, settings, grid, adam, iteration: it, losses: ckpt.losses })
+    }
+
+    fn fresh_adam(settings: &Settings, len: usize) -> Adam {
+        let mut a = Adam::new(len);
+        a.clip = settings.clip;
+        a
+    }
+
+    /// The state between iterations, for [`Checkpoint::save`].
+    pub fn checkpoint(&self) -> Checkpoint {
+        let (m, v) = self.adam.moments();
+        Checkpoint {
+            iteration: self.iteration as u64,
+            seed: self.settings.seed,
+            res: self.grid.res(),
+            placement: placement_array(self.grid.to_world()),
+            values: self.grid.data().to_vec(),
+            adam_m: m.to_vec(),
+            adam_v: v.to_vec(),
+            adam_step: self.adam.steps(),
+            losses: self.losses.clone(),
+        }
+    }
+
+    /// The current grid.
+    pub fn grid(&self) -> &GridSdf {
+        &self.grid
+    }
+
+    /// Iterations completed.
+    pub fn iteration(&self) -> usize {
+        self.iteration
+    }
+
+    /// Whether every iteration of the settings has run.
+    pub fn done(&self) -> bool {
+        self.iteration >= self.settings.iterations
+    }
+
+    /// Image loss of every completed iteration.
+    pub fn losses(&self) -> &[f64] {
+        &self.losses
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// The views.
+    pub fn views(&self) -> &[View] {
+        &self.views
+    }
+
+    /// Index of the optimized shape.
+    pub fn shape(&self) -> usize {
+        self.shape
+    }
+
+    /// View `v`'s scene with the current grid in place.
+    pub fn scene_of(&self, v: usize) -> Scene {
+        replace_surface(&self.views[v].scene, self.shape, Arc::new(self.grid.clone()))
+    }
+
+    /// Render view `v` at the current grid with `spp` samples (seed fixed per view, for
+    /// progress pictures) and its L2 loss against the target.
+    pub fn render_view(&self, v: usize, spp: u32) -> (Image, f64) {
+        let img = render(&self.scene_of(v), &RenderOptions { spp: Some(spp), seed: Some(stream_seed(self.settings.seed, usize::MAX, v, 2)), ..Default::default() }).image;
+        let l = loss::l2(&img, &self.views[v].target).0;
+        (img, l)
+    }
+
+    /// Mean L2 loss over all views at the current grid (`spp` samples, fixed seeds).
+    pub fn full_loss(&self, spp: u32) -> f64 {
+        (0..self.views.len()).map(|v| self.render_view(v, spp).1).sum::<f64>() / self.views.len() as f64
+    }
+
+    /// Run one iteration.
+    pub fn step(&mut self) -> StepReport {
+        let start = Instant::now();
+        let s = &self.settings;
+        let i = self.iteration;
+        let res = s.resolution_at(i);
+        let upsampled = self.grid.res() != [res; 3];
+        if upsampled {
+            self.grid = self.grid.upsampled([res; 3]).redistanced();
+            self.adam = Self::fresh_adam(s, self.grid.data().len());
+        }
+        let batch = views::batch(self.views.len(), s.batch, i, s.seed);
+        let n = self.grid.data().len();
+        let surface: Arc<dyn ImplicitSurface> = Arc::new(self.grid.clone());
+        let mut space = ParamSpace::new();
+        space.add_grid_values(self.shape, surface.as_ref());
+        let mut buf = GradBuffer::<f32>::new(n, SHARDS);
+        let mut loss_sum = 0.0;
+        let mut rejected = 0;
+        let inv_batch = 1.0 / batch.len() as f32;
+        for &v in &batch {
+            let scene = replace_surface(&self.views[v].scene, self.shape, surface.clone());
+            let opts = RenderOptions { spp: Some(s.render_spp), seed: Some(stream_seed(s.seed, i, v, 0)), ..Default::default() };
+            let img = render(&scene, &opts).image;
+            let (l, mut adjoint) = loss::l2(&img, &self.views[v].target);
+            loss_sum += l;
+            for a in adjoint.iter_mut() {
+                for c in a.iter_mut() {
+                    *c *= inv_batch;
+                }
+            }
+            let ctx = Context { scene: &scene, space: &space, spp: s.spp, seed: stream_seed(s.seed, i, v, 1) };
+            rejected += gradient(&ctx, s.terms, &adjoint, &mut buf).iter().map(|r| r.rejected).sum::<u64>();
+        }
+        let mut g = buf.reduce();
+        let dims = Dims(self.grid.res());
+        let mut regularizer = 0.0;
+        if s.laplacian > 0.0 {
+            regularizer += laplacian(self.grid.data(), dims, s.laplacian, &mut g);
+        }
+        if s.eikonal > 0.0 {
+            regularizer += eikonal(self.grid.data(), dims, self.grid.voxel_size(), s.eikonal, &mut g);
+        }
+        let lr = s.lr.at(i, res);
+        let adam = &mut self.adam;
+        let bbox = self.grid.bounding_box();
+        let margin = s.box_margin_voxels * self.grid.voxel_size();
+        let nodes: Vec<f64> = (0..n)
+            .map(|id| {
+                let (x, y, z) = (id % res, (id / res) % res, id / (res * res));
+                box_sdf(&bbox, margin, self.grid.node_position(x, y, z))
+            })
+            .collect();
+        self.grid.modify(|values| {
+            adam.step(values, &g, lr);
+            for (v, b) in values.iter_mut().zip(&nodes) {
+                *v = v.max(*b as f32);
+            }
+        });
+        let redistanced = s.redistance_every > 0 && (i + 1) % s.redistance_every == 0;
+        if redistanced {
+            self.grid = self.grid.redistanced();
+        }
+        let loss = loss_sum / batch.len() as f64;
+        self.losses.push(loss);
+        self.iteration += 1;
+        StepReport { iteration: i, loss, regularizer, lr, res, views: batch, upsampled, redistanced, rejected, seconds: start.elapsed().as_secs_f64() }
+    }
+}

@@ -1,0 +1,328 @@
+//! The secondary boundary term, unidirectional (paper §4.2 and §5.2; MATH.md "Secondary
+//! boundary in (p_B, ω) coordinates"; RESEARCH.md §4.2, §4.5–4.8).
+//!
+//! A sample is a grazing point p_B on a moving implicit surface and a unit tangent ω at
+//! it. The line through p_B along ω is a visibility boundary when κ_n(ω) > 0; along it
+//! p_S (first hit toward +ω, the source side) and p_D (first hit toward −ω, the detector
+//! side). The contribution is
+//!
+//! ```text
+//!   W(p_D → camera) · (L_fg − L_bg) · κ_n(ω) · V_eff / (pdf_A(p_B) · pdf_θ(ω)),
+//!   V_eff = V_B − (d/(s+d)) n_B·ẋ_S − (s/(s+d)) n_B·ẋ_D,
+//! ```
+//!
+//! with s = |p_S − p_B|, d = |p_D − p_B|, ẋ_S = V_S n_S (material form) and ẋ_D the
+//! camera-ray motion of p_D (it is the first vertex of the camera path, attached on its
+//! ray by the interior term: ẋ_D = ṫ·d_c, ṫ = −∂φ/(∇φ·d_c)), zero on static geometry.
+//! L_bg is the radiance arriving at p_B from p_S (path tracing from the source side),
+//! L_fg the occluder's own radiance leaving p_B toward p_D. No cosine or 1/r² factor
+//! multiplies this: they cancel in the change of variables.
+//!
+//! Occluders are all implicit surfaces of the scene (a static one still bounds a moving
+//! receiver's shadow). Boundaries cast by the edges of non-implicit primitives
+//! (rectangles, cubes) are not sampled: they are mesh edges, outside this term.
+//!
+//! Sampling: p_B by the proxy surface (a face of the shape's box, all crossings of the
+//! line through it, three axes combined by MIS: pdf_A = Σ_a ⅓ |n_a| / |F_a|); ω by
+//! [`TangentSampler`] (uniform and NEE to rectangle lights, MIS). Detection is the direct
+//! connection of p_D to the camera.
+
+use glam::DVec3;
+use isopath_autodiff::{Tape, Var};
+use isopath_render::integrator::{CameraSample, NoRecord, PathIntegrator};
+use isopath_render::math::Frame;
+use isopath_render::sampler::SampleStream;
+use isopath_render::scene::IntegratorSettings;
+use isopath_render::shape::Hit;
+use isopath_sdf::{Aabb, ImplicitSurface, Ray, RayHit, Stencil};
+use smallvec::SmallVec;
+
+use super::tangent::{RectLight, TangentSampler};
+use crate::output::SampleOutput;
+use crate::term::{Context, DerivativeTerm, PreparedTerm};
+
+/// Proxy lines per block of work.
+const BLOCK: usize = 512;
+
+/// Random-stream tag of this term.
+const STREAM_TAG: u64 = 0x5345_434f_0000_0000; // "SECO"
+
+/// The secondary boundary term (unidirectional).
+pub struct SecondaryTerm {
+    /// Proxy lines per image pixel (each line yields every crossing of the surface);
+    /// `None`: the interior spp.
+    pub samples_per_pixel: Option<f64>,
+    /// Fraction of tangent directions drawn by NEE toward rectangle lights.
+    pub nee_fraction: f64,
+}
+
+impl Default for SecondaryTerm {
+    fn default() -> Self {
+        SecondaryTerm { samples_per_pixel: None, nee_fraction: 0.5 }
+    }
+}
+
+struct Occluder {
+    shape: usize,
+    bbox: Aabb,
+    /// Areas of the faces orthogonal to x, y, z.
+    face_area: [f64; 3],
+}
+
+/// The term prepared for one scene.
+pub struct PreparedSecondary<'a> {
+    ctx: &'a Context<'a>,
+    occluders: Vec<Occluder>,
+    lights: Vec<RectLight>,
+    samples: usize,
+    nee_fraction: f64,
+    /// Path tracer for the radiance on either side of the segment: one segment shorter
+    /// than the scene's (the camera → p_D segment is already used).
+    side: PathIntegrator,
+}
+
+impl DerivativeTerm for SecondaryTerm {
+    fn name(&self) -> &'static str {
+        "secondary"
+    }
+
+    fn prepare<'a>(&self, ctx: &'a Context<'a>) -> Option<Box<dyn PreparedTerm + 'a>> {
+        let scene = ctx.scene;
+        let max_depth = scene.integrator.max_depth;
+        // A boundary segment needs a detector vertex and a segment beyond it: depth ≥ 2.
+        if (0..2).contains(&max_depth) || scene.emitters.is_empty() {
+            return None;
+        }
+        // Every implicit surface can carry a boundary once anything moves: a static
+        // occluder still moves relative to a moving receiver or source (V_S, V_D terms).
+        if !(0..scene.shapes.len()).any(|i| ctx.space.moves(i)) {
+            return None;
+        }
+        let occluders: Vec<Occluder> = scene
+            .shapes
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.is_implicit())
+            .map(|(i, s)| {
+                let b = s.implicit().expect("implicit").bounding_box();
+                let e = b.size();
+                Occluder { shape: i, bbox: b, face_area: [e.y * e.z, e.x * e.z, e.x * e.y] }
+            })
+            .collect();
+        if occluders.is_empty() {
+            return None;
+        }
+        let pixels = scene.film.pixel_count() as f64;
+        let spp = self.samples_per_pixel.unwrap_or(ctx.spp.max(1) as f64);
+        let samples = ((pixels * spp).ceil() as usize).max(BLOCK);
+        let settings = IntegratorSettings {
+            max_depth: if max_depth < 0 { -1 } else { max_depth - 1 },
+            hide_emitters: false,
+            ..scene.integrator
+        };
+        Some(Box::new(PreparedSecondary {
+            ctx,
+            occluders,
+            lights: RectLight::all(scene),
+            samples,
+            nee_fraction: self.nee_fraction,
+            side: PathIntegrator::from_settings(&settings),
+        }))
+    }
+}
+
+/// Tolerance-level offset of spawned rays around p.
+fn offset(p: DVec3) -> f64 {
+    1e-5 * (1.0 + p.abs().max_element())
+}
+
+/// Newton steps along the gradient onto φ = 0 (crossings come to the tracer's tolerance;
+/// curvature and normal are evaluated at the refined point, RESEARCH.md §4.8).
+fn project(surface: &dyn ImplicitSurface, mut p: DVec3) -> DVec3 {
+    for _ in 0..3 {
+        let (f, g) = surface.value_grad(p);
+        let g2 = g.length_squared();
+        if g2 < 1e-24 {
+            break;
+        }
+        p -= g * (f / g2);
+    }
+    p
+}
+
+impl PreparedSecondary<'_> {
+    fn radiance(&self, origin: DVec3, dir: DVec3, stream: &mut SampleStream) -> [f64; 3] {
+        let cam = CameraSample { pixel: [0, 0], film: [0.5, 0.5], origin, dir, tmin: 0.0, tmax: f64::INFINITY, weight: 1.0 };
+        let l = self.side.trace(self.ctx.scene, &cam, stream, &mut NoRecord);
+        if l.is_finite() {
+            [l.r, l.g, l.b]
+        } else {
+            [0.0; 3]
+        }
+    }
+
+    /// Parameter partials of the normal velocity at a hit on a moving implicit surface,
+    /// scaled by `factor(gradient)`, appended to `pairs`.
+    fn velocity_pairs(
+        &self,
+        shape: usize,
+        p: DVec3,
+        factor: impl Fn(DVec3) -> f64,
+        scratch: &mut (Stencil, Stencil),
+        pairs: &mut Vec<(u32, [f64; 1])>,
+    ) {
+        let scene = self.ctx.scene;
+        if !self.ctx.space.moves(shape) {
+            return;
+        }
+        let Some(surface) = scene.shapes[shape].implicit() else { return };
+        let (_, g, h) = surface.value_grad_hess(p);
+        let k = factor(g);
+        if k == 0.0 || !k.is_finite() {
+            return;
+        }
+        self.ctx.space.partials_at(shape, surface.as_ref(), p, g, h, &mut scratch.0, &mut scratch.1);
+        pairs.extend(scratch.1.as_slice().iter().map(|e| (e.index as u32, [k * e.weight])));
+    }
+
+    /// One boundary sample at grazing point `p` of occluder `occ`, weighted by
+    /// `inv_pdf_point` = 1/(pdf_A · P(occluder)).
+    #[allow(clippy::too_many_arguments)]
+    fn boundary_sample(
+        &self,
+        occ: &Occluder,
+        p: DVec3,
+        inv_pdf_point: f64,
+        stream: &mut SampleStream,
+        tape: &mut Tape,
+        out: &mut SampleOutput<'_, '_>,
+        scratch: &mut (Stencil, Stencil),
+        pairs: &mut Vec<(u32, [f64; 1])>,
+    ) {
+        let scene = self.ctx.scene;
+        let surface = scene.shapes[occ.shape].implicit().expect("implicit");
+        let (_, g, h) = surface.value_grad_hess(p);
+        let gl = g.length();
+        if gl < crate::attach::MIN_GRADIENT_NORM {
+            return;
+        }
+        let n = g / gl;
+        let sampler = TangentSampler::new(&self.lights, p, n, self.nee_fraction);
+        let u = [stream.next_1d(), stream.next_1d(), stream.next_1d()];
+        let Some((w, pdf_theta)) = sampler.sample(u) else { return };
+        let kappa = w.dot(h * w) / gl;
+        if kappa <= 0.0 {
+            return;
+        }
+        let eps = offset(p);
+        let o = p + n * eps;
+        let Some(det) = scene.intersect(o, -w, f64::INFINITY) else { return };
+        // Direct detection: connect p_D to the camera.
+        let camera = &scene.camera;
+        let c = camera.position();
+        let to_c = c - det.p;
+        let rc = to_c.length();
+        let wc = to_c / rc;
+        let Some(proj) = camera.project(-wc) else { return };
+        if rc * proj.cos_theta < camera.near_clip || !scene.visible(det.p, det.n, c, DVec3::ZERO) {
+            return;
+        }
+        let frame = Frame::from_normal(det.n);
+        let bsdf = &scene.bsdfs[scene.shapes[det.shape as usize].bsdf as usize];
+        let (f, _) = bsdf.eval_pdf(frame.to_local(w), frame.to_local(wc));
+        if f.is_black() {
+            return;
+        }
+        let film = &scene.film;
+        // W(p_D) = f_s · |cos θ_c| · W_e / r_c² per unit pixel area (f_s applied per channel).
+        let importance = det.n.dot(wc).abs() * proj.importance * (film.width * film.height) as f64 / (rc * rc);
+        let weight = importance * kappa * inv_pdf_point / (pdf_theta * self.samples as f64);
+        let mut pixels: SmallVec<[(usize, f64); 32]> = SmallVec::new();
+        film.footprint(proj.film, |j, fw| pixels.push((j, fw * weight)));
+        if pixels.is_empty() {
+            return;
+        }
+        // Radiance on both sides of the boundary.
+        let source = scene.intersect(o, w, f64::INFINITY);
+        let l_bg = self.radiance(o, w, stream);
+        let delta = 1e-2 * occ.bbox.radius();
+        let lift = 1e-4 * occ.bbox.radius();
+        let start = p - w * delta + n * lift;
+        let l_fg = self.radiance(start, ((p - n * lift) - start).normalize(), stream);
+        let diff = [l_fg[0] - l_bg[0], l_fg[1] - l_bg[1], l_fg[2] - l_bg[2]];
+        if diff == [0.0; 3] {
+            return;
+        }
+        // V_eff = V_B − (d/(s+d)) n_B·ẋ_S − (s/(s+d)) n_B·ẋ_D.
+        let d = (det.p - p).length();
+        let (coef_s, coef_d) = match &source {
+            Some(src) => {
+                let s = (src.p - p).length();
+                (d / (s + d), s / (s + d))
+            }
+            None => (0.0, 1.0),
+        };
+        pairs.clear();
+        self.velocity_pairs(occ.shape, p, |g| -1.0 / g.length(), scratch, pairs);
+        if let Some(src) = &source {
+            let Hit { shape, p: ps, .. } = *src;
+            // ẋ_S = V_S n_S with V_S = −∂φ/|∇φ|: n_B·ẋ_S = −∂φ (n_S·n_B)/|∇φ|.
+            self.velocity_pairs(shape as usize, ps, |g| coef_s * g.normalize().dot(n) / g.length(), scratch, pairs);
+        }
+        let dc = -wc;
+        // ẋ_D = ṫ d_c with ṫ = −∂φ/(∇φ·d_c): n_B·ẋ_D = −∂φ (n_B·d_c)/(∇φ·d_c).
+        self.velocity_pairs(det.shape as usize, det.p, |g| coef_d * n.dot(dc) / g.dot(dc), scratch, pairs);
+        if pairs.is_empty() {
+            return;
+        }
+        tape.clear();
+        let v = tape.input(0.0);
+        tape.add_param_partials([v], pairs.iter().copied());
+        let f = f.to_array();
+        let rgb: [Var<'_>; 3] = std::array::from_fn(|ch| v * (f[ch] * diff[ch]));
+        out.add(tape, &pixels, rgb);
+    }
+}
+
+impl PreparedTerm for PreparedSecondary<'_> {
+    fn blocks(&self) -> usize {
+        self.samples.div_ceil(BLOCK)
+    }
+
+    fn run_block(&self, block: usize, tape: &mut Tape, out: &mut SampleOutput<'_, '_>) {
+        let scene = self.ctx.scene;
+        let mut crossings: Vec<RayHit> = Vec::with_capacity(16);
+        let mut scratch = (Stencil::new(), Stencil::new());
+        let mut pairs: Vec<(u32, [f64; 1])> = Vec::with_capacity(3 * isopath_sdf::MAX_STENCIL);
+        let first = block * BLOCK;
+        let n_occ = self.occluders.len();
+        for k in first..(first + BLOCK).min(self.samples) {
+            let mut stream = SampleStream::new(self.ctx.seed, STREAM_TAG, k as u64, 2);
+            let occ = &self.occluders[((stream.next_1d() * n_occ as f64) as usize).min(n_occ - 1)];
+            let surface = scene.shapes[occ.shape].implicit().expect("implicit");
+            let axis = ((stream.next_1d() * 3.0) as usize).min(2);
+            let (a1, a2) = ((axis + 1) % 3, (axis + 2) % 3);
+            let uv = stream.next_2d();
+            let mut q = occ.bbox.min;
+            q[a1] += uv.x * (occ.bbox.max[a1] - occ.bbox.min[a1]);
+            q[a2] += uv.y * (occ.bbox.max[a2] - occ.bbox.min[a2]);
+            let mut dir = DVec3::ZERO;
+            dir[axis] = 1.0;
+            surface.line_crossings(&Ray::new(q, dir), &mut crossings);
+            for hit in crossings.iter() {
+                let p = project(surface.as_ref(), q + dir * hit.t);
+                let (_, g) = surface.value_grad(p);
+                let n = g.normalize();
+                let pdf_a: f64 = (0..3).map(|b| n[b].abs() / (3.0 * occ.face_area[b])).sum();
+                if !(pdf_a > 0.0 && pdf_a.is_finite()) {
+                    continue;
+                }
+                self.boundary_sample(occ, p, n_occ as f64 / pdf_a, &mut stream, tape, out, &mut scratch, &mut pairs);
+            }
+        }
+    }
+
+    fn summary(&self) -> String {
+        format!("{} proxy lines on {} occluder(s), {} rectangle light(s) for NEE", self.samples, self.occluders.len(), self.lights.len())
+    }
+}

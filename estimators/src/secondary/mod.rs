@@ -1,0 +1,7 @@
+//! The secondary boundary term: visibility boundaries that do not involve the camera
+//! (shadows, indirect occlusion), sampled by grazing points and tangent directions.
+
+mod estimator;
+pub mod tangent;
+
+pub use estimator::{PreparedSecondary, SecondaryTerm};

@@ -3,10 +3,16 @@
 //! bounds exclude φ = 0 and searching the others with the brick's own bounds on
 //! |dφ/dt| and |d²φ/dt²| along the ray (see [`crate::trace`]).
 //!
-//! Hit tolerance ([`crate::TraceParams::for_voxel`], h = voxel size): |φ(hit)| ≤ 1e-7·h or
-//! the root is bracketed within 1e-9·h; crossings closer together than 1e-4·h may
-//! be missed (no tunnelling through anything thicker). The second-order step is
-//! used for the cubic mode only (the trilinear gradient jumps across cell faces).
+//! Cubic mode: hit tolerance ([`crate::TraceParams::for_voxel`], h = voxel size)
+//! |φ(hit)| ≤ 1e-7·h or the root bracketed within 1e-9·h; crossings closer
+//! together than 1e-4·h may be missed (no tunnelling through anything thicker).
+//!
+//! Trilinear mode (Mitsuba's `sdfgrid`): inside a non-empty brick the ray walks
+//! the cells; in a cell whose corners do not all share the current sign, φ along
+//! the ray is exactly a cubic in t (as in Mitsuba's per-voxel solve), split at the
+//! roots of its derivative into monotone pieces, and the first sign change is
+//! located on the polynomial to 1e-9·h. No step-size heuristics, so no crawling
+//! for tangential rays; a ray starting on the surface skips its first 1e-4·h.
 
 use glam::DVec3;
 
@@ -107,6 +113,11 @@ fn walk(g: &GridSdf, ray: &Ray, t0: f64, t1: f64, mut on_hit: impl FnMut(RayHit)
                     Searcher::with_side(&params, &lf, t_cur, dir_len, skipped_sign)
                 }
             });
+            if !cubic {
+                if !linear_segment(g, so, sd, se, t_exit, &mut on_hit) {
+                    return;
+                }
+            } else {
             loop {
                 match se.advance(&lf, t_exit, tb, lip, hess) {
                     Advance::Bracket(a, c) => {
@@ -120,6 +131,7 @@ fn walk(g: &GridSdf, ray: &Ray, t0: f64, t1: f64, mut on_hit: impl FnMut(RayHit)
                     Advance::End => break,
                     Advance::GaveUp => return,
                 }
+            }
             }
         }
         if t_exit >= tb {
@@ -138,6 +150,143 @@ fn walk(g: &GridSdf, ray: &Ray, t0: f64, t1: f64, mut on_hit: impl FnMut(RayHit)
         }
         tnext[d] += tdelta[d];
     }
+}
+
+/// Search the trilinear cells along [se.t, t_end] (see the module docs); calls
+/// `on_hit` per crossing, returns false when it asked to stop.
+fn linear_segment(
+    g: &GridSdf,
+    so: DVec3,
+    sd: DVec3,
+    se: &mut Searcher,
+    t_end: f64,
+    on_hit: &mut impl FnMut(RayHit) -> bool,
+) -> bool {
+    if se.on_surface {
+        se.on_surface = false;
+        se.t += se.min_step_t;
+    }
+    let res = g.res();
+    let data = g.data();
+    let mut t = se.t;
+    let mut guard = 0;
+    while t < t_end && guard < 4 * (res[0] + res[1] + res[2]) {
+        guard += 1;
+        // The cell the ray is in just after t, and where it leaves it.
+        let p = so + sd * t;
+        let mut cell = [0usize; 3];
+        let mut t_out = t_end;
+        for d in 0..3 {
+            let mut c = p[d].floor();
+            if sd[d] < 0.0 && c == p[d] {
+                c -= 1.0;
+            }
+            let c = c.clamp(0.0, (res[d] - 2) as f64);
+            cell[d] = c as usize;
+            if sd[d] > 0.0 {
+                t_out = t_out.min((c + 1.0 - so[d]) / sd[d]);
+            } else if sd[d] < 0.0 {
+                t_out = t_out.min((c - so[d]) / sd[d]);
+            }
+        }
+        if t_out <= t {
+            t_out = t_end.min(t + se.min_step_t.max(1e-12 * t.abs().max(1.0)));
+        }
+        let corner = |i: usize| {
+            let (x, y, z) = (cell[0] + (i & 1), cell[1] + ((i >> 1) & 1), cell[2] + (i >> 2));
+            data[(z * res[1] + y) * res[0] + x] as f64
+        };
+        let c: [f64; 8] = std::array::from_fn(corner);
+        let sigma = se.sigma;
+        if c.iter().all(|&v| sigma * v > 0.0) {
+            t = t_out;
+            continue;
+        }
+        // φ along the ray in this cell: a cubic in τ ∈ [0, 1], t = t + τ (t_out − t).
+        let o = DVec3::new(cell[0] as f64, cell[1] as f64, cell[2] as f64);
+        let tri = |tt: f64| {
+            let q = so + sd * tt - o;
+            let (x, y, z) = (q.x, q.y, q.z);
+            let lx = |a: f64, b: f64| a + (b - a) * x;
+            let v00 = lx(c[0], c[1]);
+            let v10 = lx(c[2], c[3]);
+            let v01 = lx(c[4], c[5]);
+            let v11 = lx(c[6], c[7]);
+            let v0 = v00 + (v10 - v00) * y;
+            let v1 = v01 + (v11 - v01) * y;
+            v0 + (v1 - v0) * z
+        };
+        let w = t_out - t;
+        let v: [f64; 4] = std::array::from_fn(|k| tri(t + w * k as f64 / 3.0));
+        let a = [
+            v[0],
+            0.5 * (-11.0 * v[0] + 18.0 * v[1] - 9.0 * v[2] + 2.0 * v[3]),
+            4.5 * (2.0 * v[0] - 5.0 * v[1] + 4.0 * v[2] - v[3]),
+            4.5 * (-v[0] + 3.0 * v[1] - 3.0 * v[2] + v[3]),
+        ];
+        let poly = |u: f64| a[0] + u * (a[1] + u * (a[2] + u * a[3]));
+        let dpoly = |u: f64| a[1] + u * (2.0 * a[2] + u * 3.0 * a[3]);
+        // Split [0, 1] at the critical points: monotone pieces.
+        let mut cuts = [0.0, 1.0, 1.0, 1.0];
+        let mut nc = 1;
+        let (qa, qb, qc) = (3.0 * a[3], 2.0 * a[2], a[1]);
+        if qa.abs() > 1e-300 {
+            let disc = qb * qb - 4.0 * qa * qc;
+            if disc > 0.0 {
+                let sq = disc.sqrt();
+                let q = -0.5 * (qb + qb.signum() * sq);
+                let mut r = [q / qa, if q != 0.0 { qc / q } else { 0.0 }];
+                r.sort_by(f64::total_cmp);
+                for x in r {
+                    if x > 0.0 && x < 1.0 {
+                        cuts[nc] = x;
+                        nc += 1;
+                    }
+                }
+            }
+        } else if qb.abs() > 1e-300 {
+            let x = -qc / qb;
+            if x > 0.0 && x < 1.0 {
+                cuts[nc] = x;
+                nc += 1;
+            }
+        }
+        cuts[nc] = 1.0;
+        let tol_u = if w > 0.0 { (se.tol_t / w).max(1e-15) } else { 1.0 };
+        let mut sigma = se.sigma;
+        for piece in 0..nc {
+            let (mut lo, mut hi) = (cuts[piece], cuts[piece + 1]);
+            let (flo, fhi) = (sigma * poly(lo), sigma * poly(hi));
+            if !(flo > 0.0 || (flo == 0.0 && piece > 0)) || fhi > 0.0 {
+                continue;
+            }
+            // Monotone piece with a sign change: safeguarded Newton on the cubic.
+            let mut u = 0.5 * (lo + hi);
+            for _ in 0..100 {
+                let f = sigma * poly(u);
+                if f > 0.0 {
+                    lo = u;
+                } else {
+                    hi = u;
+                }
+                if hi - lo <= tol_u || f == 0.0 {
+                    break;
+                }
+                let d = sigma * dpoly(u);
+                let un = if d != 0.0 { u - f / d } else { f64::NAN };
+                u = if un > lo && un < hi { un } else { 0.5 * (lo + hi) };
+            }
+            let hit = RayHit { t: t + w * u, entering: sigma > 0.0 };
+            if !on_hit(hit) {
+                return false;
+            }
+            sigma = -sigma;
+            se.cross(t + w * hi);
+        }
+        t = t_out;
+    }
+    se.skip_to(t_end, 0.0, 0.0);
+    true
 }
 
 /// First crossing with t ∈ (tmin, tmax] (see [`ImplicitSurface::first_hit`]).

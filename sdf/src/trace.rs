@@ -87,7 +87,8 @@ pub(crate) struct Searcher {
     /// Sign of φ on the current side (+1 outside, −1 inside).
     pub sigma: f64,
     last_pos: f64,
-    on_surface: bool,
+    /// Started on the surface and not yet left its tolerance band.
+    pub on_surface: bool,
     steps: u32,
     cache: [(f64, f64, f64); 2],
     /// Last exact evaluation (t, f, f′) on the current side, and the largest
@@ -96,8 +97,10 @@ pub(crate) struct Searcher {
     acc_l: f64,
     acc_m: f64,
     tol_value: f64,
-    tol_t: f64,
-    min_step_t: f64,
+    /// tol_len in ray parameter units.
+    pub tol_t: f64,
+    /// min_step in ray parameter units.
+    pub min_step_t: f64,
     reach_t: f64,
     max_steps: u32,
 }

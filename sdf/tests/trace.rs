@@ -70,10 +70,21 @@ fn ray_from_inside_and_tmin_tmax() {
 
 #[test]
 fn leaving_tangentially_does_not_crawl() {
-    let (mut g, a, b) = two_spheres(Interp::Cubic);
     // A query that crawls runs out of steps and reports no hit.
+    leaving_tangentially(Interp::Cubic, 64);
+}
+
+#[test]
+fn leaving_tangentially_trilinear_finishes() {
+    // The trilinear gradient jumps across cell faces, so only first-order steps
+    // are safe there: more steps, but within the default budget.
+    leaving_tangentially(Interp::Linear, TraceParams::for_voxel(1.0).max_steps);
+}
+
+fn leaving_tangentially(interp: Interp, max_steps: u32) {
+    let (mut g, a, b) = two_spheres(interp);
     let mut p = g.trace_params();
-    p.max_steps = 64;
+    p.max_steps = max_steps;
     g.set_trace_params(p);
     let mut r = rng(11);
     let mut tested = 0;

@@ -4,9 +4,9 @@
 //! Diffuse part (both): ρ' (1 − F_i)(1 − F_o) cos θ_o / (π η²) with
 //! ρ' = ρ / (1 − R_int) (or ρ / (1 − ρ R_int) when `nonlinear`), R_int the internal
 //! diffuse reflectance of the coating. For `plastic`, F is the smooth Fresnel term and
-//! R_int = `fresnel_diffuse_reflectance(1/η)`; for `roughplastic`, 1 − F is the rough
-//! coating's directional transmittance and R_int its internal reflectance, both
-//! tabulated at construction by quadrature (Mitsuba tabulates the same quantities).
+//! R_int = `fresnel_diffuse_reflectance(1/η)`; for `roughplastic`, 1 − F is replaced by
+//! the rough coating's directional transmittance and R_int is its internal reflectance,
+//! both tabulated at construction by quadrature exactly as Mitsuba defines them.
 //! Lobe selection follows Mitsuba: specular weight s̄/(s̄ + d̄) scaled by F_i.
 
 use std::f64::consts::FRAC_1_PI;
@@ -101,18 +101,23 @@ impl Plastic {
     }
 }
 
-/// Number of entries of the rough coating's transmittance table over cos θ ∈ \[0, 1\].
-const TABLE_RES: usize = 33;
+/// Entries of the rough coating's tables over cos θ = linspace(0, 1) (Mitsuba's
+/// `MI_ROUGH_TRANSMITTANCE_RES`).
+const TABLE_RES: usize = 64;
 /// Stratified samples per table entry (per axis).
-const TABLE_STRATA: usize = 24;
+const TABLE_STRATA: usize = 32;
 
-/// Directional albedo of a rough dielectric coating's reflection at cos θ_i = `mu`,
-/// by stratified quadrature of D(m)cos θ_m sampling: E[F(wi·m) G |wi·m| / (cos θ_i cos θ_m)].
-fn rough_reflection_albedo(dist: &Microfacet, eta: f64, mu: f64) -> f64 {
-    let mu = mu.max(1e-4);
+/// Directional albedos (reflected, transmitted) of a rough dielectric interface of
+/// relative index `eta` lit at cos θ_i = `mu` from the outside, by stratified
+/// quadrature of D(m) cos θ_m sampling: E[F G |wi·m| / (cos θ_i cos θ_m)] for the
+/// reflection and E[(1 − F) G |wi·m| / (cos θ_i cos θ_m)] for the refraction (Walter
+/// et al. 2007). R + T < 1: shadowing–masking loses energy, which is why Mitsuba
+/// tabulates T itself (`eval_transmittance`) rather than 1 − R.
+fn rough_albedos(dist: &Microfacet, eta: f64, mu: f64) -> (f64, f64) {
+    let mu = mu.max(1e-6);
     let wi = DVec3::new((1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu);
     let n = TABLE_STRATA;
-    let mut acc = 0.0;
+    let (mut r, mut t) = (0.0, 0.0);
     for a in 0..n {
         for b in 0..n {
             let u = DVec2::new((a as f64 + 0.5) / n as f64, (b as f64 + 0.5) / n as f64);
@@ -121,15 +126,24 @@ fn rough_reflection_albedo(dist: &Microfacet, eta: f64, mu: f64) -> f64 {
             if c <= 0.0 {
                 continue;
             }
+            let f = fresnel_dielectric(c, eta);
+            let (vi, vm) = (to_vec::<f64>(wi), to_vec::<f64>(m));
+            let jac = c / (mu * m.z);
             let wo = 2.0 * c * m - wi;
-            if wo.z <= 0.0 {
-                continue;
+            if wo.z > 0.0 {
+                r += f * dist.g(vi, to_vec::<f64>(wo), vm) * jac;
             }
-            let (vi, vo, vm) = (to_vec::<f64>(wi), to_vec::<f64>(wo), to_vec::<f64>(m));
-            acc += fresnel_dielectric(c, eta) * dist.g(vi, vo, vm) * c / (mu * m.z);
+            let sin2_t = (1.0 - c * c) / (eta * eta);
+            if sin2_t < 1.0 {
+                let wt = -wi / eta + (c / eta - (1.0 - sin2_t).sqrt()) * m;
+                if wt.z < 0.0 {
+                    t += (1.0 - f) * dist.g(vi, to_vec::<f64>(wt), vm) * jac;
+                }
+            }
         }
     }
-    (acc / (n * n) as f64).clamp(0.0, 1.0)
+    let k = (n * n) as f64;
+    ((r / k).clamp(0.0, 1.0), (t / k).clamp(0.0, 1.0))
 }
 
 /// Rough plastic.
@@ -146,7 +160,7 @@ pub struct RoughPlastic {
     /// Mitsuba `nonlinear` (default false).
     pub nonlinear: bool,
     specular_weight: f64,
-    /// External transmittance 1 − albedo over cos θ (TABLE_RES entries).
+    /// External transmittance of the coating over cos θ (TABLE_RES entries).
     ext_transmittance: Vec<f64>,
     internal_reflectance: f64,
 }
@@ -161,21 +175,12 @@ impl RoughPlastic {
         nonlinear: bool,
     ) -> Self {
         let (d, s) = (diffuse_reflectance.mean_value(), specular_reflectance.mean_value());
-        let grid = |e: f64| -> Vec<f64> {
-            (0..TABLE_RES)
-                .map(|i| 1.0 - rough_reflection_albedo(&distribution, e, i as f64 / (TABLE_RES - 1) as f64))
-                .collect()
-        };
-        let ext = grid(eta);
-        let int = grid(1.0 / eta);
-        // R_int = 1 − 2∫ T_int(μ) μ dμ (cosine-weighted hemisphere average), trapezoid rule.
-        let h = 1.0 / (TABLE_RES - 1) as f64;
-        let mut avg = 0.0;
-        for (i, t) in int.iter().enumerate() {
-            let w = if i == 0 || i == TABLE_RES - 1 { 0.5 } else { 1.0 };
-            avg += w * t * (i as f64 * h);
-        }
-        let internal_reflectance = (1.0 - 2.0 * avg * h).clamp(0.0, 1.0);
+        let mus: Vec<f64> = (0..TABLE_RES).map(|i| i as f64 / (TABLE_RES - 1) as f64).collect();
+        let ext: Vec<f64> = mus.iter().map(|&mu| rough_albedos(&distribution, eta, mu).1).collect();
+        // R_int = 2·mean(R_int(μ) μ) over the same points, exactly Mitsuba's rule.
+        let internal_reflectance = 2.0
+            * mus.iter().map(|&mu| rough_albedos(&distribution, 1.0 / eta, mu).0 * mu.max(1e-6)).sum::<f64>()
+            / TABLE_RES as f64;
         RoughPlastic {
             distribution,
             diffuse_reflectance,

@@ -3,7 +3,13 @@
 //!
 //! Direction ↔ image convention (Mitsuba 3 `envmap.cpp`): with v = to_world⁻¹ d
 //! (d pointing away from the scene), u = atan2(v.x, −v.z)/(2π) wrapped to \[0,1),
-//! t = acos(v.y)/π; texel lookup is bilinear, wrapping in u and clamping in t.
+//! t = acos(v.y)/π. Lookup is bilinear as Mitsuba's `eval_spectrum`: column centres at
+//! u = (i + ½)/W with wrap-around, but **row i at t = i/(H − 1)** (the first row is the
+//! +y pole, the last the −y pole).
+//!
+//! Sampling: a piecewise-constant density over W×H equal cells in (u, t), each weighted
+//! by sin θ at its centre times the largest luminance of the texels whose bilinear
+//! support reaches into it (so that the density is positive wherever radiance is).
 
 use std::f64::consts::PI;
 
@@ -33,13 +39,26 @@ pub struct EnvMap {
 impl EnvMap {
     /// From texels (length `width * height`).
     pub fn new(width: usize, height: usize, data: Vec<[f32; 3]>, to_world: Transform, scale: f64) -> Self {
+        let lum = |x: i64, y: i64| {
+            let c = data[y.clamp(0, height as i64 - 1) as usize * width + x.rem_euclid(width as i64) as usize];
+            Color::new(c[0] as f64, c[1] as f64, c[2] as f64).luminance().max(0.0)
+        };
+        let h1 = (height - 1) as f64;
         let mut w = vec![0.0; width * height];
-        for y in 0..height {
-            let sin = (PI * (y as f64 + 0.5) / height as f64).sin();
-            for x in 0..width {
-                let c = data[y * width + x];
-                let lum = Color::new(c[0] as f64, c[1] as f64, c[2] as f64).luminance().max(0.0);
-                w[y * width + x] = lum * sin;
+        for r in 0..height {
+            let (t0, t1) = (r as f64 / height as f64, (r + 1) as f64 / height as f64);
+            let sin = (PI * 0.5 * (t0 + t1)).sin();
+            // Texel rows whose bilinear support [i − 1, i + 1]/(H − 1) meets [t0, t1].
+            let (y0, y1) = ((t0 * h1).floor() as i64, (t1 * h1).ceil() as i64);
+            for c in 0..width {
+                // Texel columns whose support (centres at (i + ½)/W, ±1 texel) meets the cell.
+                let mut m: f64 = 0.0;
+                for y in y0..=y1 {
+                    for x in c as i64 - 1..=c as i64 + 1 {
+                        m = m.max(lum(x, y));
+                    }
+                }
+                w[r * width + c] = m * sin;
             }
         }
         let dist = Distribution2D::new(&w, width, height);
@@ -74,7 +93,7 @@ impl EnvMap {
         }
         let t = vy.acos() * T::from_f64(1.0 / PI);
         let fx = u * T::from_f64(self.width as f64) - T::from_f64(0.5);
-        let fy = t * T::from_f64(self.height as f64) - T::from_f64(0.5);
+        let fy = t * T::from_f64((self.height - 1) as f64);
         let (x0, y0) = (fx.value().floor(), fy.value().floor());
         let ax = fx - T::from_f64(x0);
         let ay = fy - T::from_f64(y0);

@@ -348,9 +348,14 @@ impl Reader<'_> {
             _ => return Err(plugin_error(line, "shape", &ty, "sdfgrid, sphere, rectangle, cube, disk, implicit")),
         };
         p.finish()?;
+        // Mitsuba's default BSDF: diffuse 0.5, but black on an area emitter (`Shape`'s
+        // constructor sets reflectance 0 when the shape emits).
         let bsdf = match bsdf {
             Some(b) => b,
-            None => self.builder.add_bsdf(Bsdf::diffuse(Color::splat(0.5))),
+            None => {
+                let rho = if emitter.is_some() { 0.0 } else { 0.5 };
+                self.builder.add_bsdf(Bsdf::diffuse(Color::splat(rho)))
+            }
         };
         let id = self.builder.add_shape(geometry, bsdf);
         let name = self.attr(n, "id")?.unwrap_or_default();

@@ -14,6 +14,7 @@ use std::f64::consts::PI;
 
 use glam::DVec3;
 
+use super::connect::connect_to_camera;
 use super::render::{CameraSample, SplatSink};
 use super::Integrator;
 use crate::emitter::Emitter;
@@ -409,7 +410,6 @@ impl Integrator for BdptIntegrator {
         if limit == 0 {
             return Color::zero();
         }
-        let camera_fwd = scene.camera.forward();
         // Camera subpath.
         let blank = Vertex::new(Kind::Camera, cam.origin, DVec3::ZERO, Color::splat(1.0), 1.0);
         let mut cpath = [blank; MAX_VERTICES];
@@ -485,27 +485,11 @@ impl Integrator for BdptIntegrator {
                     pt.beta * le
                 } else if t == 1 {
                     let qs = lpath[s - 1];
-                    if !matches!(qs.kind, Kind::Surface { .. }) {
-                        continue;
-                    }
-                    let dir = qs.p - cam.origin;
-                    let dist2 = dir.length_squared();
-                    let Some(proj) = scene.camera.project(dir / dist2.sqrt()) else { continue };
-                    if proj.cos_theta <= 0.0 || dir.dot(camera_fwd) <= 0.0 {
-                        continue;
-                    }
-                    let camv = Vertex::new(Kind::Camera, cam.origin, DVec3::ZERO, Color::splat(1.0), 0.0);
-                    let f = ctx.f(&qs, &camv);
-                    if f.is_black() {
-                        continue;
-                    }
-                    let cos_q = qs.n.dot(dir).abs() / dist2.sqrt();
-                    if !scene.visible(qs.p, qs.n, cam.origin, DVec3::ZERO) {
-                        continue;
-                    }
-                    sampled = Some(camv);
-                    splat_pos = Some(proj.film);
-                    qs.beta * f.scale(cos_q * proj.importance / dist2)
+                    let Kind::Surface { bsdf, .. } = qs.kind else { continue };
+                    let Some(cc) = connect_to_camera(scene, qs.p, qs.n, bsdf, qs.wi) else { continue };
+                    sampled = Some(Vertex::new(Kind::Camera, cam.origin, DVec3::ZERO, Color::splat(1.0), 0.0));
+                    splat_pos = Some(cc.film);
+                    qs.beta * cc.weight
                 } else if s == 1 {
                     if !matches!(pt.kind, Kind::Surface { .. }) {
                         continue;

@@ -8,14 +8,16 @@
 //! thread count. Every sample value that is not finite is replaced by zero and counted.
 
 mod bdpt;
+mod connect;
 mod direct;
 mod path;
 mod render;
 
 pub use bdpt::BdptIntegrator;
+pub use connect::{connect_to_camera, CameraConnection};
 pub use direct::DirectIntegrator;
 pub use path::{
-    ConnectionEvent, EmissionEvent, NoRecord, PathIntegrator, PathRecord, PathRecorder, PathVertex, VertexKind,
+    ConnectionEvent, EmissionEvent, NoRecord, PathIntegrator, PathRecord, PathRecorder, PathStart, PathVertex,
 };
 pub use render::{generate_camera_sample, render, render_with, CameraSample, RenderOptions, RenderOutput, RenderStats, SplatSink};
 

@@ -19,13 +19,6 @@ use crate::scene::{offset_origin, IntegratorSettings, Scene};
 use crate::shape::ShapeId;
 use crate::spectrum::Color;
 
-/// What produced a recorded vertex.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum VertexKind {
-    /// A surface hit.
-    Surface,
-}
-
 /// One recorded surface vertex of a camera path (vertex 0 is the first hit after the
 /// camera).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -199,6 +192,26 @@ impl PathRecorder for PathRecord {
     }
 }
 
+/// The start of a path traced by [`PathIntegrator::trace_from`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathStart {
+    /// Ray origin (already offset off any surface it leaves).
+    pub origin: DVec3,
+    /// Unit direction.
+    pub dir: DVec3,
+    /// Farthest hit distance.
+    pub tmax: f64,
+    /// Segments already used (0 for a camera ray).
+    pub depth: u32,
+    /// Solid-angle density with which `dir` was sampled (MIS of the first emitter hit).
+    pub pdf_dir: f64,
+    /// Whether `dir` is deterministic or a delta sample (the first emitter hit then
+    /// counts with weight 1).
+    pub delta: bool,
+    /// Throughput the path starts with.
+    pub throughput: Color,
+}
+
 /// The `path` integrator.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PathIntegrator {
@@ -227,18 +240,45 @@ impl PathIntegrator {
         rec: &mut R,
     ) -> Color {
         rec.begin(cam);
+        let start = PathStart {
+            origin: cam.origin + cam.dir * cam.tmin,
+            dir: cam.dir,
+            tmax: cam.tmax - cam.tmin,
+            depth: 0,
+            pdf_dir: 1.0,
+            delta: true,
+            throughput: Color::splat(1.0),
+        };
+        self.trace_from(scene, &start, stream, rec)
+    }
+
+    /// Continue (or start) a path along an arbitrary ray, e.g. the estimators'
+    /// background radiance L_bg along a boundary segment. `start.depth` segments count
+    /// as already used against `max_depth`; `pdf_dir`/`delta` describe how the ray's
+    /// direction was sampled (for the MIS weight of an emitter it hits; `delta = true`
+    /// gives that emission full weight). The first recorded vertex is the first hit;
+    /// `rec.begin` is not called.
+    #[inline]
+    pub fn trace_from<R: PathRecorder>(
+        &self,
+        scene: &Scene,
+        start: &PathStart,
+        stream: &mut SampleStream,
+        rec: &mut R,
+    ) -> Color {
         let max_depth = if self.max_depth < 0 { u32::MAX } else { self.max_depth as u32 };
         let pick = scene.emitter_pick_pdf();
         let mut result = Color::zero();
-        let mut throughput = Color::splat(1.0);
-        let mut o = cam.origin + cam.dir * cam.tmin;
-        let mut d = cam.dir;
-        let mut tmax = cam.tmax - cam.tmin;
-        let mut depth: u32 = 0;
-        let mut prev_p = cam.origin;
-        let mut prev_pdf = 1.0;
-        let mut prev_delta = true;
-        if max_depth == 0 {
+        let mut throughput = start.throughput;
+        let mut o = start.origin;
+        let mut d = start.dir;
+        let mut tmax = start.tmax;
+        let mut depth: u32 = start.depth;
+        let first_depth = start.depth;
+        let mut prev_p = start.origin;
+        let mut prev_pdf = start.pdf_dir;
+        let mut prev_delta = start.delta;
+        if depth >= max_depth {
             return result;
         }
         loop {
@@ -276,8 +316,8 @@ impl PathIntegrator {
                 implicit: shape.is_implicit(),
                 wi: wi_world,
                 pdf_dir: prev_pdf,
-                pdf_area: if depth == 0 || prev_delta { 0.0 } else { solid_angle_to_area(prev_pdf, prev_p, hit.p, hit.n) },
-                delta_in: prev_delta && depth > 0,
+                pdf_area: if prev_delta { 0.0 } else { solid_angle_to_area(prev_pdf, prev_p, hit.p, hit.n) },
+                delta_in: prev_delta && depth > first_depth,
                 throughput,
                 rr_continue: 1.0,
             });

@@ -1,0 +1,45 @@
+//! Connecting a surface point to the camera: the light-tracing (t = 1) strategy of
+//! BDPT, and the building block the estimators need for detector-side importance.
+
+use glam::DVec3;
+
+use crate::math::{to_vec, Frame};
+use crate::scene::Scene;
+use crate::spectrum::Color;
+
+/// A surface point seen from the camera through the pinhole.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraConnection {
+    /// Film position in \[0,1\]² (splat it with [`super::SplatSink::splat`]).
+    pub film: [f64; 2],
+    /// f_s(wi, →camera) · |cos θ at the point| · W_e / r²: multiply by the radiance (or
+    /// light-path throughput) arriving from `wi` to get the splat value
+    /// (W_e = 1/(A cos³θ_c), pixel values are averages, see [`crate::camera`]).
+    pub weight: Color,
+}
+
+/// Connect surface point `p` (unit normal `n`, BSDF index `bsdf`) to the camera for
+/// light arriving from world direction `wi` (pointing from `p` toward where the light
+/// came from). `None` when the camera is behind, the point is occluded, or the BSDF
+/// sends nothing toward the pinhole.
+pub fn connect_to_camera(scene: &Scene, p: DVec3, n: DVec3, bsdf: u32, wi: DVec3) -> Option<CameraConnection> {
+    let cam = &scene.camera;
+    let dir = p - cam.position();
+    let dist2 = dir.length_squared();
+    if dist2 <= 0.0 || dir.dot(cam.forward()) <= 0.0 {
+        return None;
+    }
+    let dist = dist2.sqrt();
+    let proj = cam.project(dir / dist)?;
+    if proj.cos_theta <= 0.0 {
+        return None;
+    }
+    let frame = Frame::from_normal(n);
+    let to_cam = -dir / dist;
+    let f = scene.bsdfs[bsdf as usize].eval(to_vec::<f64>(frame.to_local(wi)), to_vec::<f64>(frame.to_local(to_cam)));
+    if f.is_black() || !scene.visible(p, n, cam.position(), DVec3::ZERO) {
+        return None;
+    }
+    let cos_p = n.dot(to_cam).abs();
+    Some(CameraConnection { film: proj.film, weight: f.scale(cos_p * proj.importance / dist2) })
+}

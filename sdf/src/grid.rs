@@ -72,6 +72,24 @@ fn linear_axis(s: f64, n: usize, stride: usize) -> Axis<2> {
     Axis { idx: [i * stride, (i + 1) * stride], contiguous: true, w: [1.0 - a, a], dw: [-1.0, 1.0], ddw: [0.0, 0.0] }
 }
 
+/// Evaluate kernel `$f` (generic over the tap count) at index point `$s` with the
+/// grid's interpolation mode.
+macro_rules! by_interp {
+    ($g:ident, $s:expr, $f:ident $(, $extra:expr)?) => {{
+        let s = $g.clamp_index($s);
+        match $g.interp {
+            Interp::Cubic => {
+                let (x, y, z) = $g.axes_cubic(s);
+                $g.$f(&x, &y, &z $(, $extra)?)
+            }
+            Interp::Linear => {
+                let (x, y, z) = $g.axes_linear(s);
+                $g.$f(&x, &y, &z $(, $extra)?)
+            }
+        }
+    }};
+}
+
 /// A dense grid SDF. See the module documentation for coordinates and conventions.
 #[derive(Clone, Debug)]
 pub struct GridSdf {
@@ -377,47 +395,17 @@ impl GridSdf {
     /// φ at an index-space point inside the domain.
     #[inline(always)]
     pub(crate) fn value_index(&self, s: DVec3) -> f64 {
-        let s = self.clamp_index(s);
-        match self.interp {
-            Interp::Cubic => {
-                let (x, y, z) = self.axes_cubic(s);
-                self.sum_v(&x, &y, &z)
-            }
-            Interp::Linear => {
-                let (x, y, z) = self.axes_linear(s);
-                self.sum_v(&x, &y, &z)
-            }
-        }
+        by_interp!(self, s, sum_v)
     }
 
     /// (φ, ∇_s φ) at an index-space point inside the domain.
     #[inline(always)]
     pub(crate) fn value_grad_index(&self, s: DVec3) -> (f64, DVec3) {
-        let s = self.clamp_index(s);
-        match self.interp {
-            Interp::Cubic => {
-                let (x, y, z) = self.axes_cubic(s);
-                self.sum_vg(&x, &y, &z)
-            }
-            Interp::Linear => {
-                let (x, y, z) = self.axes_linear(s);
-                self.sum_vg(&x, &y, &z)
-            }
-        }
+        by_interp!(self, s, sum_vg)
     }
 
     fn value_grad_hess_index(&self, s: DVec3) -> (f64, DVec3, DMat3) {
-        let s = self.clamp_index(s);
-        match self.interp {
-            Interp::Cubic => {
-                let (x, y, z) = self.axes_cubic(s);
-                self.sum_vgh(&x, &y, &z)
-            }
-            Interp::Linear => {
-                let (x, y, z) = self.axes_linear(s);
-                self.sum_vgh(&x, &y, &z)
-            }
-        }
+        by_interp!(self, s, sum_vgh)
     }
 
     /// (index point clamped to the domain, world distance from x to the box).
@@ -497,16 +485,7 @@ impl ImplicitSurface for GridSdf {
     fn param_stencil(&self, x: DVec3, out: &mut Stencil) {
         out.clear();
         let (s, _) = self.locate(x);
-        match self.interp {
-            Interp::Cubic => {
-                let (ax, ay, az) = self.axes_cubic(s);
-                self.stencil_t(&ax, &ay, &az, out)
-            }
-            Interp::Linear => {
-                let (ax, ay, az) = self.axes_linear(s);
-                self.stencil_t(&ax, &ay, &az, out)
-            }
-        }
+        by_interp!(self, s, stencil_t, out)
     }
     fn bounding_box(&self) -> Aabb {
         Aabb::new(DVec3::ZERO, DVec3::ONE).transformed(&self.to_world)

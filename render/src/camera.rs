@@ -156,3 +156,42 @@ impl PerspectiveCamera {
         self.project(dir).map_or(0.0, |p| p.importance)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::look_at;
+
+    fn cam() -> PerspectiveCamera {
+        let t = look_at(DVec3::new(1.0, -2.0, 0.5), DVec3::new(0.0, 0.3, 0.2), DVec3::Z).unwrap();
+        PerspectiveCamera::new(t, 50.0, FovAxis::X, 1.5)
+    }
+
+    #[test]
+    fn project_inverts_direction() {
+        let c = cam();
+        for &(sx, sy) in &[(0.5, 0.5), (0.1, 0.9), (0.93, 0.02)] {
+            let p = c.project(c.direction(sx, sy)).unwrap();
+            assert!((p.film[0] - sx).abs() < 1e-12 && (p.film[1] - sy).abs() < 1e-12);
+        }
+        assert!(c.project(-c.forward()).is_none());
+    }
+
+    /// ∫ W_e dω over the image is 1 (pixel values are averages): the light-tracing
+    /// normalization. Quadrature over the film: dω = dA_plane cos³θ.
+    #[test]
+    fn importance_integrates_to_one_over_the_image() {
+        let c = cam();
+        let n = 400;
+        let mut total = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                let (sx, sy) = ((i as f64 + 0.5) / n as f64, (j as f64 + 0.5) / n as f64);
+                let p = c.project(c.direction(sx, sy)).unwrap();
+                let da = c.image_plane_area() / (n * n) as f64;
+                total += p.importance * da * p.cos_theta.powi(3);
+            }
+        }
+        assert!((total - 1.0).abs() < 1e-9, "∫ W_e dω = {total}");
+    }
+}

@@ -11,7 +11,7 @@
 /// A separable 1D reconstruction filter, Mitsuba's `rfilter` plugins.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Filter {
-    /// `box`: constant on [−radius, radius] (Mitsuba default radius 0.5).
+    /// `box`: constant on \[−radius, radius) (Mitsuba default radius 0.5).
     Box {
         /// Half width in pixels.
         radius: f64,
@@ -91,7 +91,8 @@ impl ReconstructionFilter {
     pub fn eval(&self, x: f64) -> f64 {
         match self.kind {
             Filter::Box { radius } => {
-                if x.abs() <= radius {
+                // Half-open, so a point on a pixel boundary belongs to one pixel only.
+                if -radius <= x && x < radius {
                     1.0
                 } else {
                     0.0
@@ -224,5 +225,55 @@ impl Image {
         }
         let n = self.data.len().max(1) as f64;
         m.map(|v| v / n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Filter sampling is exact in expectation: E[w g(x)] = ∫ g f / ∫ f for g = 1, x², |x|.
+    #[test]
+    fn filter_sampling_is_unbiased() {
+        for kind in [Filter::Box { radius: 0.5 }, Filter::Tent { radius: 1.0 }, Filter::Gaussian { stddev: 0.5 }] {
+            let f = ReconstructionFilter::new(kind.clone());
+            let n = 200_000;
+            let (mut e1, mut e2, mut e3) = (0.0, 0.0, 0.0);
+            for i in 0..n {
+                let (x, w) = f.sample((i as f64 + 0.5) / n as f64);
+                assert!(x.abs() <= f.radius() + 1e-12);
+                e1 += w / n as f64;
+                e2 += w * x * x / n as f64;
+                e3 += w * x.abs() / n as f64;
+            }
+            let m = 20_000;
+            let h = 2.0 * f.radius() / m as f64;
+            let (mut q2, mut q3) = (0.0, 0.0);
+            for i in 0..m {
+                let x = -f.radius() + (i as f64 + 0.5) * h;
+                q2 += f.eval_normalized(x) * x * x * h;
+                q3 += f.eval_normalized(x) * x.abs() * h;
+            }
+            assert!((e1 - 1.0).abs() < 1e-3, "{kind:?}: E[w] = {e1}");
+            assert!((e2 - q2).abs() < 1e-3 * q2.max(1e-3), "{kind:?}: E[w x²] {e2} vs {q2}");
+            assert!((e3 - q3).abs() < 1e-3 * q3.max(1e-3), "{kind:?}: E[w |x|] {e3} vs {q3}");
+        }
+    }
+
+    /// `footprint` weights of a film point sum to 1 away from the border for box and
+    /// tent (partitions of unity on the pixel grid); the truncated gaussian sampled at
+    /// pixel spacing is not one (Σ ≈ 0.97–1.03: each pixel is still an unbiased
+    /// filter-weighted average, which is all the estimators rely on).
+    #[test]
+    fn footprint_weights_sum_to_one() {
+        for kind in [Filter::Box { radius: 0.5 }, Filter::Tent { radius: 1.0 }, Filter::Gaussian { stddev: 0.5 }] {
+            let film = Film::new(16, 12, kind.clone());
+            for &(x, y) in &[(0.5, 0.5), (0.31, 0.62), (0.47, 0.55)] {
+                let mut s = 0.0;
+                film.footprint([x, y], |_, w| s += w);
+                let tol = if matches!(kind, Filter::Gaussian { .. }) { 0.05 } else { 1e-12 };
+                assert!((s - 1.0).abs() <= tol, "{kind:?}: weights sum {s}");
+            }
+        }
     }
 }

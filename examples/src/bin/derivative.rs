@@ -8,7 +8,8 @@
 //! difference (I(π + H) − I(π − H)) / 2H of two renders with the same random numbers.
 //! Writes OUT.exr (signed f32 RGB) and, beside it, OUT.png in a diverging colour map
 //! (blue negative, red positive, scaled to the 99th percentile of |value|). Prints the
-//! image sum and the time taken.
+//! image sum and the time taken; with `--compare REF.exr`, also the relative RMSE against
+//! a reference derivative image (e.g. one made with `--fd`).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -30,9 +31,10 @@ struct Args {
     fd: Option<f64>,
     defines: Vec<(String, String)>,
     out: PathBuf,
+    compare: Option<PathBuf>,
 }
 
-const USAGE: &str = "usage: derivative SCENE.xml --param SPEC [--spp N] [--seed S] [--terms interior,primary,secondary] [--fd H] [-D name=value]... [-o OUT.exr]
+const USAGE: &str = "usage: derivative SCENE.xml --param SPEC [--spp N] [--seed S] [--terms interior,primary,secondary] [--fd H] [--compare REF.exr] [-D name=value]... [-o OUT.exr]
   SPEC: translate:ID:x|y|z | rotate:ID:x|y|z | offset:ID | voxel:ID:i,j,k";
 
 fn parse_args() -> Result<Args, String> {
@@ -41,6 +43,7 @@ fn parse_args() -> Result<Args, String> {
     let mut terms = Terms::default();
     let mut defines = Vec::new();
     let mut out = PathBuf::from("derivative.exr");
+    let mut compare = None;
     while let Some(a) = it.next() {
         let mut value = || it.next().ok_or_else(|| format!("{a} needs a value"));
         match a.as_str() {
@@ -61,6 +64,7 @@ fn parse_args() -> Result<Args, String> {
                 defines.push((k.to_string(), val.to_string()));
             }
             "-o" => out = PathBuf::from(value()?),
+            "--compare" => compare = Some(PathBuf::from(value()?)),
             "-h" | "--help" => return Err(String::new()),
             s if s.starts_with('-') => return Err(format!("unknown option {s}")),
             s if scene.is_none() => scene = Some(PathBuf::from(s)),
@@ -79,6 +83,7 @@ fn parse_args() -> Result<Args, String> {
         fd,
         defines,
         out,
+        compare,
     })
 }
 
@@ -126,6 +131,19 @@ fn run(a: Args) -> Result<(), String> {
     let scale = write_colormap(&png, w, h, &pixels)?;
     println!("image sum {:.6e}  ({} in {secs:.2} s; colour scale ±{scale:.3e})", image_sum(&pixels), if a.fd.is_some() { "finite difference" } else { "derivative" });
     println!("wrote {} and {}", a.out.display(), png.display());
+    if let Some(reference) = &a.compare {
+        let r = isopath_render::image_io::read_exr(reference)?;
+        if (r.width, r.height) != (w, h) {
+            return Err(format!("{} is {}×{}, not {w}×{h}", reference.display(), r.width, r.height));
+        }
+        let rpx: Vec<[f64; 3]> = r.data.iter().map(|p| [p[0] as f64, p[1] as f64, p[2] as f64]).collect();
+        println!(
+            "relative RMSE against {}: {:.4} (reference image sum {:.6e})",
+            reference.display(),
+            isopath_estimators::validate::relative_rmse(&pixels, &rpx),
+            image_sum(&rpx)
+        );
+    }
     Ok(())
 }
 

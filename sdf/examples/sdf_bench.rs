@@ -6,7 +6,9 @@
 //! (set RAYON_NUM_THREADS=1 to keep the grid construction single-threaded too; the
 //! timed loops are single-threaded either way).
 //!
-//! Prints evaluations per second of φ, φ+∇φ, φ+∇φ+H at random points of the box,
+//! Rates are per CPU-second of the benchmark thread (read from
+//! /proc/thread-self/schedstat; wall time where that is missing), because the
+//! development machine is shared. Prints evaluations per second of φ, φ+∇φ, φ+∇φ+H at random points of the box,
 //! first-hit ray queries per second for random rays through the box (with and
 //! without empty-space skipping), line crossings per second, and range-bound costs
 //! and pruning (Bernstein against affine arithmetic), on a 128³ tricubic bunny grid,
@@ -18,10 +20,23 @@ use std::time::Instant;
 use isopath_sdf::rng::SplitMix64;
 use isopath_sdf::*;
 
+/// Nanoseconds this thread has run on a CPU (Linux `schedstat`), if available: the
+/// machine is shared, so rates are per CPU-second of this thread, not wall time.
+fn cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
+}
+
+/// Operations per CPU-second (per wall second where CPU time is unavailable).
 fn rate(n: usize, f: impl FnOnce()) -> f64 {
-    let t = Instant::now();
+    let (c0, t) = (cpu_ns(), Instant::now());
     f();
-    n as f64 / t.elapsed().as_secs_f64()
+    let wall = t.elapsed().as_secs_f64();
+    let secs = match (c0, cpu_ns()) {
+        (Some(a), Some(b)) if b > a => (b - a) as f64 * 1e-9,
+        _ => wall,
+    };
+    n as f64 / secs
 }
 
 fn random_points(n: usize, b: &Aabb, seed: u64) -> Vec<DVec3> {

@@ -32,6 +32,9 @@ pub struct BrickInfo {
     pub gmax: [f64; 3],
     /// Bounds of |∂²φ/∂s_i∂s_j|: xx, yy, zz, xy, xz, yz.
     pub hmax: [f64; 6],
+    /// The same over this brick and its 26 neighbours (Newton tries may reach
+    /// into the next brick).
+    pub hmax_nbr: [f64; 6],
 }
 
 impl BrickInfo {
@@ -55,6 +58,13 @@ impl BrickInfo {
     pub fn hess_along(&self, sd: [f64; 3]) -> f64 {
         let (x, y, z) = (sd[0].abs(), sd[1].abs(), sd[2].abs());
         let h = &self.hmax;
+        h[0] * x * x + h[1] * y * y + h[2] * z * z + 2.0 * (h[3] * x * y + h[4] * x * z + h[5] * y * z)
+    }
+
+    /// [`BrickInfo::hess_along`] over the brick's neighbourhood.
+    pub fn hess_along_nbr(&self, sd: [f64; 3]) -> f64 {
+        let (x, y, z) = (sd[0].abs(), sd[1].abs(), sd[2].abs());
+        let h = &self.hmax_nbr;
         h[0] * x * x + h[1] * y * y + h[2] * z * z + 2.0 * (h[3] * x * y + h[4] * x * z + h[5] * y * z)
     }
 
@@ -83,6 +93,7 @@ impl BrickInfo {
             gmin: [f64::INFINITY; 3],
             gmax: [f64::NEG_INFINITY; 3],
             hmax: [0.0; 6],
+            hmax_nbr: [0.0; 6],
         }
     }
 }
@@ -107,13 +118,31 @@ impl Bricks {
         };
         let nb = cells.map(|c| c.div_ceil(BRICK));
         let total = nb[0] * nb[1] * nb[2];
-        let info = (0..total)
+        let coords = |id: usize| [id % nb[0], (id / nb[0]) % nb[1], id / (nb[0] * nb[1])];
+        let mut info: Vec<BrickInfo> =
+            (0..total).into_par_iter().map(|id| brick_bounds(res, data, interp, coords(id), lo_off)).collect();
+        let nbr: Vec<[f64; 6]> = (0..total)
             .into_par_iter()
             .map(|id| {
-                let b = [id % nb[0], (id / nb[0]) % nb[1], id / (nb[0] * nb[1])];
-                brick_bounds(res, data, interp, b, lo_off)
+                let b = coords(id);
+                let mut h = [0.0f64; 6];
+                let r = |d: usize| b[d].saturating_sub(1)..=(b[d] + 1).min(nb[d] - 1);
+                for z in r(2) {
+                    for y in r(1) {
+                        for x in r(0) {
+                            let o = &info[(z * nb[1] + y) * nb[0] + x].hmax;
+                            for k in 0..6 {
+                                h[k] = h[k].max(o[k]);
+                            }
+                        }
+                    }
+                }
+                h
             })
             .collect();
+        for (i, h) in info.iter_mut().zip(nbr) {
+            i.hmax_nbr = h;
+        }
         Self { nb, origin, info }
     }
 

@@ -113,16 +113,21 @@ fn walk(g: &GridSdf, ray: &Ray, t0: f64, t1: f64, mut on_hit: impl FnMut(RayHit)
                     Searcher::with_side(&params, &lf, t_cur, dir_len, skipped_sign)
                 }
             });
+            // Newton tries may reach into the neighbouring bricks: up to one brick
+            // length past this one, with their curvature bound.
+            let t_wide = (t_exit + bs / sd.abs().max_element()).min(tb);
+            let hess_wide = info.hess_along_nbr(sdv);
             if !cubic {
                 if !linear_segment(g, so, sd, se, t_exit, &mut on_hit) {
                     return;
                 }
             } else {
             loop {
-                match se.advance(&lf, t_exit, tb, lip, hess) {
+                match se.advance(&lf, t_exit, (t_wide, hess_wide), lip, hess) {
                     Advance::Bracket(a, c) => {
                         // The brick's curvature bound holds only inside the brick.
-                        let (hit, far) = se.refine(&lf, a, c, if c <= t_exit { hess } else { f64::INFINITY });
+                        let m = if c <= t_exit { hess } else if c <= t_wide { hess_wide } else { f64::INFINITY };
+                        let (hit, far) = se.refine(&lf, a, c, m);
                         if !on_hit(se.hit(hit)) {
                             return;
                         }

@@ -56,9 +56,10 @@ impl TraceParams {
     }
 
     /// Tolerances relative to a grid's voxel size `h` (world units):
-    /// tol_value = 1e-7 h, tol_len = 1e-9 h, min_step = 1e-4 h, newton_reach = 16 h.
+    /// tol_value = 1e-7 h, tol_len = 1e-9 h, min_step = 1e-4 h, newton_reach = 8 h (one brick: Newton tries stay in the
+    /// neighbourhood whose curvature bound the grid tracer supplies).
     pub fn for_voxel(h: f64) -> Self {
-        Self { tol_value: 1e-7 * h, tol_len: 1e-9 * h, min_step: 1e-4 * h, newton_reach: 16.0 * h, max_steps: 2000 }
+        Self { tol_value: 1e-7 * h, tol_len: 1e-9 * h, min_step: 1e-4 * h, newton_reach: 8.0 * h, max_steps: 2000 }
     }
 }
 
@@ -201,9 +202,16 @@ impl Searcher {
     }
 
     /// Search `[t, t_end]`, where `lip_t` bounds |dφ/dt| and `hess_t` bounds
-    /// |d²φ/dt²| (infinity: unknown); `t_max` ≥ `t_end` is the end of the whole
-    /// query (Newton tries may look up to there for a sign change).
-    pub fn advance<F: LineFn>(&mut self, lf: &F, t_end: f64, t_max: f64, lip_t: f64, hess_t: f64) -> Advance {
+    /// |d²φ/dt²| (infinity: unknown) there; `wide.1` bounds |d²φ/dt²| on
+    /// [t, min(t + reach, wide.0)] beyond the segment (a brick's neighbourhood), where
+    /// Newton tries may look for a sign change.
+    ///
+    /// A sign change found by a Newton try is returned as a bracket only when φ is
+    /// provably monotone on it ((t_N − t)·M < |f′|: a single root, so refinement
+    /// finds the first one); otherwise the search goes on with safe steps. With no
+    /// curvature bound at all (M infinite) the bracket is accepted unproven.
+    pub fn advance<F: LineFn>(&mut self, lf: &F, t_end: f64, wide: (f64, f64), lip_t: f64, hess_t: f64) -> Advance {
+        let (t_max, hess_wide) = wide;
         let mut newton_failed = false;
         let mut tried_beyond = false;
         loop {
@@ -238,9 +246,9 @@ impl Searcher {
                 let tn = f / -fp;
                 if tn < self.reach_t && tn * 1.02 > safe {
                     let free = self.t + tn * 1.02 + 10.0 * self.tol_t;
-                    if free > t_end && free <= t_max && !tried_beyond {
-                        // Past the segment the bounds do not hold, but a sign change
-                        // there still brackets a root: worth one evaluation.
+                    let monotone = |len: f64, m: f64| !m.is_finite() || len * m < -fp;
+                    if free > t_end && free <= t_max && !tried_beyond && monotone(free - self.t, hess_wide) {
+                        // Past the segment, with the neighbourhood's curvature bound.
                         tried_beyond = true;
                         if self.sigma * self.eval(lf, free).0 <= 0.0 {
                             return Advance::Bracket(self.t, free);
@@ -250,7 +258,12 @@ impl Searcher {
                     let (p2, d2) = self.eval(lf, tt);
                     let (f2, fp2) = (self.sigma * p2, self.sigma * d2);
                     if f2 <= 0.0 {
-                        return Advance::Bracket(self.t, tt);
+                        if monotone(tt - self.t, hess_t) {
+                            return Advance::Bracket(self.t, tt);
+                        }
+                        newton_failed = true;
+                        self.t = (self.t + safe.max(self.min_step_t)).min(tt);
+                        continue;
                     }
                     // Root-free backward reach from tt (same bounds, reversed).
                     let b1 = if lip_t > 0.0 { f2 / lip_t } else { f64::INFINITY };
@@ -368,7 +381,7 @@ pub fn generic_first_hit<S: ImplicitSurface + ?Sized>(s: &S, ray: &Ray, tmin: f6
     let (lip, hess) = segment_bounds(s, ray, t0, t1);
     let lf = SurfaceLine { s, ray: *ray };
     let mut se = Searcher::new(&s.trace_params(), &lf, t0, ray.dir.length());
-    match se.advance(&lf, t1, t1, lip, hess) {
+    match se.advance(&lf, t1, (t1, hess), lip, hess) {
         Advance::Bracket(a, b) => {
             let t = se.refine(&lf, a, b, hess).0;
             Some(se.hit(t))
@@ -386,7 +399,7 @@ pub fn generic_line_crossings<S: ImplicitSurface + ?Sized>(s: &S, ray: &Ray, out
     let (lip, hess) = segment_bounds(s, ray, t0, t1);
     let lf = SurfaceLine { s, ray: *ray };
     let mut se = Searcher::new(&s.trace_params(), &lf, t0, ray.dir.length());
-    while let Advance::Bracket(a, b) = se.advance(&lf, t1, t1, lip, hess) {
+    while let Advance::Bracket(a, b) = se.advance(&lf, t1, (t1, hess), lip, hess) {
         let (hit, far) = se.refine(&lf, a, b, hess);
         out.push(se.hit(hit));
         se.cross(far);

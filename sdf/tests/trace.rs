@@ -136,6 +136,29 @@ fn no_tunnelling_through_one_voxel_plate() {
     }
 }
 
+#[test]
+fn first_hit_is_the_first_crossing_in_front_of_a_wall() {
+    // A one-voxel sheet three voxels in front of a thick wall: Newton from far away
+    // may aim past the sheet; the first crossing must still be the sheet's.
+    let n = 64;
+    let h = 1.0 / n as f64;
+    let zc = (32.0 + 0.5) * h;
+    let sheet = BoxSdf::new(DVec3::new(0.5, 0.5, zc), DVec3::new(0.35, 0.35, 0.5 * h));
+    let wall = BoxSdf::new(DVec3::new(0.5, 0.5, zc - 4.0 * h - 0.1), DVec3::new(0.45, 0.45, 0.1));
+    let g = GridSdf::from_fn([n, n, n], Interp::Cubic, DAffine3::IDENTITY, |x| sheet.value(x).min(wall.value(x)));
+    let mut r = rng(14);
+    for i in 0..2000 {
+        let elev = (3.0 + 87.0 * (i as f64 / 2000.0)).to_radians();
+        let az = r.range(0.0, std::f64::consts::TAU);
+        let d = DVec3::new(elev.cos() * az.cos(), elev.cos() * az.sin(), -elev.sin());
+        let target = DVec3::new(r.range(0.35, 0.65), r.range(0.35, 0.65), zc);
+        let o = target - d * 0.3;
+        let ray = Ray::new(o, d);
+        let hit = g.first_hit(&ray, 0.0, 1.0).unwrap_or_else(|| panic!("missed at elevation {elev}"));
+        assert!((ray_z(o, d, hit.t) - zc).abs() < h, "elevation {elev}: hit at z {} behind the sheet", ray_z(o, d, hit.t));
+    }
+}
+
 fn ray_z(o: DVec3, d: DVec3, t: f64) -> f64 {
     (o + d * t).z
 }

@@ -28,6 +28,7 @@ pub mod film;
 pub mod image_io;
 pub mod integrator;
 pub mod math;
+pub mod occupancy;
 pub mod sampler;
 pub mod scene;
 pub mod shape;

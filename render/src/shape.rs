@@ -13,6 +13,7 @@ use std::sync::Arc;
 use glam::{DVec2, DVec3};
 use isopath_sdf::{Aabb, ImplicitSurface, Ray};
 
+use crate::occupancy::Occupancy;
 use crate::math::{square_to_uniform_disk_concentric, square_to_uniform_sphere, Transform};
 
 /// Index of a shape in [`crate::scene::Scene::shapes`].
@@ -60,9 +61,12 @@ pub struct Shape {
     pub emitter: Option<u32>,
     /// Mitsuba `flip_normals`.
     pub flip_normals: bool,
-    /// World bounding box (ray culling; for implicit surfaces the tight box of
-    /// [`tight_bounds`]).
+    /// World bounding box (ray culling; for implicit surfaces the union of the
+    /// occupied cells of [`Shape::occupancy`]).
     pub bbox: Aabb,
+    /// Implicit surfaces: the coarse occupancy grid of the zero set, tested before
+    /// sphere tracing.
+    pub occupancy: Option<Box<Occupancy>>,
     /// Surface area, computed once (0 where the shape cannot be sampled).
     area: f64,
     /// Unit normal of a planar shape (`rectangle`, `disk`) before `flip_normals`.
@@ -86,40 +90,6 @@ pub struct Hit {
     pub shape: ShapeId,
 }
 
-/// Octree depth of [`tight_bounds`] (up to 16³ leaves).
-pub const TIGHT_DEPTH: u32 = 4;
-
-/// A box containing the zero set of `s`, usually much tighter than its declared
-/// bounding box (a grid's box is the whole grid domain): the union of the octree
-/// leaves (depth [`TIGHT_DEPTH`]) whose conservative range bound
-/// ([`ImplicitSurface::value_bounds`]) contains 0. Rays that miss it cannot hit the
-/// surface, so they skip the sphere tracer entirely.
-pub fn tight_bounds(s: &dyn ImplicitSurface) -> Aabb {
-    fn rec(s: &dyn ImplicitSurface, b: &Aabb, depth: u32, acc: &mut Option<Aabb>) {
-        let r = s.value_bounds(b);
-        if r.lo > 0.0 || r.hi < 0.0 {
-            return;
-        }
-        if depth == 0 {
-            *acc = Some(match acc {
-                Some(a) => a.union(b),
-                None => *b,
-            });
-            return;
-        }
-        for o in b.octants() {
-            rec(s, &o, depth - 1, acc);
-        }
-    }
-    let full = s.bounding_box();
-    let mut acc = None;
-    rec(s, &full, TIGHT_DEPTH, &mut acc);
-    match acc {
-        Some(a) => a.intersection(&full),
-        None => Aabb::new(full.center(), full.center()),
-    }
-}
-
 /// Slab test of a ray against a box: the parameter interval inside it.
 #[inline]
 pub fn ray_box(b: &Aabb, o: DVec3, inv_d: DVec3, tmax: f64) -> Option<(f64, f64)> {
@@ -137,8 +107,12 @@ pub fn ray_box(b: &Aabb, o: DVec3, inv_d: DVec3, tmax: f64) -> Option<(f64, f64)
 impl Shape {
     /// A shape with geometry, BSDF index and no emitter; computes its bounding box.
     pub fn new(geometry: Geometry, bsdf: u32) -> Self {
+        let occupancy = match &geometry {
+            Geometry::Implicit { surface, .. } => Some(Box::new(Occupancy::build(surface.as_ref()))),
+            _ => None,
+        };
         let bbox = match &geometry {
-            Geometry::Implicit { surface, .. } => tight_bounds(surface.as_ref()),
+            Geometry::Implicit { .. } => occupancy.as_ref().map_or(Aabb::new(DVec3::ZERO, DVec3::ZERO), |o| o.tight),
             Geometry::Rectangle(t) | Geometry::Disk(t) => {
                 let pts = [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)]
                     .map(|(x, y)| t.point(DVec3::new(x, y, 0.0)));
@@ -160,6 +134,7 @@ impl Shape {
             name: String::new(),
             area: 0.0,
             plane_normal,
+            occupancy,
         };
         s.area = s.compute_area();
         s
@@ -189,6 +164,9 @@ impl Shape {
         }
         match &self.geometry {
             Geometry::Implicit { surface, .. } => {
+                if !self.occupancy.as_ref().is_none_or(|occ| occ.crosses(o, d, inv_d, lo.max(tmin), hi)) {
+                    return None;
+                }
                 let ray = Ray::new(o, d);
                 let h = surface.first_hit(&ray, tmin.max(lo * 0.999_999), hi.min(tmax))?;
                 if h.t <= tmin || h.t > tmax {
@@ -259,7 +237,7 @@ impl Shape {
         match &self.geometry {
             Geometry::Implicit { surface, .. } => {
                 let Some((lo, hi)) = ray_box(&self.bbox, o, inv_d, tmax) else { return false };
-                if hi < tmin {
+                if hi < tmin || !self.occupancy.as_ref().is_none_or(|occ| occ.crosses(o, d, inv_d, lo.max(tmin), hi)) {
                     return false;
                 }
                 surface

@@ -58,6 +58,7 @@ pub struct FdSettings {
     /// The z-test runs on sums over blocks of `block`² pixels: near a moving edge an FD
     /// pixel sees a sample cross the edge only rarely, and with few crossings per pixel
     /// its batch variance is underestimated (often zero); blocks pool enough crossings.
+    /// With blocks > 1 the error floor also includes one crossing's jump per batch count.
     pub block: usize,
 }
 
@@ -152,9 +153,14 @@ pub fn compare(
         deriv.push(&d.pixels);
         fds.push(&fd);
     }
+    // One edge crossing in an FD pixel changes it by at most (brightest value) / (spp·2h);
+    // a block whose batches saw no crossing reports zero variance, so the mean of a block
+    // is known only to about one such jump over the batch count.
+    let brightest = render(base, &opts(0).1).image.data.iter().flat_map(|p| p.iter().copied()).fold(0.0f32, f32::max) as f64;
+    let spike = brightest / (s.spp as f64 * 2.0 * s.h) / s.batches as f64;
     let fd_blocks = blocks(fds.mean());
     let rms_fd = (fd_blocks.iter().map(|p| p.iter().map(|v| v * v).sum::<f64>()).sum::<f64>() / (3 * bw * bh) as f64).sqrt();
-    let floor = s.floor_rel * rms_fd;
+    let floor = (s.floor_rel * rms_fd).hypot(if s.block > 1 { spike } else { 0.0 });
     let se = diff.standard_error();
     let mut z2: Vec<f64> = diff
         .mean()
@@ -169,6 +175,15 @@ pub fn compare(
         let mut top = z2.clone();
         top.sort_by(|a, b| b.partial_cmp(a).unwrap());
         println!("  {} active entries, largest z²: {:?}", z2.len(), &top[..top.len().min(8)]);
+        let (db, fb) = (blocks(deriv.mean()), blocks(fds.mean()));
+        for (i, (m, e)) in diff.mean().iter().zip(&se).enumerate() {
+            for c in 0..3 {
+                let z = m[c] * m[c] / (e[c] * e[c] + floor * floor);
+                if z > 20.0 {
+                    println!("  block ({}, {}) channel {c}: derivative {:.4} FD {:.4} diff {:.4} ± {:.4}", i % bw, i / bw, db[i][c], fb[i][c], m[c], e[c]);
+                }
+            }
+        }
     }
     let mean_z2 = z2.iter().sum::<f64>() / z2.len() as f64;
     let mid = z2.len() / 2;

@@ -1,0 +1,118 @@
+//! Derivatives with respect to grid SDFs: rigid motions of tricubic grids (a sphere and
+//! the bunny) against finite differences, single voxels against finite differences, and
+//! the gradient contraction against the derivative-image contraction.
+
+use std::sync::Arc;
+
+use glam::{DAffine3, DVec3};
+use isopath_autodiff::GradBuffer;
+use isopath_estimators::perturb::Perturbed;
+use isopath_estimators::spec::replace_surface;
+use isopath_estimators::{derivative_image, gradient, Context, ParamKind, ParamSpace, Terms};
+use isopath_render::emitter::Emitter;
+use isopath_render::scene::{Scene, SceneBuilder};
+use isopath_render::Color;
+use isopath_sdf::{mesh_to_sdf, GridSdf, ImplicitSurface, Interp, MeshToSdfOptions, TriMesh};
+use isopath_tests::{check_fd, compare, single_surface_scene, FdSettings};
+
+fn against_constant_background(surface: Arc<dyn ImplicitSurface>) -> Scene {
+    let env = |b: &mut SceneBuilder| {
+        b.add_emitter(Emitter::Constant { radiance: Color::splat(1.0) });
+    };
+    single_surface_scene(surface, Color::new(0.2, 0.5, 0.8), (DVec3::new(0.5, 0.8, 3.0), DVec3::splat(0.5), 28.0), 24, 2, &env)
+}
+
+fn grid_sphere(n: usize) -> Arc<GridSdf> {
+    Arc::new(GridSdf::from_fn([n, n, n], Interp::Cubic, DAffine3::IDENTITY, |x| (x - DVec3::new(0.52, 0.5, 0.48)).length() - 0.3))
+}
+
+fn bunny(n: usize) -> Arc<GridSdf> {
+    let mesh = TriMesh::load_obj(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/data/meshes/bunny.obj")).expect("bunny mesh");
+    // Fit the mesh into the middle of the unit cube.
+    let b = isopath_sdf::Aabb::from_points(mesh.vertices.iter().copied());
+    let s = 0.7 / b.size().max_element();
+    let to_unit = DAffine3::from_scale(DVec3::splat(s)) * DAffine3::from_translation(-b.center());
+    let mesh = TriMesh { vertices: mesh.vertices.iter().map(|&v| to_unit.transform_point3(v) + DVec3::splat(0.5)).collect(), ..mesh };
+    Arc::new(mesh_to_sdf(&mesh, DAffine3::IDENTITY, &MeshToSdfOptions::cubic(n)))
+}
+
+fn visible_terms(h: f64) -> FdSettings {
+    FdSettings { h, spp: 48, batches: 12, block: 3, terms: Terms { interior: true, primary: true, secondary: false }, ..FdSettings::default() }
+}
+
+#[test]
+fn grid_sphere_rigid_motions_and_dilation() {
+    let g: Arc<dyn ImplicitSurface> = grid_sphere(24);
+    let s = visible_terms(4e-3);
+    check_fd("grid sphere: translation x", &against_constant_background, g.clone(), ParamKind::Translate(DVec3::X), s);
+    check_fd("grid sphere: offset", &against_constant_background, g.clone(), ParamKind::Offset, s);
+    check_fd("grid sphere: rotation", &against_constant_background, g, ParamKind::Rotate { axis: DVec3::Z, centre: DVec3::new(0.3, 0.6, 0.5) }, s);
+}
+
+#[test]
+fn grid_bunny_rigid_motions() {
+    let g: Arc<dyn ImplicitSurface> = bunny(32);
+    let s = visible_terms(4e-3);
+    check_fd("bunny: translation y", &against_constant_background, g.clone(), ParamKind::Translate(DVec3::Y), s);
+    check_fd("bunny: rotation", &against_constant_background, g, ParamKind::Rotate { axis: DVec3::Y, centre: DVec3::splat(0.5) }, s);
+}
+
+/// A voxel whose basis function straddles the silhouette of the grid sphere.
+fn silhouette_voxel(g: &GridSdf, scene: &Scene) -> usize {
+    let c = scene.camera.position();
+    let centre = DVec3::new(0.52, 0.5, 0.48);
+    let view = (centre - c).normalize();
+    // A point on the rim seen from the camera, then the stencil tap of largest weight.
+    let side = view.cross(DVec3::Y).normalize();
+    let rim = centre + side * 0.3;
+    let mut st = isopath_sdf::Stencil::new();
+    g.param_stencil(rim, &mut st);
+    st.as_slice().iter().max_by(|a, b| a.weight.partial_cmp(&b.weight).unwrap()).unwrap().index
+}
+
+#[test]
+fn single_voxels_against_finite_differences() {
+    let g = grid_sphere(16);
+    let scene = against_constant_background(g.clone());
+    let j = silhouette_voxel(&g, &scene);
+    let mut space = ParamSpace::new();
+    space.add_grid_values(0, g.as_ref());
+    let dir = move |k: u32| if k as usize == j { 1.0 } else { 0.0 };
+    // Grid values are distances (±0.3 here): a step of 0.02 moves the surface by about
+    // 0.02·w_j ≈ 0.006, a fifth of a pixel, and keeps the FD noise well below the signal.
+    let h = 2e-2;
+    let plus = replace_surface(&scene, 0, Arc::new(Perturbed::param(g.clone(), j, h)));
+    let minus = replace_surface(&scene, 0, Arc::new(Perturbed::param(g.clone(), j, -h)));
+    let s = FdSettings { h, ..visible_terms(h) };
+    let r = compare(&scene, &space, &dir, &plus, &minus, s);
+    println!("voxel {j}: z² mean {:.2} median {:.2}, sums {:.4} vs FD {:.4} (± {:.4})", r.mean_z2, r.median_z2, r.sum, r.fd_sum, r.sum_diff.1);
+    assert!(r.fd_sum.abs() > 5.0 * r.sum_diff.1, "the voxel must change the image measurably");
+    assert!(r.mean_z2 < s.max_z2 && r.sum_diff.0.abs() < 4.0 * r.sum_diff.1 + 1e-3 * r.fd_sum.abs());
+}
+
+#[test]
+fn gradient_contraction_equals_derivative_image_contraction() {
+    // Σ_pixels A · (∂I/∂θ_j) from a derivative image along e_j must equal the gradient's
+    // entry j for adjoint image A: the same samples, contracted the other way.
+    let g = grid_sphere(16);
+    let scene = against_constant_background(g.clone());
+    let mut space = ParamSpace::new();
+    space.add_grid_values(0, g.as_ref());
+    let n = scene.film.pixel_count();
+    let adjoint: Vec<[f32; 3]> = (0..n).map(|i| [((i * 7) % 13) as f32 / 13.0 - 0.4, 0.3, -0.2]).collect();
+    let ctx = Context { scene: &scene, space: &space, spp: 8, seed: 5 };
+    let terms = Terms { interior: true, primary: true, secondary: false };
+    let mut grad: GradBuffer<f32> = GradBuffer::new(space.len(), isopath_estimators::driver::SHARDS);
+    gradient(&ctx, terms, &adjoint, &mut grad);
+    let grad = grad.reduce();
+    let j = silhouette_voxel(&g, &scene);
+    let mut checked = 0;
+    for k in [j, j + 1, j + 16, j - 16 * 16] {
+        let d = derivative_image(&ctx, terms, &|i| if i as usize == k { 1.0 } else { 0.0 });
+        let via_image: f64 = d.pixels.iter().zip(&adjoint).map(|(p, a)| (0..3).map(|c| p[c] * a[c] as f64).sum::<f64>()).sum();
+        assert!((via_image - grad[k]).abs() <= 1e-4 * via_image.abs().max(1e-3), "voxel {k}: image {via_image} vs gradient {}", grad[k]);
+        checked += (via_image != 0.0) as usize;
+    }
+    assert!(checked >= 2, "the chosen voxels must influence the image");
+    assert!(grad.iter().all(|g| g.is_finite()));
+}

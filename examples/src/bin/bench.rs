@@ -1,0 +1,176 @@
+//! `bench [--quick] [--reference FD.exr] [-o DIR]`: the performance table of isopath.
+//!
+//! On the brief's scene — a tricubic grid sphere (radius 0.3) on a diffuse floor under a
+//! 0.8 × 0.8 area light, 128 × 128, max depth 3 (examples/scenes/sphere_floor.xml with its
+//! sphere replaced by a grid) — it measures:
+//! - forward rendering: samples per second on all cores, 64³ grid;
+//! - each derivative term (interior, primary, secondary) of a translation along x at
+//!   several sample counts: run time, relative RMSE against the same term at 16× the
+//!   largest budget, and efficiency 1/(error²·time);
+//! - the full derivative image against a finite-difference reference (`--reference`,
+//!   made with `derivative ... --fd`), if given;
+//! - the gradient of an L2 image loss with respect to every value of 64³, 128³ and 256³
+//!   grids at 64 spp: time against the forward render, and peak memory.
+//!
+//! Writes DIR/bench.csv and DIR/bench_error_vs_time.png (default DIR: bench-out).
+//! Prints figures; asserts nothing.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use glam::{DAffine3, DVec3};
+use isopath_autodiff::GradBuffer;
+use isopath_estimators::spec::replace_surface;
+use isopath_estimators::validate::relative_rmse;
+use isopath_estimators::{derivative_image, gradient, Context, ParamSpace, Terms};
+use isopath_examples::plot::{Chart, Scale, Series};
+use isopath_render::{render, xml, RenderOptions, Scene};
+use isopath_sdf::{GridSdf, Interp};
+
+const SCENE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/sphere_floor.xml");
+
+/// The brief's scene with the sphere replaced by an N³ tricubic grid of its SDF.
+fn grid_scene(n: usize, spp: u32) -> Scene {
+    let scene = xml::load_file(SCENE, &[("spp".into(), spp.to_string())]).expect("built-in scene");
+    let ball = scene.shapes.iter().position(|s| s.name == "ball").expect("sphere id 'ball'");
+    let (centre, r) = (DVec3::new(0.0, 0.0, 0.3), 0.3);
+    let half = r + 0.08;
+    let to_world = DAffine3::from_scale_rotation_translation(DVec3::splat(2.0 * half), glam::DQuat::IDENTITY, centre - DVec3::splat(half));
+    let grid = GridSdf::from_fn([n, n, n], Interp::Cubic, to_world, |x| (x - centre).length() - r);
+    replace_surface(&scene, ball, Arc::new(grid))
+}
+
+fn peak_rss_mib() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok()))
+        .map_or(f64::NAN, |kb| kb / 1024.0)
+}
+
+struct Row {
+    what: String,
+    spp: u32,
+    seconds: f64,
+    error: f64,
+}
+
+fn only(name: &str) -> Terms {
+    Terms { interior: name == "interior", primary: name == "primary", secondary: name == "secondary" }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let quick = args.iter().any(|a| a == "--quick");
+    let arg = |flag: &str| args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)).map(PathBuf::from);
+    let out_dir = arg("-o").unwrap_or_else(|| PathBuf::from("bench-out"));
+    std::fs::create_dir_all(&out_dir).expect("output directory");
+    let threads = rayon::current_num_threads();
+    println!("isopath bench on {threads} threads{}", if quick { " (quick)" } else { "" });
+    let mut rows: Vec<Row> = Vec::new();
+
+    // Forward.
+    let spp_fwd = if quick { 16 } else { 64 };
+    let scene = grid_scene(64, spp_fwd);
+    render(&scene, &RenderOptions { spp: Some(4), ..Default::default() });
+    let t0 = Instant::now();
+    let out = render(&scene, &RenderOptions::default());
+    let fwd = t0.elapsed().as_secs_f64();
+    let samples = (scene.film.pixel_count() * spp_fwd as usize) as f64;
+    println!("forward, 64³ tricubic grid, 128², depth 3: {:.2} M samples/s ({spp_fwd} spp in {:.2} s, {} non-finite)", samples / fwd / 1e6, fwd, out.stats.nonfinite);
+
+    // Derivative terms: error against the same term at a large budget.
+    let mut space = ParamSpace::new();
+    let ball = scene.shapes.iter().position(|s| s.name == "ball").unwrap();
+    space.add_translation(ball, DVec3::X);
+    let budgets: &[u32] = if quick { &[4, 16] } else { &[4, 16, 64] };
+    let reference_spp = budgets.last().unwrap() * 16;
+    println!("\nderivative of a translation along x: per term, error against the term at {reference_spp} spp");
+    println!("{:<10} {:>5} {:>9} {:>10} {:>12}", "term", "spp", "time s", "rel. RMSE", "1/(e²·t)");
+    let dir = |_: u32| 1.0;
+    let mut full_at: Vec<(u32, f64, Vec<[f64; 3]>)> = Vec::new();
+    for name in ["interior", "primary", "secondary"] {
+        let ctx = Context { scene: &scene, space: &space, spp: reference_spp, seed: 99 };
+        let reference = derivative_image(&ctx, only(name), &dir).pixels;
+        for &spp in budgets {
+            let ctx = Context { scene: &scene, space: &space, spp, seed: 1 };
+            let t0 = Instant::now();
+            let d = derivative_image(&ctx, only(name), &dir);
+            let secs = t0.elapsed().as_secs_f64();
+            let e = relative_rmse(&d.pixels, &reference);
+            println!("{name:<10} {spp:>5} {secs:>9.3} {e:>10.4} {:>12.1}", 1.0 / (e * e * secs));
+            rows.push(Row { what: name.to_string(), spp, seconds: secs, error: e });
+            match full_at.iter_mut().find(|(s, _, _)| *s == spp) {
+                Some((_, t, img)) => {
+                    *t += secs;
+                    for (a, b) in img.iter_mut().zip(&d.pixels) {
+                        for c in 0..3 {
+                            a[c] += b[c];
+                        }
+                    }
+                }
+                None => full_at.push((spp, secs, d.pixels)),
+            }
+        }
+    }
+    if let Some(path) = arg("--reference") {
+        match isopath_render::image_io::read_exr(&path) {
+            Ok(r) => {
+                let rp: Vec<[f64; 3]> = r.data.iter().map(|p| [p[0] as f64, p[1] as f64, p[2] as f64]).collect();
+                println!("\nfull derivative (all terms) against the finite-difference reference {}:", path.display());
+                for (spp, secs, img) in &full_at {
+                    let e = relative_rmse(img, &rp);
+                    println!("  {spp:>4} spp: {secs:.3} s, relative RMSE {e:.4}");
+                    rows.push(Row { what: "full vs FD".into(), spp: *spp, seconds: *secs, error: e });
+                }
+            }
+            Err(e) => println!("cannot read the reference: {e}"),
+        }
+    }
+
+    // Gradients of whole grids.
+    println!("\ngradient of an L2 loss w.r.t. every grid value, 128², 64 spp, all terms");
+    let sizes: &[usize] = if quick { &[64] } else { &[64, 128, 256] };
+    for &n in sizes {
+        let scene = grid_scene(n, 64);
+        let t0 = Instant::now();
+        let img = render(&scene, &RenderOptions::default()).image;
+        let fwd = t0.elapsed().as_secs_f64();
+        let mut space = ParamSpace::new();
+        let surface = scene.shapes[ball].implicit().unwrap().clone();
+        space.add_grid_values(ball, surface.as_ref());
+        // Adjoint of ½‖I − T‖² against a target 10% darker: ∂L/∂I = I − T = 0.1 I.
+        let adjoint: Vec<[f32; 3]> = img.data.iter().map(|p| [0.1 * p[0], 0.1 * p[1], 0.1 * p[2]]).collect();
+        let t0 = Instant::now();
+        let mut grad: GradBuffer<f32> = GradBuffer::new(space.len(), isopath_estimators::driver::SHARDS);
+        let ctx = Context { scene: &scene, space: &space, spp: 64, seed: 3 };
+        gradient(&ctx, Terms::default(), &adjoint, &mut grad);
+        let total = grad.reduce();
+        let secs = t0.elapsed().as_secs_f64();
+        let nonzero = total.iter().filter(|g| **g != 0.0).count();
+        println!(
+            "  {n}³ ({:.1} M values): gradient {secs:.2} s = {:.2}× forward ({fwd:.2} s); {nonzero} non-zero; peak RSS so far {:.0} MiB",
+            space.len() as f64 / 1e6,
+            secs / fwd,
+            peak_rss_mib()
+        );
+        rows.push(Row { what: format!("gradient {n}^3"), spp: 64, seconds: secs, error: f64::NAN });
+    }
+
+    write_outputs(&out_dir, &rows);
+}
+
+fn write_outputs(dir: &Path, rows: &[Row]) {
+    let mut csv = String::from("what,spp,seconds,relative_rmse,efficiency\n");
+    for r in rows {
+        csv += &format!("{},{},{:.6},{:.6},{:.3}\n", r.what, r.spp, r.seconds, r.error, 1.0 / (r.error * r.error * r.seconds));
+    }
+    std::fs::write(dir.join("bench.csv"), csv).expect("bench.csv");
+    let colours = [[200, 40, 40], [40, 120, 200], [40, 160, 60], [120, 60, 160]];
+    let names: Vec<&str> = ["interior", "primary", "secondary", "full vs FD"].into_iter().filter(|n| rows.iter().any(|r| r.what == *n)).collect();
+    let points: Vec<Vec<(f64, f64)>> = names.iter().map(|n| rows.iter().filter(|r| r.what == *n).map(|r| (r.seconds, r.error)).collect()).collect();
+    let series: Vec<Series<'_>> = points.iter().zip(colours).map(|(p, c)| Series { points: p, color: c }).collect();
+    let chart = Chart { width: 520, height: 340, x_scale: Scale::Log, y_scale: Scale::Log };
+    chart.write_png(&dir.join("bench_error_vs_time.png"), &series).expect("plot");
+    println!("\nwrote {} and {} (lines: {})", dir.join("bench.csv").display(), dir.join("bench_error_vs_time.png").display(), names.join(", "));
+}

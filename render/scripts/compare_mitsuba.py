@@ -75,12 +75,12 @@ def regions(img, k=4):
 
 def run(args, name, params, iso_params=None):
     d = args.tmp
-    src = os.path.join(d, name) if name in os.listdir(d) else os.path.join(SCENES, name)
-    if src.startswith(SCENES):
-        # Copy next to the assets so relative file names resolve for both renderers.
-        dst = os.path.join(d, name)
-        open(dst, "w").write(open(src).read())
-        src = dst
+    # Copy next to the assets so relative file names resolve for both renderers.
+    text = open(os.path.join(SCENES, name)).read()
+    if params.get("integrator") == "direct":
+        text = re.sub(r'\s*<integer name="max_depth"[^>]*/>', "", text)
+    src = os.path.join(d, name.replace(".xml", "_" + "_".join(f"{k}{v}" for k, v in params.items()) + ".xml"))
+    open(src, "w").write(text)
     mi_path = mitsuba_xml(src, d)
     iso_params = dict(params, **(iso_params or {}))
     mi_params = {k: v for k, v in params.items() if k != "interpolation"}
@@ -117,6 +117,7 @@ def main():
     ok &= run(args, "sphere_floor.xml", {})
     ok &= run(args, "materials.xml", {})
     ok &= run(args, "materials.xml", {}, {"integrator": "bdpt"})
+    ok &= run(args, "materials.xml", {"integrator": "direct"})
     ok &= run(args, "envmap.xml", {})
     ok &= run(args, "envmap.xml", {}, {"integrator": "bdpt"})
     ok &= run(args, "sdfgrid.xml", {})

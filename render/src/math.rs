@@ -34,7 +34,8 @@ pub struct Frame {
 
 impl Frame {
     /// A frame around the unit normal `n` (Duff et al. 2017, "Building an orthonormal
-    /// basis, revisited": continuous except on the −z pole, no division by zero).
+    /// basis, revisited": continuous except on the −z pole, no division by zero);
+    /// [`to_local_frame`] is its generic twin.
     #[inline]
     pub fn from_normal(n: DVec3) -> Self {
         let sign = 1f64.copysign(n.z);
@@ -54,6 +55,19 @@ impl Frame {
     pub fn to_world(&self, v: DVec3) -> DVec3 {
         self.s * v.x + self.t * v.y + self.n * v.z
     }
+}
+
+/// `w` expressed in the local frame of the unit normal `n`: the same basis as
+/// [`Frame::from_normal`] (Duff et al. 2017), generic over [`Real`] so that the
+/// estimators can replay BSDF evaluations with a normal recorded on the tape.
+#[inline]
+pub fn to_local_frame<T: Real>(n: Vector3<T>, w: Vector3<T>) -> Vector3<T> {
+    let sign = T::from_f64(1f64.copysign(n.z.value()));
+    let a = -(sign + n.z).recip();
+    let b = n.x * n.y * a;
+    let s = Vector3::new(T::one() + sign * n.x * n.x * a, sign * b, -(sign * n.x));
+    let t = Vector3::new(b, sign + n.y * n.y * a, -n.y);
+    Vector3::new(w.dot(s), w.dot(t), w.dot(n))
 }
 
 /// An affine transform with its inverse and the normal matrix (inverse transpose),
@@ -178,5 +192,21 @@ pub fn mis_power(a: f64, b: f64) -> f64 {
         1.0
     } else {
         0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn generic_frame_matches_frame() {
+        for n in [DVec3::new(0.3, -0.5, 0.8), DVec3::new(-0.2, 0.1, -0.97), DVec3::Z, DVec3::X] {
+            let n = n.normalize();
+            let w = DVec3::new(0.1, 0.7, -0.3);
+            let a = Frame::from_normal(n).to_local(w);
+            let b = to_dvec(to_local_frame(to_vec::<f64>(n), to_vec::<f64>(w)));
+            assert!((a - b).length() < 1e-12);
+        }
     }
 }

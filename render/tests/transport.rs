@@ -149,3 +149,30 @@ fn deterministic_across_thread_counts() {
         assert!(other_seed.image != one.image, "{kind:?}: the seed has no effect");
     }
 }
+
+/// An integrator that returns NaN or infinity for some samples: the image stays finite
+/// and the bad samples are counted (and replaced by zero, not averaged in).
+#[test]
+fn non_finite_samples_are_dropped_and_counted() {
+    use isopath_render::integrator::{render_with, CameraSample, Integrator, SplatSink};
+    use isopath_render::sampler::SampleStream;
+    struct Bad;
+    impl Integrator for Bad {
+        fn sample(&self, _: &isopath_render::Scene, cam: &CameraSample, s: &mut SampleStream, _: &mut SplatSink) -> Color {
+            let u = s.next_1d();
+            match cam.pixel[0] % 3 {
+                0 if u < 0.5 => Color::splat(f64::NAN),
+                1 if u < 0.5 => Color::new(f64::INFINITY, 1.0, 1.0),
+                _ => Color::splat(1.0),
+            }
+        }
+    }
+    let scene = test_scene(IntegratorKind::Path, 2, 12, 16, 1);
+    let out = render_with(&scene, &Bad, &RenderOptions::default());
+    assert!(out.image.data.iter().all(|p| p.iter().all(|c| c.is_finite())));
+    assert!(out.stats.nonfinite > 0 && out.stats.nonfinite < out.stats.samples);
+    // Column 2 mod 3 never fails: exactly 1.
+    assert_eq!(out.image.get(2, 0), [1.0, 1.0, 1.0]);
+    let bad = out.stats.nonfinite as f64 / out.stats.samples as f64;
+    assert!((bad - 1.0 / 3.0).abs() < 0.05, "fraction of bad samples {bad}");
+}

@@ -194,3 +194,46 @@ fn path_record_replays_the_forward_estimate() {
     }
     assert!(n_implicit > 0 && n_events > 100, "implicit vertices {n_implicit}, events {n_events}");
 }
+
+/// Recording a BDPT sample does not change it: the camera-side strategies sum to the
+/// returned estimate, every strategy has a weight in (0, 1], light-tracing strategies
+/// (t = 1) carry a film position, and subpath vertices on the implicit sphere are
+/// flagged.
+#[test]
+fn bdpt_record_replays_the_forward_estimate() {
+    use isopath_render::integrator::{BdptIntegrator, BdptRecord, BdptVertexKind};
+    let scene = test_scene(IntegratorKind::Bdpt, 5, 16, 1, 13);
+    let integ = BdptIntegrator::from_settings(&scene.integrator);
+    let mut rec = BdptRecord::default();
+    let (mut n_splat, mut n_implicit, mut n_inner) = (0, 0, 0);
+    for pixel in 0..256u64 {
+        let (x, y) = ((pixel % 16) as u32, (pixel / 16) as u32);
+        let mut s1 = SampleStream::new(13, pixel, 0, 0);
+        let cam = generate_camera_sample(&scene, x, y, &mut s1);
+        let plain = integ.trace(&scene, &cam, &mut s1, &mut SplatSink::none(&scene.film), &mut NoRecord);
+        let mut s2 = SampleStream::new(13, pixel, 0, 0);
+        let cam2 = generate_camera_sample(&scene, x, y, &mut s2);
+        let recorded = integ.trace(&scene, &cam2, &mut s2, &mut SplatSink::none(&scene.film), &mut rec);
+        assert_eq!(plain, recorded);
+        let mut sum = isopath_render::Color::zero();
+        for e in &rec.strategies {
+            assert!(e.mis_weight > 0.0 && e.mis_weight <= 1.0 + 1e-12, "weight {}", e.mis_weight);
+            assert_eq!(e.splat.is_some(), e.t == 1);
+            assert!((e.s as usize) <= rec.light.len() && (e.t as usize) <= rec.camera.len());
+            if e.t == 1 {
+                n_splat += 1;
+            } else {
+                sum += e.contribution;
+            }
+            n_inner += (e.s >= 2 && e.t >= 2) as usize;
+        }
+        assert!((sum.g - plain.g).abs() <= 1e-12 * plain.g.max(1.0), "strategies {sum:?} vs {plain:?}");
+        n_implicit += rec
+            .camera
+            .iter()
+            .chain(&rec.light)
+            .filter(|v| matches!(v.kind, BdptVertexKind::Surface { implicit: true, .. }))
+            .count();
+    }
+    assert!(n_splat > 0 && n_implicit > 0 && n_inner > 0, "splats {n_splat}, implicit {n_implicit}, inner {n_inner}");
+}

@@ -15,6 +15,7 @@ use std::f64::consts::PI;
 use glam::DVec3;
 
 use super::connect::connect_to_camera;
+use super::path::NoRecord;
 use super::render::{CameraSample, SplatSink};
 use super::Integrator;
 use crate::emitter::Emitter;
@@ -26,41 +27,121 @@ use crate::spectrum::Color;
 /// Most vertices in one subpath (camera or light vertex included).
 pub const MAX_VERTICES: usize = 34;
 
+/// What a subpath vertex is.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Kind {
+pub enum BdptVertexKind {
+    /// The pinhole (first vertex of the camera subpath).
     Camera,
     /// A light endpoint: an emitter (area, point or infinite).
-    Light { emitter: u32 },
+    Light {
+        /// Emitter index.
+        emitter: u32,
+    },
     /// A surface vertex (possibly on an area emitter).
-    Surface { bsdf: u32, emitter: Option<u32> },
+    Surface {
+        /// Shape hit.
+        shape: u32,
+        /// Its BSDF index.
+        bsdf: u32,
+        /// Its area emitter, if any.
+        emitter: Option<u32>,
+        /// Whether the shape is an implicit surface (moved by the estimators).
+        implicit: bool,
+    },
     /// An escaped camera ray (infinite emitter `emitter`).
-    Environment { emitter: u32 },
+    Environment {
+        /// Emitter index.
+        emitter: u32,
+    },
 }
 
+/// One vertex of a camera or light subpath, with pbrt-style forward and reverse area
+/// densities (detached; used for the MIS weights).
 #[derive(Clone, Copy, Debug)]
-struct Vertex {
-    kind: Kind,
-    p: DVec3,
+pub struct BdptVertex {
+    /// What the vertex is.
+    pub kind: BdptVertexKind,
+    /// Position (for an environment vertex: a point along the escaping ray).
+    pub p: DVec3,
     /// Surface normal; zero when the vertex is not on a surface (camera, point light,
     /// environment).
-    n: DVec3,
+    pub n: DVec3,
     /// Toward the previous vertex of the same subpath (surface vertices).
-    wi: DVec3,
+    pub wi: DVec3,
     /// Direction pointing away from the scene toward an infinite emitter.
-    dir_env: DVec3,
-    beta: Color,
-    pdf_fwd: f64,
-    pdf_rev: f64,
-    delta: bool,
+    pub dir_env: DVec3,
+    /// Subpath throughput up to and including this vertex's arrival.
+    pub beta: Color,
+    /// Density of this vertex sampled from its predecessor (area measure; solid angle
+    /// for infinite emitters).
+    pub pdf_fwd: f64,
+    /// Density of this vertex sampled from its successor (reverse direction).
+    pub pdf_rev: f64,
+    /// Whether the direction leaving this vertex came from a delta lobe.
+    pub delta: bool,
 }
 
-impl Vertex {
-    fn new(kind: Kind, p: DVec3, n: DVec3, beta: Color, pdf_fwd: f64) -> Self {
-        Vertex { kind, p, n, wi: DVec3::ZERO, dir_env: DVec3::ZERO, beta, pdf_fwd, pdf_rev: 0.0, delta: false }
+/// One connection strategy's contribution, as reported to a [`BdptRecorder`].
+#[derive(Clone, Copy, Debug)]
+pub struct StrategyEvent {
+    /// Light-subpath vertices used.
+    pub s: u32,
+    /// Camera-subpath vertices used.
+    pub t: u32,
+    /// The endpoint sampled for this strategy (s = 1: the light sample; t = 1: the
+    /// camera), which replaces vertex 0 of the corresponding subpath.
+    pub sampled: Option<BdptVertex>,
+    /// Detached balance-heuristic weight.
+    pub mis_weight: f64,
+    /// Weighted contribution (detached).
+    pub contribution: Color,
+    /// Film position for light-tracing strategies (t = 1), which are splatted.
+    pub splat: Option<[f64; 2]>,
+}
+
+/// Hooks through which [`BdptIntegrator::trace`] reports a sample.
+pub trait BdptRecorder {
+    /// Both subpaths, once generated.
+    #[inline(always)]
+    fn subpaths(&mut self, _camera: &[BdptVertex], _light: &[BdptVertex]) {}
+    /// A strategy with a non-zero contribution.
+    #[inline(always)]
+    fn strategy(&mut self, _e: StrategyEvent) {}
+}
+
+impl BdptRecorder for NoRecord {}
+
+/// A reusable record of one BDPT sample (no allocation once warm).
+#[derive(Clone, Debug, Default)]
+pub struct BdptRecord {
+    /// Camera subpath (vertex 0: the camera).
+    pub camera: Vec<BdptVertex>,
+    /// Light subpath (vertex 0: the light).
+    pub light: Vec<BdptVertex>,
+    /// Contributing strategies.
+    pub strategies: Vec<StrategyEvent>,
+}
+
+impl BdptRecorder for BdptRecord {
+    fn subpaths(&mut self, camera: &[BdptVertex], light: &[BdptVertex]) {
+        self.camera.clear();
+        self.camera.extend_from_slice(camera);
+        self.light.clear();
+        self.light.extend_from_slice(light);
+        self.strategies.clear();
+    }
+    fn strategy(&mut self, e: StrategyEvent) {
+        self.strategies.push(e);
+    }
+}
+
+impl BdptVertex {
+    fn new(kind: BdptVertexKind, p: DVec3, n: DVec3, beta: Color, pdf_fwd: f64) -> Self {
+        BdptVertex { kind, p, n, wi: DVec3::ZERO, dir_env: DVec3::ZERO, beta, pdf_fwd, pdf_rev: 0.0, delta: false }
     }
     fn is_infinite(&self) -> bool {
-        matches!(self.kind, Kind::Environment { .. })
-            || matches!(self.kind, Kind::Light { .. }) && self.dir_env != DVec3::ZERO
+        matches!(self.kind, BdptVertexKind::Environment { .. })
+            || matches!(self.kind, BdptVertexKind::Light { .. }) && self.dir_env != DVec3::ZERO
     }
     fn on_surface(&self) -> bool {
         self.n != DVec3::ZERO
@@ -68,16 +149,16 @@ impl Vertex {
     /// The emitter this vertex can act as (light endpoint or emissive surface).
     fn emitter(&self) -> Option<u32> {
         match self.kind {
-            Kind::Light { emitter } | Kind::Environment { emitter } => Some(emitter),
-            Kind::Surface { emitter, .. } => emitter,
-            Kind::Camera => None,
+            BdptVertexKind::Light { emitter } | BdptVertexKind::Environment { emitter } => Some(emitter),
+            BdptVertexKind::Surface { emitter, .. } => emitter,
+            BdptVertexKind::Camera => None,
         }
     }
 }
 
 /// Convert a solid-angle density at `from` toward `to` into the measure of `to`.
 #[inline]
-fn convert(pdf: f64, from: &Vertex, to: &Vertex) -> f64 {
+fn convert(pdf: f64, from: &BdptVertex, to: &BdptVertex) -> f64 {
     if to.is_infinite() {
         return pdf;
     }
@@ -110,18 +191,18 @@ struct Ctx<'a> {
 }
 
 impl Ctx<'_> {
-    fn bsdf_pdf(&self, v: &Vertex, prev_dir: DVec3, next_dir: DVec3) -> f64 {
+    fn bsdf_pdf(&self, v: &BdptVertex, prev_dir: DVec3, next_dir: DVec3) -> f64 {
         match v.kind {
-            Kind::Surface { bsdf, .. } => {
+            BdptVertexKind::Surface { bsdf, .. } => {
                 let f = Frame::from_normal(v.n);
                 self.scene.bsdfs[bsdf as usize].pdf(to_vec::<f64>(f.to_local(prev_dir)), to_vec::<f64>(f.to_local(next_dir)))
             }
             _ => 0.0,
         }
     }
-    fn f(&self, v: &Vertex, next: &Vertex) -> Color {
+    fn f(&self, v: &BdptVertex, next: &BdptVertex) -> Color {
         match v.kind {
-            Kind::Surface { bsdf, .. } => {
+            BdptVertexKind::Surface { bsdf, .. } => {
                 let frame = Frame::from_normal(v.n);
                 let wo = (next.p - v.p).normalize();
                 let (a, b) = (frame.to_local(v.wi), frame.to_local(wo));
@@ -131,14 +212,14 @@ impl Ctx<'_> {
         }
     }
     /// Density (in the measure of `next`) that `v` samples `next`, given `prev`.
-    fn pdf(&self, v: &Vertex, prev: Option<&Vertex>, next: &Vertex) -> f64 {
-        if let Kind::Light { .. } = v.kind {
+    fn pdf(&self, v: &BdptVertex, prev: Option<&BdptVertex>, next: &BdptVertex) -> f64 {
+        if let BdptVertexKind::Light { .. } = v.kind {
             return self.pdf_light(v, next);
         }
         let wn = if next.is_infinite() { next.dir_env } else { (next.p - v.p).normalize() };
         let pdf = match v.kind {
-            Kind::Camera => self.scene.camera.pdf_direction(wn),
-            Kind::Surface { .. } => {
+            BdptVertexKind::Camera => self.scene.camera.pdf_direction(wn),
+            BdptVertexKind::Surface { .. } => {
                 let Some(prev) = prev else { return 0.0 };
                 let wp = if prev.is_infinite() { prev.dir_env } else { (prev.p - v.p).normalize() };
                 self.bsdf_pdf(v, wp, wn)
@@ -148,7 +229,7 @@ impl Ctx<'_> {
         convert(pdf, v, next)
     }
     /// Density (measure of `next`) with which light vertex `v` emits toward `next`.
-    fn pdf_light(&self, v: &Vertex, next: &Vertex) -> f64 {
+    fn pdf_light(&self, v: &BdptVertex, next: &BdptVertex) -> f64 {
         let Some(ei) = v.emitter() else { return 0.0 };
         let em = &self.scene.emitters[ei as usize];
         if v.is_infinite() {
@@ -183,7 +264,7 @@ impl Ctx<'_> {
         pdf
     }
     /// Density of `v` as the origin of a light subpath (selection included).
-    fn pdf_light_origin(&self, v: &Vertex) -> f64 {
+    fn pdf_light_origin(&self, v: &BdptVertex) -> f64 {
         let Some(ei) = v.emitter() else { return 0.0 };
         let em = &self.scene.emitters[ei as usize];
         match em {
@@ -193,12 +274,12 @@ impl Ctx<'_> {
         }
     }
     /// Radiance emitted by camera-subpath vertex `v` toward `prev`.
-    fn le(&self, v: &Vertex, prev: &Vertex) -> Color {
+    fn le(&self, v: &BdptVertex, prev: &BdptVertex) -> Color {
         match v.kind {
-            Kind::Environment { emitter } => {
+            BdptVertexKind::Environment { emitter } => {
                 self.scene.emitters[emitter as usize].eval_environment(to_vec::<f64>(v.dir_env)).value()
             }
-            Kind::Surface { emitter: Some(e), .. } => match &self.scene.emitters[e as usize] {
+            BdptVertexKind::Surface { emitter: Some(e), .. } => match &self.scene.emitters[e as usize] {
                 Emitter::Area { radiance, .. } if v.n.dot(prev.p - v.p) > 0.0 => *radiance,
                 _ => Color::zero(),
             },
@@ -231,7 +312,7 @@ impl BdptIntegrator {
         mut tmax: f64,
         mut beta: Color,
         mut pdf_fwd: f64,
-        path: &mut [Vertex; MAX_VERTICES],
+        path: &mut [BdptVertex; MAX_VERTICES],
         mut n: usize,
         limit: usize,
         radiance: bool,
@@ -243,7 +324,7 @@ impl BdptIntegrator {
             let Some(hit) = scene.intersect(o, d, tmax) else {
                 if radiance {
                     if let Some(e) = scene.environment {
-                        let mut v = Vertex::new(Kind::Environment { emitter: e }, o + d, DVec3::ZERO, beta, pdf_fwd);
+                        let mut v = BdptVertex::new(BdptVertexKind::Environment { emitter: e }, o + d, DVec3::ZERO, beta, pdf_fwd);
                         v.dir_env = d;
                         path[n] = v;
                         n += 1;
@@ -252,7 +333,7 @@ impl BdptIntegrator {
                 break;
             };
             let shape = &scene.shapes[hit.shape as usize];
-            let mut v = Vertex::new(Kind::Surface { bsdf: shape.bsdf, emitter: shape.emitter }, hit.p, hit.n, beta, 0.0);
+            let mut v = BdptVertex::new(BdptVertexKind::Surface { shape: hit.shape, bsdf: shape.bsdf, emitter: shape.emitter, implicit: shape.is_implicit() }, hit.p, hit.n, beta, 0.0);
             v.wi = -d;
             v.pdf_fwd = convert(pdf_fwd, &path[n - 1], &v);
             path[n] = v;
@@ -298,9 +379,9 @@ impl BdptIntegrator {
     fn mis_weight(
         &self,
         ctx: &Ctx,
-        light: &[Vertex],
-        camera: &[Vertex],
-        sampled: Option<Vertex>,
+        light: &[BdptVertex],
+        camera: &[BdptVertex],
+        sampled: Option<BdptVertex>,
         s: usize,
         t: usize,
     ) -> f64 {
@@ -378,7 +459,7 @@ impl BdptIntegrator {
 }
 
 /// Geometry term with visibility between two surface (or endpoint) vertices.
-fn g(scene: &Scene, a: &Vertex, b: &Vertex) -> f64 {
+fn g(scene: &Scene, a: &BdptVertex, b: &BdptVertex) -> f64 {
     let d = b.p - a.p;
     let d2 = d.length_squared();
     if d2 == 0.0 {
@@ -404,6 +485,22 @@ impl Integrator for BdptIntegrator {
     }
 
     fn sample(&self, scene: &Scene, cam: &CameraSample, stream: &mut SampleStream, splats: &mut SplatSink) -> Color {
+        self.trace(scene, cam, stream, splats, &mut NoRecord)
+    }
+}
+
+impl BdptIntegrator {
+    /// One BDPT sample: returns the camera-side estimate (t ≥ 2 strategies) and splats
+    /// the light-tracing ones (t = 1); reports subpaths and strategies to `rec`
+    /// ([`NoRecord`] for the plain forward render, [`BdptRecord`] to replay).
+    pub fn trace<R: BdptRecorder>(
+        &self,
+        scene: &Scene,
+        cam: &CameraSample,
+        stream: &mut SampleStream,
+        splats: &mut SplatSink,
+        rec: &mut R,
+    ) -> Color {
         let ctx = Ctx { scene, pick: scene.emitter_pick_pdf() };
         let limit = self.max_vertices();
         let max_segments = if self.max_depth < 0 { usize::MAX } else { self.max_depth as usize };
@@ -411,7 +508,7 @@ impl Integrator for BdptIntegrator {
             return Color::zero();
         }
         // Camera subpath.
-        let blank = Vertex::new(Kind::Camera, cam.origin, DVec3::ZERO, Color::splat(1.0), 1.0);
+        let blank = BdptVertex::new(BdptVertexKind::Camera, cam.origin, DVec3::ZERO, Color::splat(1.0), 1.0);
         let mut cpath = [blank; MAX_VERTICES];
         let pdf_cam = scene.camera.pdf_direction(cam.dir);
         let nc = self.walk(
@@ -436,8 +533,8 @@ impl Integrator for BdptIntegrator {
             let em = &scene.emitters[k];
             if let Some(es) = em.sample_emission(&scene.shapes, scene.center, scene.radius, up, ud) {
                 if es.pdf_pos > 0.0 && es.pdf_dir > 0.0 && !es.le.is_black() {
-                    let mut v0 = Vertex::new(
-                        Kind::Light { emitter: k as u32 },
+                    let mut v0 = BdptVertex::new(
+                        BdptVertexKind::Light { emitter: k as u32 },
                         es.p,
                         if es.infinite || es.delta_pos { DVec3::ZERO } else { es.n },
                         es.le,
@@ -462,6 +559,7 @@ impl Integrator for BdptIntegrator {
                 }
             }
         }
+        rec.subpaths(&cpath[..nc], &lpath[..nl]);
         let mut result = Color::zero();
         for t in 1..=nc {
             for s in 0..=nl {
@@ -472,7 +570,7 @@ impl Integrator for BdptIntegrator {
                     continue;
                 }
                 let pt = cpath[t - 1];
-                let mut sampled: Option<Vertex> = None;
+                let mut sampled: Option<BdptVertex> = None;
                 let mut splat_pos: Option<[f64; 2]> = None;
                 let l = if s == 0 {
                     if t < 2 {
@@ -485,18 +583,18 @@ impl Integrator for BdptIntegrator {
                     pt.beta * le
                 } else if t == 1 {
                     let qs = lpath[s - 1];
-                    let Kind::Surface { bsdf, .. } = qs.kind else { continue };
+                    let BdptVertexKind::Surface { bsdf, .. } = qs.kind else { continue };
                     let Some(cc) = connect_to_camera(scene, qs.p, qs.n, bsdf, qs.wi) else { continue };
-                    sampled = Some(Vertex::new(Kind::Camera, cam.origin, DVec3::ZERO, Color::splat(1.0), 0.0));
+                    sampled = Some(BdptVertex::new(BdptVertexKind::Camera, cam.origin, DVec3::ZERO, Color::splat(1.0), 0.0));
                     splat_pos = Some(cc.film);
                     qs.beta * cc.weight
                 } else if s == 1 {
-                    if !matches!(pt.kind, Kind::Surface { .. }) {
+                    if !matches!(pt.kind, BdptVertexKind::Surface { .. }) {
                         continue;
                     }
                     let Some((k, ds)) = scene.sample_emitter_direct(pt.p, stream) else { continue };
-                    let mut lv = Vertex::new(
-                        Kind::Light { emitter: k },
+                    let mut lv = BdptVertex::new(
+                        BdptVertexKind::Light { emitter: k },
                         if ds.dist.is_finite() { ds.p } else { pt.p + ds.wi },
                         ds.n,
                         ds.value.scale(1.0 / (ds.pdf * ctx.pick)),
@@ -518,7 +616,7 @@ impl Integrator for BdptIntegrator {
                     pt.beta * f * lv.beta.scale(pt.n.dot(ds.wi).abs())
                 } else {
                     let qs = lpath[s - 1];
-                    if !matches!(qs.kind, Kind::Surface { .. }) || !matches!(pt.kind, Kind::Surface { .. }) {
+                    if !matches!(qs.kind, BdptVertexKind::Surface { .. }) || !matches!(pt.kind, BdptVertexKind::Surface { .. }) {
                         continue;
                     }
                     let fq = ctx.f(&qs, &pt);
@@ -537,6 +635,7 @@ impl Integrator for BdptIntegrator {
                 }
                 let w = self.mis_weight(&ctx, &lpath[..nl.max(1)], &cpath[..nc], sampled, s, t);
                 let c = l.scale(w);
+                rec.strategy(StrategyEvent { s: s as u32, t: t as u32, sampled, mis_weight: w, contribution: c, splat: splat_pos });
                 match splat_pos {
                     Some(fp) => splats.splat(fp, c),
                     None => result += c,

@@ -13,7 +13,7 @@ mod direct;
 mod path;
 mod render;
 
-pub use bdpt::BdptIntegrator;
+pub use bdpt::{BdptIntegrator, BdptRecord, BdptRecorder, BdptVertex, BdptVertexKind, StrategyEvent};
 pub use connect::{connect_to_camera, CameraConnection};
 pub use direct::DirectIntegrator;
 pub use path::{

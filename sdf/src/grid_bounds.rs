@@ -3,7 +3,10 @@
 //!
 //! ψ is invariant under the index map: with s = A x + b, ∇_x φ·(c − x) =
 //! (Aᵀ∇_s φ)·A⁻¹(c_s − s) = ∇_s φ·(c_s − s). Both are computed in index space
-//! over the index-space bounding box of the world box:
+//! over the index-space bounding box of the world box. A centred form (one
+//! evaluation at the centre plus the brick bounds on ∇φ and H; for ψ only in the
+//! cubic mode) is tried first and returned when it already excludes 0; otherwise
+//! it is met with:
 //! * boxes meeting at most [`CELL_LIMIT`] interpolation cells: per cell, on the
 //!   clipped sub-box, by Bernstein coefficients or affine arithmetic
 //!   ([`BoundMethod`]) for the cubic mode, exactly (extremes at the corners, both
@@ -80,6 +83,34 @@ pub fn value_bounds(g: &GridSdf, b: &Aabb, method: BoundMethod) -> Interval {
     let (dlo, dhi) = g.domain();
     let (clo, chi) = (lo.clamp(dlo, dhi), hi.clamp(dlo, dhi));
     let inside = lo == clo && hi == chi;
+    let mut centred = Interval::EVERYTHING;
+    if inside {
+        let (ms, half) = ((lo + hi) * 0.5, (hi - lo) * 0.5);
+        let m = g.bricks.merged(lo.to_array(), hi.to_array());
+        let gm = m.gmag();
+        centred = if g.interp() == Interp::Cubic {
+            // Second-order Taylor form (one evaluation with gradient):
+            // φ(m) ± (Σ_d |∂_d φ(m)| half_d + ½ Σ_de H_de half_d half_e).
+            let (v, gs) = g.value_grad_index(ms);
+            let h = m.hmax;
+            let (x, y, z) = (half.x, half.y, half.z);
+            let quad = 0.5 * (h[0] * x * x + h[1] * y * y + h[2] * z * z) + h[3] * x * y + h[4] * x * z + h[5] * y * z;
+            let lin = gs.abs().dot(half);
+            let taylor = Interval::centered(v, lin + quad);
+            // When the quadratic term is small the Taylor form is within 10% of the
+            // exact range: the per-cell computation could not prune much more.
+            if quad < 0.05 * lin {
+                return taylor;
+            }
+            taylor.meet(&Interval::centered(v, gm[0] * x + gm[1] * y + gm[2] * z))
+        } else {
+            // Centred form: φ(m) ± Σ_d G_d·half_d.
+            Interval::centered(g.value_index(ms), gm[0] * half.x + gm[1] * half.y + gm[2] * half.z)
+        };
+        if !centred.contains_zero() {
+            return centred;
+        }
+    }
     let base = match cell_range(g, clo, chi) {
         Some(range) => over_cells(range, clo, chi, |cell, alo, ahi| match g.interp() {
             Interp::Cubic => cubic_cell(g, cell, alo, ahi, None, method),
@@ -90,7 +121,7 @@ pub fn value_bounds(g: &GridSdf, b: &Aabb, method: BoundMethod) -> Interval {
             Interval::new(m.vmin, m.vmax)
         }
     };
-    if inside { base } else { Interval::new(base.lo, base.hi + outside_extra(g, b)) }
+    if inside { base.meet(&centred) } else { Interval::new(base.lo, base.hi + outside_extra(g, b)) }
 }
 
 /// Range bound of ψ_c over the world box `b`.
@@ -100,12 +131,29 @@ pub fn orientation_bounds(g: &GridSdf, b: &Aabb, c: DVec3, method: BoundMethod) 
     let (dlo, dhi) = g.domain();
     let (clo, chi) = (lo.clamp(dlo, dhi), hi.clamp(dlo, dhi));
     let inside = lo == clo && hi == chi;
+    let mut centred = Interval::EVERYTHING;
+    if inside && g.interp() == Interp::Cubic {
+        // Centred form first (one evaluation): ψ(m) ± Σ_d half_d·(Σ_e H_de·C_e + G_d),
+        // since ∂ψ/∂s_d = (H_s (c_s − s))_d − ∂_d φ, with C_e = max |c_e − s_e|.
+        let (ms, half) = ((lo + hi) * 0.5, (hi - lo) * 0.5);
+        let m = g.bricks.merged(lo.to_array(), hi.to_array());
+        let (gm, h) = (m.gmag(), m.hmax);
+        let hm = [[h[0], h[3], h[4]], [h[3], h[1], h[5]], [h[4], h[5], h[2]]];
+        let cmax = (cs - lo).abs().max((cs - hi).abs());
+        let (_, gs) = g.value_grad_index(ms);
+        let rad: f64 = (0..3).map(|d| half[d] * (hm[d][0] * cmax.x + hm[d][1] * cmax.y + hm[d][2] * cmax.z + gm[d])).sum();
+        centred = Interval::centered(gs.dot(cs - ms), rad);
+        if !centred.contains_zero() {
+            return centred;
+        }
+    }
     if inside {
         if let Some(range) = cell_range(g, clo, chi) {
             return over_cells(range, clo, chi, |cell, alo, ahi| match g.interp() {
                 Interp::Cubic => cubic_cell(g, cell, alo, ahi, Some(cs), method),
                 Interp::Linear => linear_cell(g, cell, alo, ahi, Some(cs)),
-            });
+            })
+            .meet(&centred);
         }
     }
     let m = g.bricks.merged(clo.to_array(), chi.to_array());

@@ -37,16 +37,17 @@ pub fn fast_sweep(res: [usize; 3], h: [f64; 3], d: &mut [f64], frozen: &[bool]) 
                         if frozen[id] {
                             continue;
                         }
-                        let nb = |a: usize, n: usize, f: &dyn Fn(usize) -> usize| {
-                            let lo = if a > 0 { d[f(a - 1)] } else { f64::INFINITY };
-                            let hi = if a + 1 < n { d[f(a + 1)] } else { f64::INFINITY };
+                        let (sy, sz) = (nx, nx * ny);
+                        let lo_hi = |a: usize, n: usize, st: usize| {
+                            let lo = if a > 0 { d[id - st] } else { f64::INFINITY };
+                            let hi = if a + 1 < n { d[id + st] } else { f64::INFINITY };
                             lo.min(hi)
                         };
-                        let a = [
-                            nb(i, nx, &|v| idx(v, j, k)),
-                            nb(j, ny, &|v| idx(i, v, k)),
-                            nb(k, nz, &|v| idx(i, j, v)),
-                        ];
+                        let a = [lo_hi(i, nx, 1), lo_hi(j, ny, sy), lo_hi(k, nz, sz)];
+                        // u > min_d a_d: nothing to gain when that is already ≥ d.
+                        if a[0].min(a[1]).min(a[2]) >= d[id] {
+                            continue;
+                        }
                         let u = godunov(a, h);
                         if u < d[id] {
                             if d[id] - u > 1e-12 * u.max(1e-30) {
@@ -67,29 +68,43 @@ pub fn fast_sweep(res: [usize; 3], h: [f64; 3], d: &mut [f64], frozen: &[bool]) 
 /// The Godunov upwind solution u of Σ_d ((u − a_d)⁺/h_d)² = 1 given the smallest
 /// neighbour values a_d per axis.
 fn godunov(a: [f64; 3], h: [f64; 3]) -> f64 {
-    let mut p: Vec<(f64, f64)> = (0..3).filter(|&d| a[d].is_finite()).map(|d| (a[d], h[d])).collect();
-    p.sort_by(|x, y| x.0.total_cmp(&y.0));
+    // Neighbours sorted by value (no allocation: this runs per node per sweep).
+    let mut p = [(a[0], h[0]), (a[1], h[1]), (a[2], h[2])];
+    if p[0].0 > p[1].0 {
+        p.swap(0, 1);
+    }
+    if p[1].0 > p[2].0 {
+        p.swap(1, 2);
+    }
+    if p[0].0 > p[1].0 {
+        p.swap(0, 1);
+    }
+    let finite = p.iter().filter(|x| x.0.is_finite()).count();
+    if finite == 0 {
+        return f64::INFINITY;
+    }
+    // One-sided update, valid when it does not exceed the next neighbour.
+    let u1 = p[0].0 + p[0].1;
+    if finite == 1 || u1 <= p[1].0 {
+        return u1;
+    }
     let mut u = f64::INFINITY;
     // Use the m smallest neighbours while the solution exceeds the next one.
-    for m in 1..=p.len() {
-        let (mut sa, mut sb, mut sc) = (0.0, 0.0, -1.0);
-        for &(v, hd) in &p[..m] {
-            let w = 1.0 / (hd * hd);
-            sa += w;
-            sb += -2.0 * v * w;
-            sc += v * v * w;
-        }
+    let (mut sa, mut sb, mut sc) = (0.0, 0.0, -1.0);
+    for m in 1..=finite {
+        let (v, hd) = p[m - 1];
+        let w = 1.0 / (hd * hd);
+        sa += w;
+        sb += -2.0 * v * w;
+        sc += v * v * w;
         let disc = sb * sb - 4.0 * sa * sc;
         if disc < 0.0 {
             break;
         }
-        let cand = (-sb + disc.sqrt()) / (2.0 * sa);
-        if m < p.len() && cand > p[m].0 {
-            u = cand;
-            continue;
+        u = (-sb + disc.sqrt()) / (2.0 * sa);
+        if m == finite || u <= p[m].0 {
+            break;
         }
-        u = cand;
-        break;
     }
     u
 }

@@ -28,10 +28,11 @@ pub const CELL_LIMIT: usize = 512;
 
 /// How φ and ψ are bounded inside one cubic B-spline cell.
 ///
-/// Measured (`range_bounds_prune` test and the `sdf_bench` example): on a 64³
-/// sphere grid, octree boxes of 1/4 voxel near the silhouette, Bernstein keeps
-/// fewer boxes than affine arithmetic at every level, and the meet of both is
-/// no better than Bernstein alone; Bernstein is the default.
+/// Measured by the silhouette octree of the `bounds` test (32³ sphere grid, 8
+/// levels: 1084 boxes kept at the last level with Bernstein, about 4300 with affine
+/// arithmetic) and of the `sdf_bench` example (128³ bunny, 9 levels: 7189 against
+/// about 80000): Bernstein keeps fewer boxes at every level, and the meet of both
+/// keeps exactly as many as Bernstein alone. Bernstein is the default.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum BoundMethod {
     /// Bernstein coefficients of the tricubic on the sub-box (RESEARCH.md §3.6).

@@ -14,7 +14,12 @@
 //!   `bdpt` (all strategies, MIS, light-tracing splats); tiled over rayon with
 //!   per-sample random streams ([`sampler`]) so images do not depend on thread count.
 //!   [`integrator::PathIntegrator::trace`] can record each path into a reusable
-//!   [`integrator::PathRecord`] for the estimators.
+//!   [`integrator::PathRecord`] and [`integrator::BdptIntegrator::trace`] each sample's
+//!   subpaths and strategies into a [`integrator::BdptRecord`] for the estimators;
+//!   [`integrator::PathIntegrator::trace_from`] traces from any ray and
+//!   [`integrator::connect_to_camera`] is the light-tracing connection.
+//! * Implicit shapes are culled by an [`occupancy::Occupancy`] grid before sphere tracing.
+//! * Mitsuba agreement: `scripts/compare_mitsuba.py` renders `scenes/*.xml` in both.
 //! * Output: [`image_io`] (EXR f32 RGB, PNG sRGB).
 
 #![warn(missing_docs)]

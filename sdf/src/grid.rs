@@ -121,12 +121,8 @@ impl GridSdf {
         assert!(data.iter().all(|v| v.is_finite()), "GridSdf: non-finite value");
         let det = to_world.matrix3.determinant();
         assert!(det.is_finite() && det.abs() > 1e-300, "GridSdf: to_world is singular");
-        let (scale, off) = match interp {
-            Interp::Cubic => (DVec3::new(res[0] as f64, res[1] as f64, res[2] as f64), DVec3::splat(-0.5)),
-            Interp::Linear => (DVec3::new(res[0] as f64 - 1.0, res[1] as f64 - 1.0, res[2] as f64 - 1.0), DVec3::ZERO),
-        };
-        let local_to_index = DAffine3 { matrix3: DMat3::from_diagonal(scale), translation: off };
-        let to_index = local_to_index * to_world.inverse();
+        let scale = Self::index_scale(res, interp);
+        let to_index = Self::world_to_index(res, interp, to_world);
         let from_index = to_index.inverse();
         let (lo, hi) = match interp {
             Interp::Cubic => (DVec3::splat(-0.5), scale - DVec3::splat(0.5)),
@@ -154,18 +150,37 @@ impl GridSdf {
         }
     }
 
+    fn index_scale(res: [usize; 3], interp: Interp) -> DVec3 {
+        let r = DVec3::new(res[0] as f64, res[1] as f64, res[2] as f64);
+        match interp {
+            Interp::Cubic => r,
+            Interp::Linear => r - DVec3::ONE,
+        }
+    }
+
+    /// The world-to-index map s = A x + b of a grid with this resolution, mode and
+    /// placement (cubic: s = u·N − 0.5, trilinear: s = u·(N − 1), u = to_world⁻¹ x),
+    /// without building one; its inverse gives node positions.
+    pub fn world_to_index(res: [usize; 3], interp: Interp, to_world: DAffine3) -> DAffine3 {
+        let off = match interp {
+            Interp::Cubic => DVec3::splat(-0.5),
+            Interp::Linear => DVec3::ZERO,
+        };
+        DAffine3 { matrix3: DMat3::from_diagonal(Self::index_scale(res, interp)), translation: off } * to_world.inverse()
+    }
+
     /// Sample `f` (world coordinates) at every node: the coefficient positions
     /// (i + 0.5)/N for [`Interp::Cubic`], i/(N − 1) for [`Interp::Linear`], in parallel.
     /// For a cubic grid this uses the samples directly as B-spline coefficients
     /// (as diffsdf does): exact for linear φ, and for a smooth SDF the zero set moves
     /// by about h²·κ/6 (κ the mean-curvature sum, h the voxel size).
     pub fn from_fn(res: [usize; 3], interp: Interp, to_world: DAffine3, f: impl Fn(DVec3) -> f64 + Sync) -> Self {
-        let probe = Self::new(res, vec![0.0; res[0] * res[1] * res[2]], interp, to_world);
-        let data = (0..probe.data.len())
+        let from_index = Self::world_to_index(res, interp, to_world).inverse();
+        let data = (0..res[0] * res[1] * res[2])
             .into_par_iter()
             .map(|id| {
                 let (i, j, k) = (id % res[0], (id / res[0]) % res[1], id / (res[0] * res[1]));
-                f(probe.node_position(i, j, k)) as f32
+                f(from_index.transform_point3(DVec3::new(i as f64, j as f64, k as f64))) as f32
             })
             .collect();
         Self::new(res, data, interp, to_world)
@@ -231,10 +246,16 @@ impl GridSdf {
     /// The same values read with another interpolation mode (node positions change).
     pub fn with_interp(&self, interp: Interp) -> Self {
         let mut g = Self::new(self.res, self.data.clone(), interp, self.to_world);
-        g.skip_empty = self.skip_empty;
-        g.bound_method = self.bound_method;
-        g.trace = self.trace;
+        g.copy_settings_from(self);
         g
+    }
+
+    /// Take over the query settings (empty-space skipping, bound method, trace
+    /// parameters) of another grid.
+    pub(crate) fn copy_settings_from(&mut self, o: &GridSdf) {
+        self.skip_empty = o.skip_empty;
+        self.bound_method = o.bound_method;
+        self.trace = o.trace;
     }
 
     /// A grid of resolution `res` representing the same surface (see

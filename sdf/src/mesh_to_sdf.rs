@@ -21,7 +21,7 @@ use rayon::prelude::*;
 use crate::grid::{GridSdf, Interp};
 use crate::mesh::{closest_point_on_triangle, TriMesh};
 use crate::redistance::fast_sweep;
-use crate::surface::ImplicitSurface;
+use crate::aabb::Aabb;
 
 /// Options of [`mesh_to_sdf`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -44,16 +44,14 @@ impl MeshToSdfOptions {
 /// The signed distance grid of `mesh` (world coordinates) placed by `to_world`.
 pub fn mesh_to_sdf(mesh: &TriMesh, to_world: DAffine3, opts: &MeshToSdfOptions) -> GridSdf {
     let res = opts.res;
-    let probe = GridSdf::new(res, vec![0.0; res[0] * res[1] * res[2]], opts.interp, to_world);
-    let to_index = probe.to_index();
+    let to_index = GridSdf::world_to_index(res, opts.interp, to_world);
     let verts_s: Vec<DVec3> = mesh.vertices.iter().map(|&v| to_index.transform_point3(v)).collect();
     let n = res[0] * res[1] * res[2];
-    let dist = unsigned_band(mesh, &probe, &verts_s, opts.band);
-    let mut d = dist;
+    let mut d = unsigned_band(mesh, res, &to_index.inverse(), &verts_s, opts.band);
     let frozen: Vec<bool> = d.iter().map(|v| v.is_finite()).collect();
-    fast_sweep(res, crate::redistance::spacing(&probe), &mut d, &frozen);
+    fast_sweep(res, crate::redistance::spacing(&to_index), &mut d, &frozen);
     let votes = parity_votes(mesh, &verts_s, res);
-    let far: f64 = probe.bounding_box().size().length();
+    let far: f64 = Aabb::new(DVec3::ZERO, DVec3::ONE).transformed(&to_world).size().length();
     let data: Vec<f32> = (0..n)
         .map(|id| {
             let u = if d[id].is_finite() { d[id] } else { far };
@@ -65,8 +63,7 @@ pub fn mesh_to_sdf(mesh: &TriMesh, to_world: DAffine3, opts: &MeshToSdfOptions) 
 
 /// Exact unsigned distances at the nodes within `band` voxels (index space) of
 /// each triangle's box; infinity elsewhere. Parallel over z-slabs of nodes.
-fn unsigned_band(mesh: &TriMesh, g: &GridSdf, verts_s: &[DVec3], band: usize) -> Vec<f64> {
-    let res = g.res();
+fn unsigned_band(mesh: &TriMesh, res: [usize; 3], from_index: &DAffine3, verts_s: &[DVec3], band: usize) -> Vec<f64> {
     let [nx, ny, nz] = res;
     let b = band as f64;
     // Triangle index boxes.
@@ -93,7 +90,7 @@ fn unsigned_band(mesh: &TriMesh, g: &GridSdf, verts_s: &[DVec3], band: usize) ->
             let tri = mesh.triangle(t);
             for j in lo[1]..=hi[1] {
                 for i in lo[0]..=hi[0] {
-                    let p = g.node_position(i, j, k);
+                    let p = from_index.transform_point3(DVec3::new(i as f64, j as f64, k as f64));
                     let q = closest_point_on_triangle(p, tri);
                     let e = &mut slab[j * nx + i];
                     *e = e.min((p - q).length());

@@ -144,9 +144,9 @@ pub fn prefilter(res: [usize; 3], v: &mut [f64]) {
     }
 }
 
-/// World spacing of one index step per axis.
-pub(crate) fn spacing(g: &GridSdf) -> [f64; 3] {
-    let m = g.to_index().inverse().matrix3;
+/// World spacing of one index step per axis, from the world-to-index map.
+pub(crate) fn spacing(to_index: &glam::DAffine3) -> [f64; 3] {
+    let m = to_index.inverse().matrix3;
     [m.x_axis.length(), m.y_axis.length(), m.z_axis.length()]
 }
 
@@ -188,8 +188,8 @@ pub fn redistance(g: &GridSdf) -> GridSdf {
             frozen[id] = true;
         }
     }
-    fast_sweep(res, spacing(g), &mut d, &frozen);
-    let far = spacing(g).iter().zip(res).map(|(h, n)| h * n as f64).sum::<f64>();
+    fast_sweep(res, spacing(&g.to_index()), &mut d, &frozen);
+    let far = spacing(&g.to_index()).iter().zip(res).map(|(h, n)| h * n as f64).sum::<f64>();
     let mut out: Vec<f64> = (0..n)
         .map(|id| {
             let u = if d[id].is_finite() { d[id] } else { far };
@@ -209,20 +209,20 @@ pub fn redistance(g: &GridSdf) -> GridSdf {
 /// prefiltered so that the new spline interpolates the old one there (for
 /// coarse-to-fine optimization, RESEARCH.md §2.3).
 pub fn upsample(g: &GridSdf, res: [usize; 3]) -> GridSdf {
-    let probe = GridSdf::new(res, vec![0.0; res[0] * res[1] * res[2]], g.interp(), g.to_world());
+    let from_index = GridSdf::world_to_index(res, g.interp(), g.to_world()).inverse();
     let n = res[0] * res[1] * res[2];
     let mut v: Vec<f64> = (0..n)
         .into_par_iter()
         .map(|id| {
             let (i, j, k) = (id % res[0], (id / res[0]) % res[1], id / (res[0] * res[1]));
-            g.value(probe.node_position(i, j, k))
+            g.value(from_index.transform_point3(glam::DVec3::new(i as f64, j as f64, k as f64)))
         })
         .collect();
     if g.interp() == Interp::Cubic {
         prefilter(res, &mut v);
     }
-    let mut out = probe;
-    out.set_data(v.into_iter().map(|x| x as f32).collect());
+    let mut out = GridSdf::new(res, v.into_iter().map(|x| x as f32).collect(), g.interp(), g.to_world());
+    out.copy_settings_from(g);
     out
 }
 

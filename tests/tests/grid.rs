@@ -54,7 +54,8 @@ fn grid_bunny_rigid_motions() {
     let g: Arc<dyn ImplicitSurface> = bunny(32);
     let s = visible_terms(4e-3);
     check_fd("bunny: translation y", &against_constant_background, g.clone(), ParamKind::Translate(DVec3::Y), s);
-    check_fd("bunny: rotation", &against_constant_background, g, ParamKind::Rotate { axis: DVec3::Y, centre: DVec3::splat(0.5) }, s);
+    check_fd("bunny: rotation", &against_constant_background, g.clone(), ParamKind::Rotate { axis: DVec3::Y, centre: DVec3::splat(0.5) }, s);
+    check_fd("bunny: dilation", &against_constant_background, g, ParamKind::Offset, s);
 }
 
 /// A voxel whose basis function straddles the silhouette of the grid sphere.

@@ -41,3 +41,22 @@ fn sphere_silhouette_translation_rotation_dilation() {
         s,
     );
 }
+
+/// Both visible-surface terms at once: a sphere lit from the side by a rectangle light,
+/// in front of a dim constant background, so that moving it changes both its shading
+/// (interior) and its outline (primary); no other surface, hence no shadow boundary.
+fn lit_sphere(surface: Arc<dyn ImplicitSurface>) -> Scene {
+    let extra = |b: &mut SceneBuilder| {
+        b.add_emitter(Emitter::Constant { radiance: Color::splat(0.3) });
+        isopath_tests::rectangle_light(b, DVec3::new(1.5, 1.0, 1.5), DVec3::ZERO, 0.4, 8.0);
+    };
+    single_surface_scene(surface, Color::new(0.7, 0.5, 0.3), (DVec3::new(0.0, 0.3, 3.0), DVec3::ZERO, 30.0), 24, 2, &extra)
+}
+
+#[test]
+fn interior_and_primary_together() {
+    let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.1, 0.0, 0.0), 0.5));
+    let s = FdSettings { terms: Terms { interior: true, primary: true, secondary: false }, ..primary(5e-3) };
+    check_fd("lit sphere: translation x", &lit_sphere, sphere.clone(), ParamKind::Translate(DVec3::X), s);
+    check_fd("lit sphere: offset", &lit_sphere, sphere, ParamKind::Offset, s);
+}

@@ -152,7 +152,7 @@ mod tests {
 
     #[test]
     fn batches_cover_every_view_once_per_epoch_and_repeat() {
-        for (n, b) in [(8, 2), (7, 3), (5, 5), (4, 9)] {
+        for (n, b) in [(8usize, 2usize), (7, 3), (5, 5), (4, 9)] {
             let per_epoch = n.div_ceil(b.min(n));
             for epoch in 0..3 {
                 let mut seen: Vec<usize> = (0..per_epoch).flat_map(|k| batch(n, b, epoch * per_epoch + k, 11)).collect();

@@ -192,7 +192,7 @@ mod tests {
     #[test]
     fn mixture_density_integrates_to_one_over_the_circle() {
         let lights = [light()];
-        let n = DVec3::new(0.6, 0.1, 0.3).normalize();
+        let n = DVec3::new(0.3, 0.1, 0.05).normalize();
         let s = TangentSampler::new(&lights, DVec3::new(0.2, 0.1, 0.0), n, 0.5);
         assert!(s.c_nee > 0.0, "the tangent plane must cut the light in this test");
         let m = 200_000;
@@ -208,7 +208,7 @@ mod tests {
     #[test]
     fn nee_samples_hit_the_light_and_lie_in_the_tangent_plane() {
         let lights = [light()];
-        let n = DVec3::new(0.6, 0.1, 0.3).normalize();
+        let n = DVec3::new(0.3, 0.1, 0.05).normalize();
         let p = DVec3::new(0.2, 0.1, 0.0);
         let s = TangentSampler::new(&lights, p, n, 1.0);
         for i in 0..100 {

@@ -388,64 +388,69 @@ impl BdptIntegrator {
         if s + t == 2 {
             return 1.0;
         }
-        let mut lv = [light[0]; MAX_VERTICES];
-        let mut cv = [camera[0]; MAX_VERTICES];
-        lv[..s].copy_from_slice(&light[..s]);
-        cv[..t].copy_from_slice(&camera[..t]);
-        if let Some(smp) = sampled {
-            if s == 1 {
-                lv[0] = smp;
-            } else if t == 1 {
-                cv[0] = smp;
-            }
+        // Only the densities and delta flags of the two subpaths enter the ratios: copy
+        // those (not whole vertices), with vertex 0 replaced by the strategy's sampled
+        // endpoint (s = 1: the light sample, t = 1: the camera).
+        let lv_at = |i: usize| if s == 1 && i == 0 { sampled.unwrap_or(light[0]) } else { light[i] };
+        let cv_at = |i: usize| if t == 1 && i == 0 { sampled.unwrap_or(camera[0]) } else { camera[i] };
+        let (mut l_rev, mut l_fwd, mut l_delta) = ([0.0; MAX_VERTICES], [0.0; MAX_VERTICES], [false; MAX_VERTICES]);
+        let (mut c_rev, mut c_fwd, mut c_delta) = ([0.0; MAX_VERTICES], [0.0; MAX_VERTICES], [false; MAX_VERTICES]);
+        for i in 0..s {
+            let v = lv_at(i);
+            (l_rev[i], l_fwd[i], l_delta[i]) = (v.pdf_rev, v.pdf_fwd, v.delta);
         }
+        for i in 0..t {
+            let v = cv_at(i);
+            (c_rev[i], c_fwd[i], c_delta[i]) = (v.pdf_rev, v.pdf_fwd, v.delta);
+        }
+        // The connection vertices are not degenerate whatever their lobes.
         if t > 0 {
-            cv[t - 1].delta = false;
+            c_delta[t - 1] = false;
         }
         if s > 0 {
-            lv[s - 1].delta = false;
+            l_delta[s - 1] = false;
         }
         // Reverse densities of the connection vertices and their predecessors.
         if t > 0 {
-            let pt = cv[t - 1];
-            cv[t - 1].pdf_rev = if s > 0 {
-                let qs_minus = if s > 1 { Some(&lv[s - 2]) } else { None };
-                ctx.pdf(&lv[s - 1], qs_minus, &pt)
+            let pt = cv_at(t - 1);
+            c_rev[t - 1] = if s > 0 {
+                let qs_minus = if s > 1 { Some(lv_at(s - 2)) } else { None };
+                ctx.pdf(&lv_at(s - 1), qs_minus.as_ref(), &pt)
             } else {
                 ctx.pdf_light_origin(&pt)
             };
             if t > 1 {
-                let pm = cv[t - 2];
-                cv[t - 2].pdf_rev = if s > 0 { ctx.pdf(&pt, Some(&lv[s - 1]), &pm) } else { ctx.pdf_light(&pt, &pm) };
+                let pm = cv_at(t - 2);
+                c_rev[t - 2] = if s > 0 { ctx.pdf(&pt, Some(&lv_at(s - 1)), &pm) } else { ctx.pdf_light(&pt, &pm) };
             }
         }
         if s > 0 {
-            let qs = lv[s - 1];
-            let pt_minus = if t > 1 { Some(&cv[t - 2]) } else { None };
-            lv[s - 1].pdf_rev = ctx.pdf(&cv[t - 1], pt_minus, &qs);
+            let qs = lv_at(s - 1);
+            let pt_minus = if t > 1 { Some(cv_at(t - 2)) } else { None };
+            l_rev[s - 1] = ctx.pdf(&cv_at(t - 1), pt_minus.as_ref(), &qs);
             if s > 1 {
-                let qm = lv[s - 2];
-                lv[s - 2].pdf_rev = ctx.pdf(&qs, Some(&cv[t - 1]), &qm);
+                let qm = lv_at(s - 2);
+                l_rev[s - 2] = ctx.pdf(&qs, Some(&cv_at(t - 1)), &qm);
             }
         }
         let remap = |f: f64| if f != 0.0 { f } else { 1.0 };
         let mut sum = 0.0;
         let mut ri = 1.0;
         for i in (1..t).rev() {
-            ri *= remap(cv[i].pdf_rev) / remap(cv[i].pdf_fwd);
-            if !cv[i].delta && !cv[i - 1].delta {
+            ri *= remap(c_rev[i]) / remap(c_fwd[i]);
+            if !c_delta[i] && !c_delta[i - 1] {
                 sum += ri;
             }
         }
         ri = 1.0;
         for i in (0..s).rev() {
-            ri *= remap(lv[i].pdf_rev) / remap(lv[i].pdf_fwd);
+            ri *= remap(l_rev[i]) / remap(l_fwd[i]);
             let delta_light = if i > 0 {
-                lv[i - 1].delta
+                l_delta[i - 1]
             } else {
-                lv[0].emitter().is_some_and(|e| ctx.scene.emitters[e as usize].is_delta_position())
+                lv_at(0).emitter().is_some_and(|e| ctx.scene.emitters[e as usize].is_delta_position())
             };
-            if !lv[i].delta && !delta_light {
+            if !l_delta[i] && !delta_light {
                 sum += ri;
             }
         }

@@ -123,17 +123,24 @@ fn no_tunnelling_through_one_voxel_plate() {
     let zc = (32.0 + 0.5) * h;
     let plate = BoxSdf::new(DVec3::new(0.5, 0.5, zc), DVec3::new(0.3, 0.3, 0.5 * h));
     let g = GridSdf::from_fn([n, n, n], Interp::Cubic, DAffine3::IDENTITY, |x| plate.value(x));
-    let mut r = rng(12);
-    for i in 0..2000 {
-        // Directions down to 3 degrees of grazing.
-        let elev = (3.0 + 87.0 * (i as f64 / 2000.0)).to_radians();
-        let az = r.range(0.0, std::f64::consts::TAU);
-        let d = DVec3::new(elev.cos() * az.cos(), elev.cos() * az.sin(), -elev.sin());
-        let target = DVec3::new(r.range(0.35, 0.65), r.range(0.35, 0.65), zc);
-        let o = target - d * 0.3;
+    for (elev, o, d) in grazing_rays(12, zc) {
         let hit = g.first_hit(&Ray::new(o, d), 0.0, 1.0).unwrap_or_else(|| panic!("tunnelled at elevation {elev}"));
         assert!((ray_z(o, d, hit.t) - zc).abs() < h, "hit far from the plate");
     }
+}
+
+/// 2000 downward rays aimed at the plane z = zc, elevations from 3° (grazing) to 90°.
+fn grazing_rays(seed: u64, zc: f64) -> Vec<(f64, DVec3, DVec3)> {
+    let mut r = rng(seed);
+    (0..2000)
+        .map(|i| {
+            let elev = (3.0 + 87.0 * (i as f64 / 2000.0)).to_radians();
+            let az = r.range(0.0, std::f64::consts::TAU);
+            let d = DVec3::new(elev.cos() * az.cos(), elev.cos() * az.sin(), -elev.sin());
+            let target = DVec3::new(r.range(0.35, 0.65), r.range(0.35, 0.65), zc);
+            (elev, target - d * 0.3, d)
+        })
+        .collect()
 }
 
 #[test]
@@ -146,13 +153,7 @@ fn first_hit_is_the_first_crossing_in_front_of_a_wall() {
     let sheet = BoxSdf::new(DVec3::new(0.5, 0.5, zc), DVec3::new(0.35, 0.35, 0.5 * h));
     let wall = BoxSdf::new(DVec3::new(0.5, 0.5, zc - 4.0 * h - 0.1), DVec3::new(0.45, 0.45, 0.1));
     let g = GridSdf::from_fn([n, n, n], Interp::Cubic, DAffine3::IDENTITY, |x| sheet.value(x).min(wall.value(x)));
-    let mut r = rng(14);
-    for i in 0..2000 {
-        let elev = (3.0 + 87.0 * (i as f64 / 2000.0)).to_radians();
-        let az = r.range(0.0, std::f64::consts::TAU);
-        let d = DVec3::new(elev.cos() * az.cos(), elev.cos() * az.sin(), -elev.sin());
-        let target = DVec3::new(r.range(0.35, 0.65), r.range(0.35, 0.65), zc);
-        let o = target - d * 0.3;
+    for (elev, o, d) in grazing_rays(14, zc) {
         let ray = Ray::new(o, d);
         let hit = g.first_hit(&ray, 0.0, 1.0).unwrap_or_else(|| panic!("missed at elevation {elev}"));
         assert!((ray_z(o, d, hit.t) - zc).abs() < h, "elevation {elev}: hit at z {} behind the sheet", ray_z(o, d, hit.t));

@@ -201,3 +201,21 @@ fn malformed_files_are_refused_with_line_and_reason() {
     }
     assert!(failures.is_empty(), "{} of {} cases wrong:\n{}", failures.len(), cases.len(), failures.join("\n"));
 }
+
+/// `<matrix>` is row-major and composes with the other operations in file order:
+/// scale 2, then the matrix (a translation by (1, 2, 3)), then a 90° rotation about z.
+#[test]
+fn transform_matrix_and_order() {
+    let text = r#"<scene version="3.0.0">
+      <sensor type="perspective"><float name="fov" value="30"/></sensor>
+      <shape type="cube"><transform name="to_world">
+        <scale value="2"/>
+        <matrix value="1 0 0 1  0 1 0 2  0 0 1 3  0 0 0 1"/>
+        <rotate z="1" angle="90"/>
+      </transform></shape></scene>"#;
+    let scene = load_str(text, Path::new("."), &[]).unwrap();
+    let Geometry::Cube(t) = &scene.shapes[0].geometry else { panic!() };
+    // (1,0,0) → scale (2,0,0) → translate (3,2,3) → rotate z 90° (−2,3,3).
+    let p = t.point(DVec3::new(1.0, 0.0, 0.0));
+    assert!((p - DVec3::new(-2.0, 3.0, 3.0)).length() < 1e-12, "{p:?}");
+}

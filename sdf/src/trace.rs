@@ -207,9 +207,10 @@ impl Searcher {
     /// Newton tries may look for a sign change.
     ///
     /// A sign change found by a Newton try is returned as a bracket only when φ is
-    /// provably monotone on it ((t_N − t)·M < |f′|: a single root, so refinement
-    /// finds the first one); otherwise the search goes on with safe steps. With no
-    /// curvature bound at all (M infinite) the bracket is accepted unproven.
+    /// provably monotone on it ((t_N − t)·M < |f′(t)| + |f′(t_N)| with both slopes
+    /// downhill: a single root, so refinement finds the first one); otherwise the
+    /// search goes on with safe steps. With no curvature bound at all (M infinite)
+    /// the bracket is accepted unproven.
     pub fn advance<F: LineFn>(&mut self, lf: &F, t_end: f64, wide: (f64, f64), lip_t: f64, hess_t: f64) -> Advance {
         let (t_max, hess_wide) = wide;
         let mut newton_failed = false;
@@ -246,11 +247,14 @@ impl Searcher {
                 let tn = f / -fp;
                 if tn < self.reach_t && tn * 1.02 > safe {
                     let free = self.t + tn * 1.02 + 10.0 * self.tol_t;
-                    let monotone = |len: f64, m: f64| !m.is_finite() || len * m < -fp;
-                    if free > t_end && free <= t_max && !tried_beyond && monotone(free - self.t, hess_wide) {
+                    // φ′ stays below min(f′ + M(s − t), f′_N + M(t_N − s)) < 0 on [t, t_N]
+                    // when (t_N − t)·M < |f′| + |f′_N| (both slopes downhill).
+                    let monotone = |len: f64, m: f64, fp2: f64| !m.is_finite() || len * m < -fp - fp2.min(0.0);
+                    if free > t_end && free <= t_max && !tried_beyond && monotone(free - self.t, hess_wide, 0.0) {
                         // Past the segment, with the neighbourhood's curvature bound.
                         tried_beyond = true;
-                        if self.sigma * self.eval(lf, free).0 <= 0.0 {
+                        let (pb, db) = self.eval(lf, free);
+                        if self.sigma * pb <= 0.0 && monotone(free - self.t, hess_wide, self.sigma * db) {
                             return Advance::Bracket(self.t, free);
                         }
                     }
@@ -258,7 +262,7 @@ impl Searcher {
                     let (p2, d2) = self.eval(lf, tt);
                     let (f2, fp2) = (self.sigma * p2, self.sigma * d2);
                     if f2 <= 0.0 {
-                        if monotone(tt - self.t, hess_t) {
+                        if monotone(tt - self.t, hess_t, fp2) {
                             return Advance::Bracket(self.t, tt);
                         }
                         newton_failed = true;

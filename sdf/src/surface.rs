@@ -240,6 +240,7 @@ macro_rules! forward_surface {
             fn value_grad(&self, x: DVec3) -> (f64, DVec3) { (**self).value_grad(x) }
             fn value_grad_hess(&self, x: DVec3) -> (f64, DVec3, DMat3) { (**self).value_grad_hess(x) }
             fn param_count(&self) -> usize { (**self).param_count() }
+            fn grid_resolution(&self) -> Option<[usize; 3]> { (**self).grid_resolution() }
             fn max_stencil_len(&self) -> usize { (**self).max_stencil_len() }
             fn param_stencil(&self, x: DVec3, out: &mut Stencil) { (**self).param_stencil(x, out) }
             fn bounding_box(&self) -> Aabb { (**self).bounding_box() }

@@ -210,5 +210,6 @@ fn grid_outside_its_box_is_finite_and_continuous() {
     let shared: std::sync::Arc<dyn ImplicitSurface> = std::sync::Arc::new(g.clone());
     assert_eq!(shared.value(DVec3::splat(0.3)), g.value(DVec3::splat(0.3)));
     assert_eq!(shared.param_count(), 16 * 16 * 16);
+    assert_eq!(shared.grid_resolution(), Some([16, 16, 16]));
     assert_eq!(g.upsampled([20, 20, 20]).res(), [20, 20, 20]);
 }

@@ -82,14 +82,23 @@ impl Occupancy {
         self.bits.iter().map(|b| b.count_ones() as usize).sum()
     }
 
-    /// Whether the segment o + t d, t ∈ [t0, t1] (already clipped to `bbox`), crosses
-    /// a marked cell (3D DDA, Amanatides and Woo 1987). Cells are closed boxes: a
-    /// segment that only touches a marked cell's face counts as crossing it.
+    /// Whether the segment o + t d, t ∈ \[t0, t1\] (already clipped to `bbox`), crosses
+    /// a marked cell.
     #[inline]
     pub fn crosses(&self, o: DVec3, d: DVec3, inv_d: DVec3, t0: f64, t1: f64) -> bool {
+        self.span(o, d, inv_d, t0, t1, true).is_some()
+    }
+
+    /// The parameter span \[first entry, last exit\] of the marked cells the segment
+    /// o + t d, t ∈ \[t0, t1\] crosses (3D DDA, Amanatides and Woo 1987; cells are closed
+    /// boxes), or `None` when it crosses none. Every crossing of the surface on the
+    /// segment lies inside the span, and the segment points just outside it are in
+    /// unmarked (grown) cells, where |φ| is bounded away from 0. With `first_only` the
+    /// walk stops at the first marked cell (the span is then not complete).
+    #[inline]
+    pub fn span(&self, o: DVec3, d: DVec3, inv_d: DVec3, t0: f64, t1: f64, first_only: bool) -> Option<(f64, f64)> {
         let size = self.bbox.max - self.bbox.min;
-        let n = OCC_RES as f64;
-        let cell = size / n;
+        let cell = size / OCC_RES as f64;
         let p = o + d * t0;
         let rel = (p - self.bbox.min) / cell;
         let mut idx = [0i64; 3];
@@ -108,10 +117,9 @@ impl Occupancy {
                 tdelta[a] = -cell[a] * inv_d[a];
             }
         }
+        let mut t_enter = t0;
+        let mut span: Option<(f64, f64)> = None;
         loop {
-            if self.get(idx[0] as usize, idx[1] as usize, idx[2] as usize) {
-                return true;
-            }
             let a = if tnext[0] < tnext[1] {
                 if tnext[0] < tnext[2] {
                     0
@@ -123,13 +131,21 @@ impl Occupancy {
             } else {
                 2
             };
+            let t_exit = tnext[a].min(t1);
+            if self.get(idx[0] as usize, idx[1] as usize, idx[2] as usize) {
+                span = Some((span.map_or(t_enter, |s| s.0), t_exit));
+                if first_only {
+                    return span;
+                }
+            }
             if tnext[a] > t1 {
-                return false;
+                return span;
             }
             idx[a] += step[a];
             if idx[a] < 0 || idx[a] >= OCC_RES as i64 {
-                return false;
+                return span;
             }
+            t_enter = tnext[a];
             tnext[a] += tdelta[a];
         }
     }
@@ -142,8 +158,9 @@ mod tests {
     use glam::DAffine3;
     use isopath_sdf::{GridSdf, Interp, Ray, Torus};
 
-    /// Conservative: every ray the surface's own tracer hits crosses a marked cell, and
-    /// the grid rejects a good share of the rays through the box.
+    /// Conservative: every ray the surface's own tracer hits crosses a marked cell, the
+    /// first crossing lies in the span and is found again when only the span is
+    /// searched, and the grid rejects a good share of the rays through the box.
     #[test]
     fn occupancy_never_rejects_a_hit() {
         let c = DVec3::splat(0.5);
@@ -165,9 +182,17 @@ mod tests {
                 let o = p - d * 3.0 * b.radius();
                 let inv = d.recip();
                 let Some((t0, t1)) = crate::shape::ray_box(&b, o, inv, f64::INFINITY) else { continue };
-                let hit = s.first_hit(&Ray::new(o, d), t0, t1).is_some();
+                let full = s.first_hit(&Ray::new(o, d), t0, t1);
+                let hit = full.is_some();
                 let crosses = occ.crosses(o, d, inv, t0, t1);
                 assert!(!hit || crosses, "occupancy rejected a ray that hits the surface");
+                if let Some(h) = full {
+                    // Searching only the span finds the same first crossing.
+                    let (a, b) = occ.span(o, d, inv, t0, t1, false).unwrap();
+                    assert!(a <= h.t && h.t <= b, "hit {} outside the span [{a}, {b}]", h.t);
+                    let again = s.first_hit(&Ray::new(o, d), a, b).expect("hit lost in the span");
+                    assert!((again.t - h.t).abs() < 1e-6, "{} vs {}", again.t, h.t);
+                }
                 hits += hit as u32;
                 rejected += !crosses as u32;
             }

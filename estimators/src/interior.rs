@@ -26,6 +26,7 @@ use glam::DVec3;
 use isopath_autodiff::{Real, Tape, Var, Vector3};
 use isopath_render::emitter::{area_radiance, Emitter};
 use isopath_render::integrator::{PathRecord, PathVertex};
+use isopath_render::math::to_local_frame as to_local;
 use isopath_render::scene::Scene;
 use isopath_render::spectrum::{Color, Rgb};
 use isopath_sdf::Stencil;
@@ -39,18 +40,6 @@ use crate::params::ParamSpace;
 pub struct InteriorScratch {
     partials: Stencil,
     stencil: Stencil,
-}
-
-/// `w` in the local frame of the unit normal `n` (Duff et al. 2017 basis). Isotropic
-/// BSDFs depend only on angles to `n`, so any continuous tangent frame gives the same
-/// values; this one is built from the recorded normal so that it follows it on the tape.
-fn to_local<T: Real>(n: Vector3<T>, w: Vector3<T>) -> Vector3<T> {
-    let sign = T::from_f64(1f64.copysign(n.z.value()));
-    let a = -(sign + n.z).recip();
-    let b = n.x * n.y * a;
-    let s = Vector3::new(T::one() + sign * n.x * n.x * a, sign * b, -(sign * n.x));
-    let t = Vector3::new(b, sign + n.y * n.y * a, -n.y);
-    Vector3::new(w.dot(s), w.dot(t), w.dot(n))
 }
 
 fn rgb_const<'t>(c: Color) -> Rgb<Var<'t>> {

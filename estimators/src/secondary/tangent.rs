@@ -11,6 +11,7 @@
 
 use glam::DVec3;
 use isopath_render::emitter::Emitter;
+use isopath_render::math::Frame;
 use isopath_render::shape::Geometry;
 use isopath_render::Scene;
 use smallvec::SmallVec;
@@ -124,11 +125,7 @@ impl<'a> TangentSampler<'a> {
     /// The sampler at `p` with unit normal `n`; `nee_fraction` of the samples use NEE
     /// when some light is cut by the tangent plane.
     pub fn new(lights: &'a [RectLight], p: DVec3, n: DVec3, nee_fraction: f64) -> Self {
-        let sign = 1f64.copysign(n.z);
-        let a = -1.0 / (sign + n.z);
-        let b = n.x * n.y * a;
-        let s = DVec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
-        let t = DVec3::new(b, sign + n.y * n.y * a, -n.y);
+        let Frame { s, t, .. } = Frame::from_normal(n);
         let cuts: SmallVec<[Cut; 4]> =
             lights.iter().enumerate().filter_map(|(i, l)| l.cut(p, n).map(|(a, b)| Cut { light: i, a, b })).collect();
         let c_nee = if cuts.is_empty() { 0.0 } else { nee_fraction.clamp(0.0, 1.0) };

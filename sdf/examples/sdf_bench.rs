@@ -147,7 +147,7 @@ fn main() {
         });
         let mut level = vec![g.bounding_box()];
         let mut counts = Vec::new();
-        let t = Instant::now();
+        let (c0, t) = (cpu_ns(), Instant::now());
         for _ in 0..9 {
             level = level
                 .iter()
@@ -157,9 +157,12 @@ fn main() {
             counts.push(level.len());
         }
         println!(
-            "bounds {m:?}: {:.0} ns per 1-voxel box (φ and ψ); silhouette octree kept per level {counts:?} in {:.2} s",
+            "bounds {m:?}: {:.0} ns per 1-voxel box (φ and ψ); silhouette octree kept per level {counts:?} in {:.2} CPU-s",
             1e9 / r,
-            t.elapsed().as_secs_f64()
+            match (c0, cpu_ns()) {
+                (Some(a), Some(b)) => (b - a) as f64 * 1e-9,
+                _ => t.elapsed().as_secs_f64(),
+            }
         );
     }
 }

@@ -29,8 +29,7 @@
 
 use glam::DVec3;
 use isopath_autodiff::{Tape, Var};
-use isopath_render::integrator::{CameraSample, NoRecord, PathIntegrator};
-use isopath_render::math::Frame;
+use isopath_render::integrator::{connect_to_camera, CameraSample, NoRecord, PathIntegrator};
 use isopath_render::sampler::SampleStream;
 use isopath_render::scene::IntegratorSettings;
 use isopath_render::shape::Hit;
@@ -217,28 +216,14 @@ impl PreparedSecondary<'_> {
         let eps = offset(p);
         let o = p + n * eps;
         let Some(det) = scene.intersect(o, -w, f64::INFINITY) else { return };
-        // Direct detection: connect p_D to the camera.
-        let camera = &scene.camera;
-        let c = camera.position();
-        let to_c = c - det.p;
-        let rc = to_c.length();
-        let wc = to_c / rc;
-        let Some(proj) = camera.project(-wc) else { return };
-        if rc * proj.cos_theta < camera.near_clip || !scene.visible(det.p, det.n, c, DVec3::ZERO) {
-            return;
-        }
-        let frame = Frame::from_normal(det.n);
-        let bsdf = &scene.bsdfs[scene.shapes[det.shape as usize].bsdf as usize];
-        let (f, _) = bsdf.eval_pdf(frame.to_local(w), frame.to_local(wc));
-        if f.is_black() {
-            return;
-        }
+        // Direct detection: connect p_D to the camera; W(p_D) = f_s · |cos θ| · W_e / r² per
+        // unit film area, times W·H per unit pixel area (f_s applied per channel below).
+        let det_bsdf = scene.shapes[det.shape as usize].bsdf;
+        let Some(conn) = connect_to_camera(scene, det.p, det.n, det_bsdf, w) else { return };
         let film = &scene.film;
-        // W(p_D) = f_s · |cos θ_c| · W_e / r_c² per unit pixel area (f_s applied per channel).
-        let importance = det.n.dot(wc).abs() * proj.importance * (film.width * film.height) as f64 / (rc * rc);
-        let weight = importance * kappa * inv_pdf_point / (pdf_theta * self.samples as f64);
+        let weight = (film.width * film.height) as f64 * kappa * inv_pdf_point / (pdf_theta * self.samples as f64);
         let mut pixels: SmallVec<[(usize, f64); 32]> = SmallVec::new();
-        film.footprint(proj.film, |j, fw| pixels.push((j, fw * weight)));
+        film.footprint(conn.film, |j, fw| pixels.push((j, fw * weight)));
         if pixels.is_empty() {
             return;
         }
@@ -269,7 +254,7 @@ impl PreparedSecondary<'_> {
             // ẋ_S = V_S n_S with V_S = −∂φ/|∇φ|: n_B·ẋ_S = −∂φ (n_S·n_B)/|∇φ|.
             self.velocity_pairs(shape as usize, ps, |g| coef_s * g.normalize().dot(n) / g.length(), scratch, pairs);
         }
-        let dc = -wc;
+        let dc = (det.p - scene.camera.position()).normalize();
         // ẋ_D = ṫ d_c with ṫ = −∂φ/(∇φ·d_c): n_B·ẋ_D = −∂φ (n_B·d_c)/(∇φ·d_c).
         self.velocity_pairs(det.shape as usize, det.p, |g| coef_d * n.dot(dc) / g.dot(dc), scratch, pairs);
         if pairs.is_empty() {
@@ -278,7 +263,7 @@ impl PreparedSecondary<'_> {
         tape.clear();
         let v = tape.input(0.0);
         tape.add_param_partials([v], pairs.iter().copied());
-        let f = f.to_array();
+        let f = conn.weight.to_array();
         let rgb: [Var<'_>; 3] = std::array::from_fn(|ch| v * (f[ch] * diff[ch]));
         out.add(tape, &pixels, rgb);
     }

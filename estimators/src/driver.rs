@@ -17,17 +17,29 @@ use crate::term::{Context, DerivativeTerm, PreparedTerm, Terms};
 /// Shards used by the drivers (fixed, so results do not depend on the machine).
 pub const SHARDS: usize = 8;
 
-/// The terms the `terms` selection asks for, in evaluation order.
-pub fn terms_for(terms: Terms) -> Vec<Box<dyn DerivativeTerm>> {
+/// Boundary samples per pixel per interior sample per pixel, for derivative images
+/// (validation: boundary terms get a budget comparable to the interior's).
+pub const IMAGE_BOUNDARY_SCALE: f64 = 1.0;
+
+/// The same for gradients (optimization): a boundary sample costs two or three path
+/// traces, so gradients spend 1/8 of the interior's sample count on each boundary term
+/// (measured on the brief's scene: the boundary terms at full budget cost 3.6× and 8.7×
+/// a forward render; see the README's performance section).
+pub const GRADIENT_BOUNDARY_SCALE: f64 = 0.125;
+
+/// The terms the `terms` selection asks for, in evaluation order, with boundary budgets
+/// `boundary_scale` × the context's spp (primary: half of that).
+pub fn terms_for(terms: Terms, boundary_scale: f64, spp: u32) -> Vec<Box<dyn DerivativeTerm>> {
+    let spp = spp.max(1) as f64 * boundary_scale;
     let mut v: Vec<Box<dyn DerivativeTerm>> = Vec::new();
     if terms.interior {
         v.push(Box::new(InteriorTerm));
     }
     if terms.primary {
-        v.push(Box::new(PrimaryTerm::default()));
+        v.push(Box::new(PrimaryTerm { samples_per_pixel: Some(0.5 * spp) }));
     }
     if terms.secondary {
-        v.push(Box::new(SecondaryTerm::default()));
+        v.push(Box::new(SecondaryTerm { samples_per_pixel: Some(spp), ..SecondaryTerm::default() }));
     }
     v
 }
@@ -69,7 +81,7 @@ pub fn derivative_image(ctx: &Context<'_>, terms: Terms, direction: &(dyn Fn(u32
     let mut total = vec![[0.0f64; 3]; w * h];
     let mut per_term = Vec::new();
     let mut reports = Vec::new();
-    for term in terms_for(terms) {
+    for term in terms_for(terms, IMAGE_BOUNDARY_SCALE, ctx.spp) {
         let start = Instant::now();
         let Some(prepared) = term.prepare(ctx) else {
             reports.push(TermReport { name: term.name(), ran: false, summary: "skipped by the planner".into(), time: start.elapsed(), rejected: 0 });
@@ -118,12 +130,24 @@ fn run_image(term: &dyn PreparedTerm, pixels: usize, direction: &(dyn Fn(u32) ->
 }
 
 /// Accumulate ∂Loss/∂π into `grad` (which must have `ctx.space.len()` entries), given the
-/// per-pixel adjoints ∂Loss/∂I. Returns what each term did.
+/// per-pixel adjoints ∂Loss/∂I, with boundary budgets [`GRADIENT_BOUNDARY_SCALE`].
+/// Returns what each term did.
 pub fn gradient(ctx: &Context<'_>, terms: Terms, adjoint: &[[f32; 3]], grad: &mut GradBuffer<f32>) -> Vec<TermReport> {
+    gradient_with(ctx, terms, GRADIENT_BOUNDARY_SCALE, adjoint, grad)
+}
+
+/// [`gradient`] with an explicit boundary budget (boundary samples per pixel per spp).
+pub fn gradient_with(
+    ctx: &Context<'_>,
+    terms: Terms,
+    boundary_scale: f64,
+    adjoint: &[[f32; 3]],
+    grad: &mut GradBuffer<f32>,
+) -> Vec<TermReport> {
     assert_eq!(grad.len(), ctx.space.len(), "gradient buffer does not match the parameter space");
     assert_eq!(adjoint.len(), ctx.scene.film.width * ctx.scene.film.height, "adjoint image has the wrong size");
     let mut reports = Vec::new();
-    for term in terms_for(terms) {
+    for term in terms_for(terms, boundary_scale, ctx.spp) {
         let start = Instant::now();
         let Some(prepared) = term.prepare(ctx) else {
             reports.push(TermReport { name: term.name(), ran: false, summary: "skipped by the planner".into(), time: start.elapsed(), rejected: 0 });

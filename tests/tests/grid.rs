@@ -8,7 +8,8 @@ use glam::{DAffine3, DVec3};
 use isopath_autodiff::GradBuffer;
 use isopath_estimators::perturb::Perturbed;
 use isopath_estimators::spec::replace_surface;
-use isopath_estimators::{derivative_image, gradient, Context, ParamKind, ParamSpace, Terms};
+use isopath_estimators::driver::gradient_with;
+use isopath_estimators::{derivative_image, Context, ParamKind, ParamSpace, Terms};
 use isopath_render::emitter::Emitter;
 use isopath_render::scene::{Scene, SceneBuilder};
 use isopath_render::Color;
@@ -104,7 +105,8 @@ fn gradient_contraction_equals_derivative_image_contraction() {
     let ctx = Context { scene: &scene, space: &space, spp: 8, seed: 5 };
     let terms = Terms { interior: true, primary: true, secondary: false };
     let mut grad: GradBuffer<f32> = GradBuffer::new(space.len(), isopath_estimators::driver::SHARDS);
-    gradient(&ctx, terms, &adjoint, &mut grad);
+    // The same boundary budget as derivative images, so that both see the same samples.
+    gradient_with(&ctx, terms, isopath_estimators::driver::IMAGE_BOUNDARY_SCALE, &adjoint, &mut grad);
     let grad = grad.reduce();
     let j = silhouette_voxel(&g, &scene);
     let mut checked = 0;

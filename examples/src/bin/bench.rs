@@ -1,4 +1,4 @@
-//! `bench [--quick] [--reference FD.exr] [-o DIR]`: the performance table of isopath.
+//! `bench [--quick] [--gradient-only] [--grad-sizes 64,128,256] [--reference FD.exr] [-o DIR]`: the performance table of isopath.
 //!
 //! On the brief's scene — a tricubic grid sphere (radius 0.3) on a diffuse floor under a
 //! 0.8 × 0.8 area light, 128 × 128, max depth 3 (examples/scenes/sphere_floor.xml with its
@@ -69,6 +69,7 @@ fn main() {
     println!("isopath bench on {threads} threads{}", if quick { " (quick)" } else { "" });
     let mut rows: Vec<Row> = Vec::new();
 
+    let skip_terms = args.iter().any(|a| a == "--gradient-only");
     // Forward.
     let spp_fwd = if quick { 16 } else { 64 };
     let scene = grid_scene(64, spp_fwd);
@@ -89,7 +90,7 @@ fn main() {
     println!("{:<10} {:>5} {:>9} {:>10} {:>12}", "term", "spp", "time s", "rel. RMSE", "1/(e²·t)");
     let dir = |_: u32| 1.0;
     let mut full_at: Vec<(u32, f64, Vec<[f64; 3]>)> = Vec::new();
-    for name in ["interior", "primary", "secondary"] {
+    for name in ["interior", "primary", "secondary"].into_iter().filter(|_| !skip_terms) {
         let ctx = Context { scene: &scene, space: &space, spp: reference_spp, seed: 99 };
         let reference = derivative_image(&ctx, only(name), &dir).pixels;
         for &spp in budgets {
@@ -130,8 +131,12 @@ fn main() {
 
     // Gradients of whole grids.
     println!("\ngradient of an L2 loss w.r.t. every grid value, 128², 64 spp, all terms");
-    let sizes: &[usize] = if quick { &[64] } else { &[64, 128, 256] };
-    for &n in sizes {
+    let sizes: Vec<usize> = match arg("--grad-sizes") {
+        Some(list) => list.to_string_lossy().split(',').filter_map(|v| v.parse().ok()).collect(),
+        None if quick => vec![64],
+        None => vec![64, 128, 256],
+    };
+    for &n in &sizes {
         let scene = grid_scene(n, 64);
         let t0 = Instant::now();
         let img = render(&scene, &RenderOptions::default()).image;
@@ -144,14 +149,16 @@ fn main() {
         let t0 = Instant::now();
         let mut grad: GradBuffer<f32> = GradBuffer::new(space.len(), isopath_estimators::driver::SHARDS);
         let ctx = Context { scene: &scene, space: &space, spp: 64, seed: 3 };
-        gradient(&ctx, Terms::default(), &adjoint, &mut grad);
+        let reports = gradient(&ctx, Terms::default(), &adjoint, &mut grad);
         let total = grad.reduce();
+        let split: Vec<String> = reports.iter().map(|r| format!("{} {:.2} s", r.name, r.time.as_secs_f64())).collect();
         let secs = t0.elapsed().as_secs_f64();
         let nonzero = total.iter().filter(|g| **g != 0.0).count();
         println!(
-            "  {n}³ ({:.1} M values): gradient {secs:.2} s = {:.2}× forward ({fwd:.2} s); {nonzero} non-zero; peak RSS so far {:.0} MiB",
+            "  {n}³ ({:.1} M values): gradient {secs:.2} s = {:.2}× forward ({fwd:.2} s) [{}]; {nonzero} non-zero; peak RSS so far {:.0} MiB",
             space.len() as f64 / 1e6,
             secs / fwd,
+            split.join(", "),
             peak_rss_mib()
         );
         rows.push(Row { what: format!("gradient {n}^3"), spp: 64, seconds: secs, error: f64::NAN });

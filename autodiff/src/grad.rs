@@ -72,41 +72,28 @@ pub trait GradScalar: Copy + Send + Sync + 'static {
     fn reset(&mut self);
 }
 
-impl GradScalar for f32 {
-    fn zeroed(len: usize) -> Vec<Self> {
-        vec![0.0; len]
-    }
-    #[inline]
-    fn accumulate(&mut self, x: f64) {
-        *self += x as f32;
-    }
-    #[inline]
-    fn widen(self) -> f64 {
-        self as f64
-    }
-    #[inline]
-    fn reset(&mut self) {
-        *self = 0.0;
-    }
+macro_rules! impl_grad_scalar {
+    ($($t:ty),*) => {$(
+        impl GradScalar for $t {
+            fn zeroed(len: usize) -> Vec<Self> {
+                vec![0.0; len]
+            }
+            #[inline]
+            fn accumulate(&mut self, x: f64) {
+                *self += x as $t;
+            }
+            #[inline]
+            fn widen(self) -> f64 {
+                self as f64
+            }
+            #[inline]
+            fn reset(&mut self) {
+                *self = 0.0;
+            }
+        }
+    )*};
 }
-
-impl GradScalar for f64 {
-    fn zeroed(len: usize) -> Vec<Self> {
-        vec![0.0; len]
-    }
-    #[inline]
-    fn accumulate(&mut self, x: f64) {
-        *self += x;
-    }
-    #[inline]
-    fn widen(self) -> f64 {
-        self
-    }
-    #[inline]
-    fn reset(&mut self) {
-        *self = 0.0;
-    }
-}
+impl_grad_scalar!(f32, f64);
 
 /// One worker's dense slice of a [`GradBuffer`].
 pub struct GradShard<'a, S: GradScalar> {

@@ -230,3 +230,15 @@ pub fn rectangle_light(b: &mut SceneBuilder, position: DVec3, target: DVec3, hal
     let id = b.add_shape(Geometry::Rectangle(t), black);
     b.area_light(id, Color::splat(radiance));
 }
+
+/// The Stanford bunny (../shared/data/meshes/bunny.obj) scaled to 0.7 of the unit cube,
+/// centred in it, as an N³ tricubic grid SDF over [0,1]³.
+pub fn bunny_grid(n: usize) -> Arc<isopath_sdf::GridSdf> {
+    use isopath_sdf::{mesh_to_sdf, MeshToSdfOptions, TriMesh};
+    let mesh = TriMesh::load_obj(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/data/meshes/bunny.obj")).expect("bunny mesh in ../shared");
+    let b = isopath_sdf::Aabb::from_points(mesh.vertices.iter().copied());
+    let s = 0.7 / b.size().max_element();
+    let to_unit = glam::DAffine3::from_scale(DVec3::splat(s)) * glam::DAffine3::from_translation(-b.center());
+    let mesh = TriMesh { vertices: mesh.vertices.iter().map(|&v| to_unit.transform_point3(v) + DVec3::splat(0.5)).collect(), ..mesh };
+    Arc::new(mesh_to_sdf(&mesh, glam::DAffine3::IDENTITY, &MeshToSdfOptions::cubic(n)))
+}

@@ -13,8 +13,8 @@ use isopath_estimators::{derivative_image, Context, ParamKind, ParamSpace, Terms
 use isopath_render::emitter::Emitter;
 use isopath_render::scene::{Scene, SceneBuilder};
 use isopath_render::Color;
-use isopath_sdf::{mesh_to_sdf, GridSdf, ImplicitSurface, Interp, MeshToSdfOptions, TriMesh};
-use isopath_tests::{check_fd, compare, single_surface_scene, FdSettings};
+use isopath_sdf::{GridSdf, ImplicitSurface, Interp};
+use isopath_tests::{bunny_grid, check_fd, compare, single_surface_scene, FdSettings};
 
 fn against_constant_background(surface: Arc<dyn ImplicitSurface>) -> Scene {
     let env = |b: &mut SceneBuilder| {
@@ -25,16 +25,6 @@ fn against_constant_background(surface: Arc<dyn ImplicitSurface>) -> Scene {
 
 fn grid_sphere(n: usize) -> Arc<GridSdf> {
     Arc::new(GridSdf::from_fn([n, n, n], Interp::Cubic, DAffine3::IDENTITY, |x| (x - DVec3::new(0.52, 0.5, 0.48)).length() - 0.3))
-}
-
-fn bunny(n: usize) -> Arc<GridSdf> {
-    let mesh = TriMesh::load_obj(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/data/meshes/bunny.obj")).expect("bunny mesh");
-    // Fit the mesh into the middle of the unit cube.
-    let b = isopath_sdf::Aabb::from_points(mesh.vertices.iter().copied());
-    let s = 0.7 / b.size().max_element();
-    let to_unit = DAffine3::from_scale(DVec3::splat(s)) * DAffine3::from_translation(-b.center());
-    let mesh = TriMesh { vertices: mesh.vertices.iter().map(|&v| to_unit.transform_point3(v) + DVec3::splat(0.5)).collect(), ..mesh };
-    Arc::new(mesh_to_sdf(&mesh, DAffine3::IDENTITY, &MeshToSdfOptions::cubic(n)))
 }
 
 fn visible_terms(h: f64) -> FdSettings {
@@ -52,7 +42,7 @@ fn grid_sphere_rigid_motions_and_dilation() {
 
 #[test]
 fn grid_bunny_rigid_motions() {
-    let g: Arc<dyn ImplicitSurface> = bunny(32);
+    let g: Arc<dyn ImplicitSurface> = bunny_grid(32);
     let s = visible_terms(4e-3);
     check_fd("bunny: translation y", &against_constant_background, g.clone(), ParamKind::Translate(DVec3::Y), s);
     check_fd("bunny: rotation", &against_constant_background, g.clone(), ParamKind::Rotate { axis: DVec3::Y, centre: DVec3::splat(0.5) }, s);

@@ -77,11 +77,17 @@ pub struct DerivativeImage {
 /// Evaluate the derivative image of `ctx.scene` along the direction `direction` in
 /// `ctx.space`, with the selected terms.
 pub fn derivative_image(ctx: &Context<'_>, terms: Terms, direction: &(dyn Fn(u32) -> f64 + Sync)) -> DerivativeImage {
+    derivative_image_with(ctx, &terms_for(terms, IMAGE_BOUNDARY_SCALE, ctx.spp), direction)
+}
+
+/// [`derivative_image`] with explicitly configured terms (e.g. a `SecondaryTerm` with
+/// other sampling options than its default).
+pub fn derivative_image_with(ctx: &Context<'_>, terms: &[Box<dyn DerivativeTerm>], direction: &(dyn Fn(u32) -> f64 + Sync)) -> DerivativeImage {
     let (w, h) = (ctx.scene.film.width, ctx.scene.film.height);
     let mut total = vec![[0.0f64; 3]; w * h];
     let mut per_term = Vec::new();
     let mut reports = Vec::new();
-    for term in terms_for(terms, IMAGE_BOUNDARY_SCALE, ctx.spp) {
+    for term in terms {
         let start = Instant::now();
         let Some(prepared) = term.prepare(ctx) else {
             reports.push(TermReport { name: term.name(), ran: false, summary: "skipped by the planner".into(), time: start.elapsed(), rejected: 0 });

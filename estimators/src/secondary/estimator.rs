@@ -24,18 +24,24 @@
 //!
 //! Sampling: p_B by the proxy surface (a face of the shape's box, all crossings of the
 //! line through it, three axes combined by MIS: pdf_A = Σ_a ⅓ |n_a| / |F_a|); ω by
-//! [`TangentSampler`] (uniform and NEE to rectangle lights, MIS). Detection is the direct
-//! connection of p_D to the camera.
+//! [`TangentSampler`] (uniform and NEE to rectangle lights, MIS); optionally the face
+//! points by a guide built from a pilot pass ([`super::guide`]), the density of every
+//! axis then evaluated at p's projections. Detection is the direct connection of p_D to
+//! the camera.
 
-use glam::DVec3;
+use std::sync::Arc;
+
+use glam::{DVec2, DVec3};
 use isopath_autodiff::{Tape, Var};
 use isopath_render::integrator::{connect_to_camera, CameraSample, NoRecord, PathIntegrator};
 use isopath_render::sampler::SampleStream;
 use isopath_render::scene::IntegratorSettings;
 use isopath_render::shape::Hit;
 use isopath_sdf::{Aabb, ImplicitSurface, Ray, RayHit, Stencil};
+use rayon::prelude::*;
 use smallvec::SmallVec;
 
+use super::guide::{cell_of, face_uv, Guiding, SecondaryGuide};
 use super::tangent::{RectLight, TangentSampler};
 use crate::output::SampleOutput;
 use crate::term::{Context, DerivativeTerm, PreparedTerm};
@@ -45,19 +51,25 @@ const BLOCK: usize = 512;
 
 /// Random-stream tag of this term.
 const STREAM_TAG: u64 = 0x5345_434f_0000_0000; // "SECO"
+/// Random-stream tag of the pilot pass (independent of the estimate's streams).
+const PILOT_TAG: u64 = 0x5345_434f_5049_4c54; // "SECOPILT"
 
 /// The secondary boundary term (unidirectional).
+#[derive(Clone, Debug)]
 pub struct SecondaryTerm {
     /// Proxy lines per image pixel (each line yields every crossing of the surface);
-    /// `None`: the interior spp.
+    /// `None`: the interior spp. A pilot pass takes its share out of this budget.
     pub samples_per_pixel: Option<f64>,
-    /// Fraction of tangent directions drawn by NEE toward rectangle lights.
+    /// Fraction of tangent directions drawn by NEE toward rectangle lights (0: uniform θ).
     pub nee_fraction: f64,
+    /// Guiding of the grazing points (see [`super::guide`]).
+    pub guiding: Guiding,
 }
 
 impl Default for SecondaryTerm {
+    /// NEE for half the tangents, guiding by a pilot pass of 10% of the lines.
     fn default() -> Self {
-        SecondaryTerm { samples_per_pixel: None, nee_fraction: 0.5 }
+        SecondaryTerm { samples_per_pixel: None, nee_fraction: 0.5, guiding: Guiding::pilot() }
     }
 }
 
@@ -73,11 +85,27 @@ pub struct PreparedSecondary<'a> {
     ctx: &'a Context<'a>,
     occluders: Vec<Occluder>,
     lights: Vec<RectLight>,
+    /// Proxy lines of the estimate (the pilot's are extra, counted in `pilot_lines`).
     samples: usize,
     nee_fraction: f64,
     /// Path tracer for the radiance on either side of the segment: one segment shorter
     /// than the scene's (the camera → p_D segment is already used).
     side: PathIntegrator,
+    guide: Option<Arc<SecondaryGuide>>,
+    pilot_lines: usize,
+}
+
+/// One boundary segment that reaches the camera, before its velocity.
+struct Segment {
+    n: DVec3,
+    det: Hit,
+    source: Option<Hit>,
+    /// Pixels and weights (filter × W·H · κ / (pdfs · lines)).
+    pixels: SmallVec<[(usize, f64); 32]>,
+    /// BSDF at p_D toward the camera times the camera importance, per channel.
+    f: [f64; 3],
+    /// L_fg − L_bg.
+    diff: [f64; 3],
 }
 
 impl DerivativeTerm for SecondaryTerm {
@@ -86,6 +114,14 @@ impl DerivativeTerm for SecondaryTerm {
     }
 
     fn prepare<'a>(&self, ctx: &'a Context<'a>) -> Option<Box<dyn PreparedTerm + 'a>> {
+        self.prepare_secondary(ctx).map(|p| Box::new(p) as Box<dyn PreparedTerm + 'a>)
+    }
+}
+
+impl SecondaryTerm {
+    /// The term prepared for `ctx` (with its pilot pass, when guiding asks for one), or
+    /// `None` when it cannot contribute.
+    pub fn prepare_secondary<'a>(&self, ctx: &'a Context<'a>) -> Option<PreparedSecondary<'a>> {
         let scene = ctx.scene;
         let max_depth = scene.integrator.max_depth;
         // A boundary segment needs a detector vertex and a segment beyond it: depth ≥ 2.
@@ -113,20 +149,46 @@ impl DerivativeTerm for SecondaryTerm {
         }
         let pixels = scene.film.pixel_count() as f64;
         let spp = self.samples_per_pixel.unwrap_or(ctx.spp.max(1) as f64);
-        let samples = ((pixels * spp).ceil() as usize).max(BLOCK);
+        let total = ((pixels * spp).ceil() as usize).max(BLOCK);
         let settings = IntegratorSettings {
             max_depth: if max_depth < 0 { -1 } else { max_depth - 1 },
             hide_emitters: false,
             ..scene.integrator
         };
-        Some(Box::new(PreparedSecondary {
+        let n_occ = occluders.len();
+        let mut prepared = PreparedSecondary {
             ctx,
             occluders,
             lights: RectLight::all(scene),
-            samples,
+            samples: total,
             nee_fraction: self.nee_fraction,
             side: PathIntegrator::from_settings(&settings),
-        }))
+            guide: None,
+            pilot_lines: 0,
+        };
+        match &self.guiding {
+            Guiding::Off => {}
+            Guiding::Fixed(g) => prepared.guide = (g.occluders() == n_occ && g.resolution() > 0).then(|| g.clone()),
+            &Guiding::Pilot { fraction, resolution, floor } => {
+                let pilot = ((fraction.clamp(0.0, 0.9) * total as f64).round() as usize).max(64);
+                prepared.samples = total.saturating_sub(pilot).max(BLOCK);
+                prepared.pilot_lines = pilot;
+                prepared.guide = Some(Arc::new(prepared.pilot(pilot, resolution.max(1), floor)));
+            }
+        }
+        Some(prepared)
+    }
+
+    /// A guide for `ctx` from a pilot pass with this term's settings (fraction and
+    /// resolution of [`Guiding::Pilot`], or the defaults), to be passed back in as
+    /// [`Guiding::Fixed`] while the shape changes little.
+    pub fn build_guide(&self, ctx: &Context<'_>) -> Option<Arc<SecondaryGuide>> {
+        let guiding = match self.guiding {
+            Guiding::Pilot { .. } => self.guiding.clone(),
+            _ => Guiding::pilot(),
+        };
+        let term = SecondaryTerm { guiding, ..self.clone() };
+        term.prepare_secondary(ctx).and_then(|p| p.guide)
     }
 }
 
@@ -184,48 +246,37 @@ impl PreparedSecondary<'_> {
         pairs.extend(scratch.1.as_slice().iter().map(|e| (e.index as u32, [k * e.weight])));
     }
 
-    /// One boundary sample at grazing point `p` of occluder `occ`, weighted by
-    /// `inv_pdf_point` = 1/(pdf_A · P(occluder)).
-    #[allow(clippy::too_many_arguments)]
-    fn boundary_sample(
-        &self,
-        occ: &Occluder,
-        p: DVec3,
-        inv_pdf_point: f64,
-        stream: &mut SampleStream,
-        tape: &mut Tape,
-        out: &mut SampleOutput<'_, '_>,
-        scratch: &mut (Stencil, Stencil),
-        pairs: &mut Vec<(u32, [f64; 1])>,
-    ) {
+    /// The boundary segment at grazing point `p` of occluder `occ`, weighted by
+    /// `inv_pdf_point` = 1/(pdf_A · P(occluder)), if it has a visible, non-zero jump.
+    fn segment(&self, occ: &Occluder, p: DVec3, inv_pdf_point: f64, stream: &mut SampleStream) -> Option<Segment> {
         let scene = self.ctx.scene;
         let surface = scene.shapes[occ.shape].implicit().expect("implicit");
         let (_, g, h) = surface.value_grad_hess(p);
         let gl = g.length();
         if gl < crate::attach::MIN_GRADIENT_NORM {
-            return;
+            return None;
         }
         let n = g / gl;
         let sampler = TangentSampler::new(&self.lights, p, n, self.nee_fraction);
         let u = [stream.next_1d(), stream.next_1d(), stream.next_1d()];
-        let Some((w, pdf_theta)) = sampler.sample(u) else { return };
+        let (w, pdf_theta) = sampler.sample(u)?;
         let kappa = w.dot(h * w) / gl;
         if kappa <= 0.0 {
-            return;
+            return None;
         }
         let eps = offset(p);
         let o = p + n * eps;
-        let Some(det) = scene.intersect(o, -w, f64::INFINITY) else { return };
+        let det = scene.intersect(o, -w, f64::INFINITY)?;
         // Direct detection: connect p_D to the camera; W(p_D) = f_s · |cos θ| · W_e / r² per
         // unit film area, times W·H per unit pixel area (f_s applied per channel below).
         let det_bsdf = scene.shapes[det.shape as usize].bsdf;
-        let Some(conn) = connect_to_camera(scene, det.p, det.n, det_bsdf, w) else { return };
+        let conn = connect_to_camera(scene, det.p, det.n, det_bsdf, w)?;
         let film = &scene.film;
         let weight = (film.width * film.height) as f64 * kappa * inv_pdf_point / (pdf_theta * self.samples as f64);
         let mut pixels: SmallVec<[(usize, f64); 32]> = SmallVec::new();
         film.footprint(conn.film, |j, fw| pixels.push((j, fw * weight)));
         if pixels.is_empty() {
-            return;
+            return None;
         }
         // Radiance on both sides of the boundary.
         let source = scene.intersect(o, w, f64::INFINITY);
@@ -236,11 +287,27 @@ impl PreparedSecondary<'_> {
         let l_fg = self.radiance(start, ((p - n * lift) - start).normalize(), stream);
         let diff = [l_fg[0] - l_bg[0], l_fg[1] - l_bg[1], l_fg[2] - l_bg[2]];
         if diff == [0.0; 3] {
-            return;
+            return None;
         }
-        // V_eff = V_B − (d/(s+d)) n_B·ẋ_S − (s/(s+d)) n_B·ẋ_D.
+        Some(Segment { n, det, source, pixels, f: conn.weight.to_array(), diff })
+    }
+
+    /// Scatter a segment with its velocity V_eff = V_B − (d/(s+d)) n_B·ẋ_S − (s/(s+d)) n_B·ẋ_D.
+    fn emit(
+        &self,
+        occ: &Occluder,
+        p: DVec3,
+        seg: &Segment,
+        tape: &mut Tape,
+        out: &mut SampleOutput<'_, '_>,
+        scratch: &mut (Stencil, Stencil),
+        pairs: &mut Vec<(u32, [f64; 1])>,
+    ) {
+        let scene = self.ctx.scene;
+        let n = seg.n;
+        let det = &seg.det;
         let d = (det.p - p).length();
-        let (coef_s, coef_d) = match &source {
+        let (coef_s, coef_d) = match &seg.source {
             Some(src) => {
                 let s = (src.p - p).length();
                 (d / (s + d), s / (s + d))
@@ -249,7 +316,7 @@ impl PreparedSecondary<'_> {
         };
         pairs.clear();
         self.velocity_pairs(occ.shape, p, |g| -1.0 / g.length(), scratch, pairs);
-        if let Some(src) = &source {
+        if let Some(src) = &seg.source {
             let Hit { shape, p: ps, .. } = *src;
             // ẋ_S = V_S n_S with V_S = −∂φ/|∇φ|: n_B·ẋ_S = −∂φ (n_S·n_B)/|∇φ|.
             self.velocity_pairs(shape as usize, ps, |g| coef_s * g.normalize().dot(n) / g.length(), scratch, pairs);
@@ -263,9 +330,120 @@ impl PreparedSecondary<'_> {
         tape.clear();
         let v = tape.input(0.0);
         tape.add_param_partials([v], pairs.iter().copied());
-        let f = conn.weight.to_array();
-        let rgb: [Var<'_>; 3] = std::array::from_fn(|ch| v * (f[ch] * diff[ch]));
-        out.add(tape, &pixels, rgb);
+        let rgb: [Var<'_>; 3] = std::array::from_fn(|ch| v * (seg.f[ch] * seg.diff[ch]));
+        out.add(tape, &seg.pixels, rgb);
+    }
+
+    /// Grazing-point density of `p` (unit normal `n`) on occluder `oi`: the 3-axis MIS of
+    /// the (guided) face densities at p's projections.
+    fn pdf_point(&self, oi: usize, p: DVec3, n: DVec3) -> f64 {
+        let occ = &self.occluders[oi];
+        (0..3)
+            .map(|b| {
+                let g = match &self.guide {
+                    Some(guide) => guide.faces[oi][b].density(face_uv(&occ.bbox, b, p)),
+                    None => 1.0,
+                };
+                n[b].abs() * g / (3.0 * occ.face_area[b])
+            })
+            .sum()
+    }
+
+    /// Trace proxy line `k` of the stream `tag` (with the guide when `guided`): every
+    /// crossing becomes a boundary sample, scattered into `emit` when given. Returns the
+    /// line's start (occluder, axis, face coordinates) and its pilot importance.
+    #[allow(clippy::too_many_arguments)]
+    fn line(
+        &self,
+        k: usize,
+        tag: u64,
+        guided: bool,
+        crossings: &mut Vec<RayHit>,
+        scratch: &mut (Stencil, Stencil),
+        pairs: &mut Vec<(u32, [f64; 1])>,
+        mut emit: Option<(&mut Tape, &mut SampleOutput<'_, '_>)>,
+    ) -> (usize, usize, DVec2, f64) {
+        let scene = self.ctx.scene;
+        let n_occ = self.occluders.len();
+        let mut stream = SampleStream::new(self.ctx.seed, tag, k as u64, 2);
+        let oi = ((stream.next_1d() * n_occ as f64) as usize).min(n_occ - 1);
+        let occ = &self.occluders[oi];
+        let surface = scene.shapes[occ.shape].implicit().expect("implicit");
+        let axis = ((stream.next_1d() * 3.0) as usize).min(2);
+        let (a1, a2) = ((axis + 1) % 3, (axis + 2) % 3);
+        let u2 = stream.next_2d();
+        let uv = match (&self.guide, guided) {
+            (Some(g), true) => g.faces[oi][axis].sample(u2),
+            _ => u2,
+        };
+        let mut q = occ.bbox.min;
+        q[a1] += uv.x * (occ.bbox.max[a1] - occ.bbox.min[a1]);
+        q[a2] += uv.y * (occ.bbox.max[a2] - occ.bbox.min[a2]);
+        let mut dir = DVec3::ZERO;
+        dir[axis] = 1.0;
+        surface.line_crossings(&Ray::new(q, dir), crossings);
+        let mut importance = 0.0;
+        for hit in crossings.iter() {
+            let p = project(surface.as_ref(), q + dir * hit.t);
+            let (_, g) = surface.value_grad(p);
+            let n = g.normalize();
+            let pdf_a = if guided {
+                self.pdf_point(oi, p, n)
+            } else {
+                (0..3).map(|b| n[b].abs() / (3.0 * occ.face_area[b])).sum()
+            };
+            if !(pdf_a > 0.0 && pdf_a.is_finite()) {
+                continue;
+            }
+            let Some(seg) = self.segment(occ, p, n_occ as f64 / pdf_a, &mut stream) else { continue };
+            match emit.as_mut() {
+                Some((tape, out)) => self.emit(occ, p, &seg, tape, out, scratch, pairs),
+                None => {
+                    let jump: f64 = (0..3).map(|c| (seg.f[c] * seg.diff[c]).abs()).sum();
+                    importance += jump * seg.pixels.iter().map(|(_, w)| w.abs()).sum::<f64>();
+                }
+            }
+        }
+        (oi, axis, uv, importance)
+    }
+
+    /// The pilot pass: `lines` uniform proxy lines, their mean importance per face cell.
+    fn pilot(&self, lines: usize, res: usize, floor: f64) -> SecondaryGuide {
+        let chunks = lines.div_ceil(BLOCK);
+        let records: Vec<Vec<(usize, usize, usize, f64)>> = (0..chunks)
+            .into_par_iter()
+            .map(|c| {
+                let mut crossings: Vec<RayHit> = Vec::with_capacity(16);
+                let mut scratch = (Stencil::new(), Stencil::new());
+                let mut pairs = Vec::new();
+                (c * BLOCK..((c + 1) * BLOCK).min(lines))
+                    .map(|k| {
+                        let (oi, axis, uv, imp) = self.line(k, PILOT_TAG, false, &mut crossings, &mut scratch, &mut pairs, None);
+                        (oi, axis, cell_of(res, uv), if imp.is_finite() { imp } else { 0.0 })
+                    })
+                    .collect()
+            })
+            .collect();
+        let cells = res * res;
+        let mut sum: Vec<[Vec<f64>; 3]> = (0..self.occluders.len()).map(|_| std::array::from_fn(|_| vec![0.0; cells])).collect();
+        let mut count: Vec<[Vec<f64>; 3]> = sum.clone();
+        for (oi, axis, cell, imp) in records.into_iter().flatten() {
+            sum[oi][axis][cell] += imp;
+            count[oi][axis][cell] += 1.0;
+        }
+        for (s, c) in sum.iter_mut().zip(&count) {
+            for a in 0..3 {
+                for (v, &k) in s[a].iter_mut().zip(&c[a]) {
+                    *v = if k > 0.0 { *v / k } else { 0.0 };
+                }
+            }
+        }
+        SecondaryGuide::from_weights(res, &sum, floor, lines)
+    }
+
+    /// The guide in use (built by the pilot pass or passed in), for reuse at later calls.
+    pub fn guide(&self) -> Option<Arc<SecondaryGuide>> {
+        self.guide.clone()
     }
 }
 
@@ -275,39 +453,22 @@ impl PreparedTerm for PreparedSecondary<'_> {
     }
 
     fn run_block(&self, block: usize, tape: &mut Tape, out: &mut SampleOutput<'_, '_>) {
-        let scene = self.ctx.scene;
         let mut crossings: Vec<RayHit> = Vec::with_capacity(16);
         let mut scratch = (Stencil::new(), Stencil::new());
         let mut pairs: Vec<(u32, [f64; 1])> = Vec::with_capacity(3 * isopath_sdf::MAX_STENCIL);
         let first = block * BLOCK;
-        let n_occ = self.occluders.len();
+        let guided = self.guide.is_some();
         for k in first..(first + BLOCK).min(self.samples) {
-            let mut stream = SampleStream::new(self.ctx.seed, STREAM_TAG, k as u64, 2);
-            let occ = &self.occluders[((stream.next_1d() * n_occ as f64) as usize).min(n_occ - 1)];
-            let surface = scene.shapes[occ.shape].implicit().expect("implicit");
-            let axis = ((stream.next_1d() * 3.0) as usize).min(2);
-            let (a1, a2) = ((axis + 1) % 3, (axis + 2) % 3);
-            let uv = stream.next_2d();
-            let mut q = occ.bbox.min;
-            q[a1] += uv.x * (occ.bbox.max[a1] - occ.bbox.min[a1]);
-            q[a2] += uv.y * (occ.bbox.max[a2] - occ.bbox.min[a2]);
-            let mut dir = DVec3::ZERO;
-            dir[axis] = 1.0;
-            surface.line_crossings(&Ray::new(q, dir), &mut crossings);
-            for hit in crossings.iter() {
-                let p = project(surface.as_ref(), q + dir * hit.t);
-                let (_, g) = surface.value_grad(p);
-                let n = g.normalize();
-                let pdf_a: f64 = (0..3).map(|b| n[b].abs() / (3.0 * occ.face_area[b])).sum();
-                if !(pdf_a > 0.0 && pdf_a.is_finite()) {
-                    continue;
-                }
-                self.boundary_sample(occ, p, n_occ as f64 / pdf_a, &mut stream, tape, out, &mut scratch, &mut pairs);
-            }
+            self.line(k, STREAM_TAG, guided, &mut crossings, &mut scratch, &mut pairs, Some((&mut *tape, &mut *out)));
         }
     }
 
     fn summary(&self) -> String {
-        format!("{} proxy lines on {} occluder(s), {} rectangle light(s) for NEE", self.samples, self.occluders.len(), self.lights.len())
+        let guide = match &self.guide {
+            Some(g) if self.pilot_lines > 0 => format!(", guided ({}² cells per face, pilot of {} lines)", g.resolution(), self.pilot_lines),
+            Some(g) => format!(", guided by a given guide ({}² cells per face)", g.resolution()),
+            None => String::new(),
+        };
+        format!("{} proxy lines on {} occluder(s), {} rectangle light(s) for NEE{guide}", self.samples, self.occluders.len(), self.lights.len())
     }
 }

@@ -2,6 +2,8 @@
 //! (shadows, indirect occlusion), sampled by grazing points and tangent directions.
 
 mod estimator;
+pub mod guide;
 pub mod tangent;
 
 pub use estimator::{PreparedSecondary, SecondaryTerm};
+pub use guide::{Guiding, SecondaryGuide};

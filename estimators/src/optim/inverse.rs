@@ -62,8 +62,19 @@ pub struct Settings {
     pub stages: Vec<(usize, usize)>,
     /// Learning rate schedule (rescaled by resolution).
     pub lr: LearningRate,
-    /// Redistance after every `redistance_every` iterations (0: never).
+    /// The rate ramps up linearly over this many iterations after the start and after
+    /// each upsampling (a fresh Adam's first steps are ±lr on every parameter with any
+    /// gradient, noise included; 0: no ramp).
+    pub warmup: usize,
+    /// Redistance after every `redistance_every` iterations (0: never; upsampling always
+    /// redistances).
     pub redistance_every: usize,
+    /// Keep the coefficients with |value| below this many voxels when redistancing (0:
+    /// replace all). Repeated full redistancing of a coarse cubic grid drifts and breaks up
+    /// the zero set (each pass re-fits the spline to first-order distances); keeping the
+    /// band around the surface leaves the zero set where the optimizer put it and resets
+    /// only the far field.
+    pub redistance_band: f64,
     /// Weight of the discrete Laplacian regularizer (0: off).
     pub laplacian: f64,
     /// Weight of the eikonal regularizer (0: off).
@@ -80,15 +91,17 @@ pub struct Settings {
 impl Default for Settings {
     fn default() -> Self {
         Settings {
-            iterations: 200,
+            iterations: 130,
             batch: 2,
             spp: 4,
             render_spp: 4,
             seed: 0,
-            stages: vec![(0, 16), (50, 32), (120, 64)],
+            stages: vec![(0, 16), (40, 32), (100, 64)],
             lr: LearningRate { base: 4e-2, decay: 0.01, reference_res: 32.0 },
-            redistance_every: 1,
-            laplacian: 0.0,
+            warmup: 10,
+            redistance_every: 10,
+            redistance_band: 3.0,
+            laplacian: 1e-3,
             eikonal: 0.0,
             terms: Terms::default(),
             clip: f64::INFINITY,
@@ -101,6 +114,15 @@ impl Settings {
     /// The grid resolution used at iteration `i`.
     pub fn resolution_at(&self, i: usize) -> usize {
         self.stages.iter().take_while(|(start, _)| *start <= i).last().or(self.stages.first()).map(|s| s.1).unwrap_or(32)
+    }
+
+    /// The learning rate at iteration `i`: the schedule, times the warm-up ramp since the
+    /// start of the current stage.
+    pub fn lr_at(&self, i: usize) -> f64 {
+        let res = self.resolution_at(i);
+        let stage_start = self.stages.iter().take_while(|(start, _)| *start <= i).last().map(|s| s.0).unwrap_or(0);
+        let ramp = if self.warmup == 0 { 1.0 } else { ((i - stage_start + 1) as f64 / self.warmup as f64).min(1.0) };
+        self.lr.at(i, res) * ramp
     }
 
     /// Check the settings; the message says what is wrong.
@@ -123,7 +145,7 @@ impl Settings {
         if !(self.lr.base > 0.0 && self.lr.base.is_finite() && self.lr.decay >= 0.0) {
             return Err("the learning rate must be positive and its decay non-negative".into());
         }
-        if !(self.laplacian >= 0.0 && self.eikonal >= 0.0 && self.clip > 0.0 && self.box_margin_voxels >= 0.0) {
+        if !(self.redistance_band >= 0.0 && self.laplacian >= 0.0 && self.eikonal >= 0.0 && self.clip > 0.0 && self.box_margin_voxels >= 0.0) {
             return Err("regularizer weights, clip and box margin must be non-negative".into());
         }
         Ok(())
@@ -204,6 +226,23 @@ fn box_sdf(b: &Aabb, margin: f64, x: DVec3) -> f64 {
     let h = (b.size() * 0.5 - DVec3::splat(margin)).max(DVec3::ZERO);
     let q = (x - c).abs() - h;
     q.max(DVec3::ZERO).length() + q.max_element().min(0.0)
+}
+
+/// `g` redistanced, except that coefficients with |value| < `band` voxels keep their
+/// values (`band` = 0: a full redistance).
+pub fn redistance_far_field(g: &GridSdf, band: f64) -> GridSdf {
+    let mut r = g.redistanced();
+    if band > 0.0 {
+        let limit = (band * g.voxel_size()) as f32;
+        r.modify(|v| {
+            for (new, &old) in v.iter_mut().zip(g.data()) {
+                if old.abs() < limit {
+                    *new = old;
+                }
+            }
+        });
+    }
+    r
 }
 
 impl Optimizer {
@@ -341,7 +380,7 @@ impl Optimizer {
         let res = s.resolution_at(i);
         let upsampled = self.grid.res() != [res; 3];
         if upsampled {
-            self.grid = self.grid.upsampled([res; 3]).redistanced();
+            self.grid = redistance_far_field(&self.grid.upsampled([res; 3]), s.redistance_band);
             self.adam = Self::fresh_adam(s, self.grid.data().len());
         }
         let batch = views::batch(self.views.len(), s.batch, i, s.seed);
@@ -376,7 +415,7 @@ impl Optimizer {
         if s.eikonal > 0.0 {
             regularizer += eikonal(self.grid.data(), dims, self.grid.voxel_size(), s.eikonal, &mut g);
         }
-        let lr = s.lr.at(i, res);
+        let lr = s.lr_at(i);
         let adam = &mut self.adam;
         let bbox = self.grid.bounding_box();
         let margin = s.box_margin_voxels * self.grid.voxel_size();
@@ -394,7 +433,7 @@ impl Optimizer {
         });
         let redistanced = s.redistance_every > 0 && (i + 1) % s.redistance_every == 0;
         if redistanced {
-            self.grid = self.grid.redistanced();
+            self.grid = redistance_far_field(&self.grid, s.redistance_band);
         }
         let loss = loss_sum / batch.len() as f64;
         self.losses.push(loss);

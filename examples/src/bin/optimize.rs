@@ -51,10 +51,11 @@ Keys (job file `key = value`, or flags `--key value`; defaults are the built-in 
   fill 0.8          longest side of the reference mesh / grid side
   init_radius 0.3   initial sphere (relative to the grid side, as diffsdf)
   reference_res 96  resolution of the reference mesh's grid
-  iterations 240  batch 2  spp 4  render_spp 4  target_spp 64  seed 0
-  stages 0:16,40:32,120:64   coarse-to-fine: iteration:resolution,...
-  lr 0.04  lr_decay 0.01  lr_reference_res 32  clip inf
-  redistance_every 1  laplacian 0  eikonal 0  box_margin 1.5
+  iterations 130  batch 2  spp 4  render_spp 4  target_spp 64  seed 0
+  stages 0:16,40:32,100:64   coarse-to-fine: iteration:resolution,...
+  lr 0.04  lr_decay 0.01  lr_reference_res 32  warmup 10  clip inf
+  redistance_every 10  redistance_band 3   (voxels kept around the surface)
+  laplacian 1e-3  eikonal 0  box_margin 1.5
   terms all         comma list of interior, primary, secondary
   checkpoint_every 20  preview_every 10  out out/optimize";
 
@@ -77,19 +78,21 @@ const DEFAULTS: &[(&str, &str)] = &[
     ("fill", "0.8"),
     ("init_radius", "0.3"),
     ("reference_res", "96"),
-    ("iterations", "240"),
+    ("iterations", "130"),
     ("batch", "2"),
     ("spp", "4"),
     ("render_spp", "4"),
     ("target_spp", "64"),
     ("seed", "0"),
-    ("stages", "0:16,40:32,120:64"),
+    ("stages", "0:16,40:32,100:64"),
     ("lr", "0.04"),
     ("lr_decay", "0.01"),
     ("lr_reference_res", "32"),
+    ("warmup", "10"),
     ("clip", "inf"),
-    ("redistance_every", "1"),
-    ("laplacian", "0"),
+    ("redistance_every", "10"),
+    ("redistance_band", "3"),
+    ("laplacian", "1e-3"),
     ("eikonal", "0"),
     ("box_margin", "1.5"),
     ("terms", "all"),
@@ -211,7 +214,9 @@ impl Job {
             seed: self.num("seed")?,
             stages,
             lr: LearningRate { base: self.num("lr")?, decay: self.num("lr_decay")?, reference_res: self.num("lr_reference_res")? },
+            warmup: self.num("warmup")?,
             redistance_every: self.num("redistance_every")?,
+            redistance_band: self.num("redistance_band")?,
             laplacian: self.num("laplacian")?,
             eikonal: self.num("eikonal")?,
             terms: Terms::parse(self.get("terms"))?,

@@ -1,0 +1,134 @@
+//! Run time against error of the secondary boundary term's sampling strategies: uniform
+//! tangent directions, NEE tangents (half NEE, half uniform, MIS), and NEE + guided
+//! grazing points (pilot pass of 10% of the lines), on the shadow scene (light through
+//! nothing but the shape's shadow on the floor, direct lighting) and the indirect scene
+//! (a small light facing the ceiling, three segments).
+//!
+//! Error: relative RMSE of the secondary derivative image (translation of the sphere
+//! along x) against a reference of the NEE estimator at a large budget over several
+//! seeds; time: wall time of one evaluation (pilot included); efficiency 1/(error²·time).
+//! Two more rows: guiding without NEE, and NEE with a guide built once beforehand (64
+//! lines/pixel, untimed) and passed in as `Guiding::Fixed`, as across optimisation
+//! iterations.
+//!
+//! `secondary_bench [--quick] [--res N]`
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use glam::{DAffine3, DQuat, DVec3};
+use isopath_estimators::secondary::{Guiding, SecondaryTerm};
+use isopath_estimators::validate::relative_rmse;
+use isopath_estimators::driver::derivative_image_with;
+use isopath_estimators::{Context, DerivativeTerm, ParamSpace};
+use isopath_render::bsdf::Bsdf;
+use isopath_render::film::Filter;
+use isopath_render::math::Transform;
+use isopath_render::scene::{IntegratorSettings, Scene, SceneBuilder};
+use isopath_render::shape::Geometry;
+use isopath_render::Color;
+use isopath_sdf::{ImplicitSurface, Sphere};
+
+fn plane(b: &mut SceneBuilder, y: f64, half: f64, up: bool) {
+    let white = b.add_bsdf(Bsdf::diffuse(Color::splat(0.5)));
+    let angle = if up { -std::f64::consts::FRAC_PI_2 } else { std::f64::consts::FRAC_PI_2 };
+    let t = Transform::new(DAffine3::from_scale_rotation_translation(DVec3::splat(half), DQuat::from_rotation_x(angle), DVec3::new(0.0, y, 0.0)))
+        .unwrap();
+    b.add_shape(Geometry::Rectangle(t), white);
+}
+
+fn light(b: &mut SceneBuilder, position: DVec3, target: DVec3, half: f64, radiance: f64) {
+    let black = b.add_bsdf(Bsdf::diffuse(Color::splat(0.0)));
+    let up = if (target - position).cross(DVec3::Y).length() < 1e-6 { DVec3::Z } else { DVec3::Y };
+    let t = isopath_render::scene::look_at(position, target, up).unwrap();
+    let t = t.after(&Transform::new(DAffine3::from_scale(DVec3::splat(half))).unwrap());
+    let id = b.add_shape(Geometry::Rectangle(t), black);
+    b.area_light(id, Color::splat(radiance));
+}
+
+/// The scenes of tests/tests/secondary.rs (shadow_scene, indirect_scene) at `res`².
+fn scene(indirect: bool, res: usize) -> Scene {
+    let mut b = SceneBuilder::new();
+    let target = if indirect { DVec3::new(0.0, 0.0, -0.4) } else { DVec3::new(0.0, 0.0, 0.1) };
+    b.look_at(DVec3::new(0.0, 0.6, -1.6), target, DVec3::Y, 40.0)
+        .film(res, res, Filter::Tent { radius: 1.0 })
+        .sampler(16, 0)
+        .integrator(IntegratorSettings { max_depth: if indirect { 3 } else { 2 }, ..IntegratorSettings::default() });
+    let bsdf = b.add_bsdf(Bsdf::diffuse(Color::splat(0.5)));
+    let (centre, r) = if indirect { (DVec3::new(0.05, 0.9, 0.3), 0.25) } else { (DVec3::new(0.05, 1.2, 0.0), 0.3) };
+    let surface: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(centre, r));
+    b.add_shape(Geometry::Implicit { surface, sphere: None }, bsdf);
+    if indirect {
+        plane(&mut b, 0.0, 2.0, true);
+        plane(&mut b, 2.0, 2.0, false);
+        light(&mut b, DVec3::new(0.3, 1.5, 0.6), DVec3::new(0.3, 2.0, 0.6), 0.25, 60.0);
+    } else {
+        plane(&mut b, 0.0, 2.0, true);
+        light(&mut b, DVec3::new(0.0, 2.0, 0.0), DVec3::ZERO, 0.3, 20.0);
+    }
+    b.build().unwrap()
+}
+
+fn term(nee: f64, guiding: Guiding, lines: f64) -> Vec<Box<dyn DerivativeTerm>> {
+    vec![Box::new(SecondaryTerm { samples_per_pixel: Some(lines), nee_fraction: nee, guiding })]
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let quick = args.iter().any(|a| a == "--quick");
+    let res: usize = args.iter().position(|a| a == "--res").and_then(|i| args.get(i + 1)).and_then(|s| s.parse().ok()).unwrap_or(32);
+    let budgets: &[f64] = if quick { &[8.0, 32.0] } else { &[8.0, 32.0, 128.0, 512.0] };
+    let (ref_lines, ref_seeds) = if quick { (256.0, 4) } else { (2048.0, 8) };
+    let seeds: u64 = if quick { 3 } else { 6 };
+    println!("secondary_bench: {res}² images, {} threads; reference: NEE at {ref_lines} lines/pixel × {ref_seeds} seeds", rayon::current_num_threads());
+    for indirect in [false, true] {
+        let scene = scene(indirect, res);
+        let mut space = ParamSpace::new();
+        space.add_translation(0, DVec3::X);
+        let dir = |_: u32| 1.0;
+        let eval = |terms: &[Box<dyn DerivativeTerm>], seed: u64| {
+            let ctx = Context { scene: &scene, space: &space, spp: 1, seed };
+            let t = Instant::now();
+            let img = derivative_image_with(&ctx, terms, &dir);
+            (img.pixels, t.elapsed().as_secs_f64())
+        };
+        // Reference.
+        let t = Instant::now();
+        let mut reference = vec![[0.0; 3]; res * res];
+        for seed in 0..ref_seeds {
+            let (img, _) = eval(&term(0.5, Guiding::Off, ref_lines), 1_000_000 + seed);
+            for (r, p) in reference.iter_mut().zip(&img) {
+                for c in 0..3 {
+                    r[c] += p[c] / ref_seeds as f64;
+                }
+            }
+        }
+        let name = if indirect { "indirect" } else { "shadow" };
+        println!("\n{name} scene (reference in {:.1} s)", t.elapsed().as_secs_f64());
+        // A guide built once (64 lines/pixel, not timed) and reused, as across optimisation
+        // iterations.
+        let reused = {
+            let ctx = Context { scene: &scene, space: &space, spp: 1, seed: 2_000_000 };
+            SecondaryTerm { samples_per_pixel: Some(64.0), ..SecondaryTerm::default() }.build_guide(&ctx).expect("guide")
+        };
+        println!("{:<18} {:>8} {:>9} {:>10} {:>12}", "strategy", "lines/px", "time s", "rel. RMSE", "1/(e²·t)");
+        for &lines in budgets {
+            for (label, nee, guiding) in [
+                ("uniform", 0.0, Guiding::Off),
+                ("NEE", 0.5, Guiding::Off),
+                ("NEE+guiding", 0.5, Guiding::pilot()),
+                ("uniform+guiding", 0.0, Guiding::pilot()),
+                ("NEE+reused guide", 0.5, Guiding::Fixed(reused.clone())),
+            ] {
+                let terms = term(nee, guiding, lines);
+                let (mut e2, mut time) = (0.0, 0.0);
+                for seed in 0..seeds {
+                    let (img, t) = eval(&terms, seed);
+                    e2 += relative_rmse(&img, &reference).powi(2) / seeds as f64;
+                    time += t / seeds as f64;
+                }
+                println!("{label:<18} {lines:>8} {time:>9.3} {:>10.4} {:>12.1}", e2.sqrt(), 1.0 / (e2 * time));
+            }
+        }
+    }
+}

@@ -221,6 +221,9 @@ impl crate::term::DerivativeTerm for InteriorTerm {
         if !moves_implicit {
             return None;
         }
+        if ctx.scene.integrator.kind == isopath_render::scene::IntegratorKind::Bdpt {
+            return Some(Box::new(crate::interior_bdpt::PreparedInteriorBdpt::new(ctx)));
+        }
         let integrator = isopath_render::integrator::PathIntegrator::from_settings(&ctx.scene.integrator);
         Some(Box::new(PreparedInterior { ctx, integrator }))
     }

@@ -12,6 +12,7 @@ pub mod attach;
 pub mod colormap;
 pub mod driver;
 pub mod interior;
+pub mod interior_bdpt;
 mod output;
 mod params;
 pub mod term;

@@ -104,3 +104,72 @@ fn replayed_paths_equal_the_forward_estimate() {
     }
     assert!(replayed > 300, "only {replayed} paths touched the sphere");
 }
+
+/// The same scenes rendered and differentiated with the bidirectional integrator: the
+/// interior term replays every BDPT strategy (light tracing included) in material form.
+fn with_bdpt(scene: Scene) -> Scene {
+    let mut s = scene;
+    s.integrator.kind = isopath_render::scene::IntegratorKind::Bdpt;
+    s
+}
+
+#[test]
+fn bidirectional_interior_term() {
+    let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::ZERO, 0.5));
+    let area = |s: Arc<dyn ImplicitSurface>| with_bdpt(sphere_filling_the_view(s));
+    check_fd("bdpt: sphere offset", &area, sphere.clone(), ParamKind::Offset, interior_only(1e-2));
+    check_fd("bdpt: sphere translation", &area, sphere, ParamKind::Translate(DVec3::X), interior_only(1e-2));
+    let point = |s: Arc<dyn ImplicitSurface>| with_bdpt(plane_under_point_light(s));
+    check_fd("bdpt: plane rotation", &point, plane(), ParamKind::Rotate { axis: DVec3::X, centre: DVec3::ZERO }, interior_only(1e-3));
+}
+
+/// The inside of a spherical room, φ = R − |x − c| (the solid is outside), so that the
+/// camera inside sees only walls that also light each other: later path vertices lie on
+/// the moving surface, which exercises the material-form area factor J = 1 + κt, while a
+/// convex room has neither silhouettes nor occlusion.
+struct Room(Sphere);
+
+impl ImplicitSurface for Room {
+    fn value(&self, x: DVec3) -> f64 {
+        -self.0.value(x)
+    }
+    fn value_grad(&self, x: DVec3) -> (f64, DVec3) {
+        let (f, g) = self.0.value_grad(x);
+        (-f, -g)
+    }
+    fn value_grad_hess(&self, x: DVec3) -> (f64, DVec3, glam::DMat3) {
+        let (f, g, h) = self.0.value_grad_hess(x);
+        (-f, -g, -h)
+    }
+    fn bounding_box(&self) -> Aabb {
+        self.0.bounding_box()
+    }
+    fn lipschitz_bound(&self, b: &Aabb) -> f64 {
+        self.0.lipschitz_bound(b)
+    }
+}
+
+fn inside_the_room(surface: Arc<dyn ImplicitSurface>, bdpt: bool) -> Scene {
+    let light = |b: &mut SceneBuilder| {
+        b.add_emitter(Emitter::Point { position: DVec3::new(0.3, 0.4, -0.2), intensity: Color::splat(3.0) });
+    };
+    let mut s = single_surface_scene(surface, ALBEDO, (DVec3::new(0.0, -0.2, 0.5), DVec3::new(0.1, 0.0, -1.0), 60.0), 12, 3, &light);
+    if bdpt {
+        s.integrator.kind = isopath_render::scene::IntegratorKind::Bdpt;
+    }
+    s
+}
+
+#[test]
+fn interreflecting_walls_move_in_material_form() {
+    let room: Arc<dyn ImplicitSurface> = Arc::new(Room(Sphere::new(DVec3::ZERO, 1.0)));
+    // Small film and few batches: every ray here is sphere-traced through a generic
+    // surface, and depth 3 with bdpt is the slowest configuration of the suite.
+    let settings = FdSettings { spp: 8, batches: 8, ..interior_only(1e-2) };
+    for bdpt in [false, true] {
+        let build = move |s: Arc<dyn ImplicitSurface>| inside_the_room(s, bdpt);
+        let label = if bdpt { "room (bdpt)" } else { "room (path)" };
+        check_fd(&format!("{label}: offset"), &build, room.clone(), ParamKind::Offset, settings);
+        check_fd(&format!("{label}: translation"), &build, room.clone(), ParamKind::Translate(DVec3::new(0.3, 1.0, 0.2).normalize()), settings);
+    }
+}

@@ -73,3 +73,209 @@ fn moving_receiver_under_a_static_occluder() {
     let s = FdSettings { terms: Terms { interior: true, primary: false, secondary: true }, ..secondary(5e-3) };
     check_fd("moving receiver", &moving_receiver_scene, floor, ParamKind::Offset, s);
 }
+
+// ---------------------------------------------------------------------------------------
+// Guiding, indirect light, grid shapes, environment lighting.
+
+use isopath_estimators::perturb::Perturbed;
+use isopath_estimators::secondary::{Guiding, SecondaryTerm};
+use isopath_estimators::spec::replace_surface;
+use isopath_estimators::driver::derivative_image_with;
+use isopath_estimators::{Context, DerivativeTerm, ParamSpace};
+use isopath_render::emitter::{EnvMap, Emitter};
+use isopath_sdf::{mesh_to_sdf, GridSdf, Interp, MeshToSdfOptions, TriMesh};
+use isopath_tests::{compare, scalar_space};
+
+/// Looking down at the floor: the top of the (square, 40°) view is 6.6° below the
+/// horizontal, so every point above the eye's height (0.6) is out of view; a shape there
+/// changes the image only through the light it blocks.
+const LOW_VIEW: (DVec3, DVec3, f64) = (DVec3::new(0.0, 0.6, -1.6), DVec3::new(0.0, 0.0, -0.4), 40.0);
+
+/// A horizontal rectangle at height `y` (half-size `half`) facing up or down.
+fn floor(b: &mut SceneBuilder, y: f64, half: f64, up: bool) {
+    let white = b.add_bsdf(Bsdf::diffuse(Color::splat(0.5)));
+    let angle = if up { -std::f64::consts::FRAC_PI_2 } else { std::f64::consts::FRAC_PI_2 };
+    let t = Transform::new(DAffine3::from_scale_rotation_translation(DVec3::splat(half), DQuat::from_rotation_x(angle), DVec3::new(0.0, y, 0.0)))
+        .unwrap();
+    b.add_shape(Geometry::Rectangle(t), white);
+}
+
+/// Indirect lighting: a floor and a ceiling (y = 2), a small one-sided light at y = 1.5
+/// facing the ceiling, the shape (out of view, below the light's plane so it sees only
+/// the light's black back) between the floor and the ceiling, three segments at most:
+/// the floor is lit only by the ceiling, and the shape's effect on the image is the
+/// indirect shadow on the floor (boundary segments ceiling → floor).
+fn indirect_scene(surface: Arc<dyn ImplicitSurface>) -> Scene {
+    let extra = |b: &mut SceneBuilder| {
+        floor(b, 0.0, 2.0, true);
+        floor(b, 2.0, 2.0, false);
+        rectangle_light(b, DVec3::new(0.3, 1.5, 0.6), DVec3::new(0.3, 2.0, 0.6), 0.25, 60.0);
+    };
+    single_surface_scene(surface, Color::splat(0.5), LOW_VIEW, 24, 3, &extra)
+}
+
+#[test]
+fn indirect_shadow_translation_and_dilation() {
+    let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.05, 0.9, 0.3), 0.25));
+    let s = FdSettings { spp: 96, batches: 12, ..secondary(1e-2) };
+    check_fd("indirect: translation x", &indirect_scene, sphere.clone(), ParamKind::Translate(DVec3::X), s);
+    check_fd("indirect: offset", &indirect_scene, sphere, ParamKind::Offset, s);
+}
+
+/// A constant environment (or an environment map) over the floor, the shape above it out
+/// of view, direct lighting: the shape's soft shadow. The tangent directions are uniform
+/// here (NEE on the tangent plane is for rectangle lights only).
+fn env_scene(env: Emitter) -> impl Fn(Arc<dyn ImplicitSurface>) -> Scene {
+    move |surface| {
+        let env = env.clone();
+        let extra = move |b: &mut SceneBuilder| {
+            floor(b, 0.0, 2.0, true);
+            b.add_emitter(env.clone());
+        };
+        single_surface_scene(surface, Color::splat(0.5), LOW_VIEW, 24, 2, &extra)
+    }
+}
+
+/// An equirectangular map: dim blue sky, a bright patch (the "sun") toward +y+x.
+fn sky_map() -> Emitter {
+    let (w, h) = (32, 16);
+    let data = (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            if y < 4 && (4..10).contains(&x) {
+                [12.0, 11.0, 9.0]
+            } else {
+                [0.3, 0.4, 0.6]
+            }
+        })
+        .collect();
+    Emitter::EnvMap(Box::new(EnvMap::new(w, h, data, Transform::IDENTITY, 1.0)))
+}
+
+#[test]
+fn environment_shadows_constant_and_map() {
+    let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.05, 0.9, 0.3), 0.25));
+    let s = FdSettings { spp: 96, batches: 12, ..secondary(1e-2) };
+    let constant = env_scene(Emitter::Constant { radiance: Color::splat(1.0) });
+    check_fd("constant environment: translation y", &constant, sphere.clone(), ParamKind::Translate(DVec3::Y), s);
+    let map = env_scene(sky_map());
+    check_fd("environment map: translation x", &map, sphere, ParamKind::Translate(DVec3::X), s);
+}
+
+fn bunny(n: usize) -> Arc<GridSdf> {
+    let mesh = TriMesh::load_obj(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/data/meshes/bunny.obj")).expect("bunny mesh");
+    let b = isopath_sdf::Aabb::from_points(mesh.vertices.iter().copied());
+    let s = 0.7 / b.size().max_element();
+    let to_unit = DAffine3::from_scale(DVec3::splat(s)) * DAffine3::from_translation(-b.center());
+    let mesh = TriMesh { vertices: mesh.vertices.iter().map(|&v| to_unit.transform_point3(v) + DVec3::splat(0.5)).collect(), ..mesh };
+    Arc::new(mesh_to_sdf(&mesh, DAffine3::IDENTITY, &MeshToSdfOptions::cubic(n)))
+}
+
+/// A grid shape in the unit cube under a rectangle light to its upper left, on a floor,
+/// seen by the camera: self-shadows and the shadow on the floor (all three terms).
+fn self_shadow_scene(surface: Arc<dyn ImplicitSurface>) -> Scene {
+    let extra = |b: &mut SceneBuilder| {
+        floor(b, 0.15, 2.0, true);
+        rectangle_light(b, DVec3::new(-0.6, 1.6, 0.9), DVec3::splat(0.5), 0.2, 40.0);
+    };
+    single_surface_scene(surface, Color::splat(0.6), (DVec3::new(0.5, 0.9, 2.6), DVec3::new(0.5, 0.45, 0.5), 32.0), 24, 2, &extra)
+}
+
+fn all_terms(h: f64) -> FdSettings {
+    FdSettings { h, spp: 32, batches: 12, block: 3, terms: Terms { interior: true, primary: true, secondary: true }, ..FdSettings::default() }
+}
+
+#[test]
+fn grid_bunny_self_shadowing_translation() {
+    let g: Arc<dyn ImplicitSurface> = bunny(32);
+    check_fd("bunny self-shadow: translation x", &self_shadow_scene, g, ParamKind::Translate(DVec3::X), all_terms(4e-3));
+}
+
+#[test]
+fn grid_bunny_self_shadowing_rotation() {
+    let g: Arc<dyn ImplicitSurface> = bunny(32);
+    let kind = ParamKind::Rotate { axis: DVec3::Y, centre: DVec3::splat(0.5) };
+    check_fd("bunny self-shadow: rotation", &self_shadow_scene, g, kind, all_terms(4e-3));
+}
+
+/// The secondary term alone must carry the derivative of the floor shadow: the same scene
+/// without it fails the FD test (guards against the test passing on the other terms).
+#[test]
+fn grid_bunny_shadow_needs_the_secondary_term() {
+    let g: Arc<dyn ImplicitSurface> = bunny(32);
+    let space = scalar_space(ParamKind::Translate(DVec3::X));
+    let kind = ParamKind::Translate(DVec3::X);
+    let base = self_shadow_scene(g.clone());
+    let plus = self_shadow_scene(Arc::new(Perturbed::along(g.clone(), kind, 4e-3)));
+    let minus = self_shadow_scene(Arc::new(Perturbed::along(g, kind, -4e-3)));
+    let s = FdSettings { terms: Terms { interior: true, primary: true, secondary: false }, batches: 6, ..all_terms(4e-3) };
+    let r = compare(&base, &space, &|_| 1.0, &plus, &minus, s);
+    println!("bunny without secondary: z² mean {:.2}, sums {:.4} vs FD {:.4} ± {:.4}", r.mean_z2, r.sum, r.fd_sum, r.sum_diff.1);
+    assert!(r.mean_z2 > 2.0 * s.max_z2, "without the secondary term the bunny's shadows must fail: z² {}", r.mean_z2);
+}
+
+/// A voxel of a grid sphere whose basis function straddles the shadow terminator seen
+/// from the light: it moves the floor shadow's edge.
+#[test]
+fn single_voxel_of_a_grid_sphere_shadow() {
+    let n = 16;
+    let centre = DVec3::new(0.05, 1.2, 0.0);
+    let to_world = DAffine3::from_scale_rotation_translation(DVec3::splat(0.8), DQuat::IDENTITY, centre - DVec3::splat(0.4));
+    let g = Arc::new(GridSdf::from_fn([n, n, n], Interp::Cubic, to_world, |x| (x - centre).length() - 0.3));
+    let scene = shadow_scene(g.clone());
+    // The terminator seen from the light (straight above) is the sphere's equator: a rim
+    // point on it toward −z (the camera's side), and its stencil tap of largest weight.
+    let rim = centre + DVec3::new(0.0, 0.0, -0.3);
+    let mut st = isopath_sdf::Stencil::new();
+    g.param_stencil(rim, &mut st);
+    let j = st.as_slice().iter().max_by(|a, b| a.weight.partial_cmp(&b.weight).unwrap()).unwrap().index;
+    let mut space = ParamSpace::new();
+    space.add_grid_values(0, g.as_ref());
+    let dir = move |k: u32| if k as usize == j { 1.0 } else { 0.0 };
+    let h = 2e-2;
+    let plus = replace_surface(&scene, 0, Arc::new(Perturbed::param(g.clone(), j, h)));
+    let minus = replace_surface(&scene, 0, Arc::new(Perturbed::param(g.clone(), j, -h)));
+    let s = FdSettings { spp: 32, batches: 12, ..secondary(h) };
+    let r = compare(&scene, &space, &dir, &plus, &minus, s);
+    println!("shadow voxel {j}: z² mean {:.2} median {:.2}, sums {:.4} vs FD {:.4} (± {:.4})", r.mean_z2, r.median_z2, r.sum, r.fd_sum, r.sum_diff.1);
+    assert!(r.fd_sum.abs() > 5.0 * r.sum_diff.1, "the voxel must change the image measurably");
+    assert!(r.mean_z2 < s.max_z2 && r.sum_diff.0.abs() < 4.0 * r.sum_diff.1 + 1e-3 * r.fd_sum.abs());
+}
+
+/// Guiding changes only the variance: the guided and unguided derivative images of the
+/// shadow scene agree within their batch errors, and a guide built once and passed in
+/// ([`Guiding::Fixed`]) gives an estimate as valid as a fresh pilot's.
+#[test]
+fn guided_unguided_and_reused_guide_agree() {
+    let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.05, 1.2, 0.0), 0.3));
+    let scene = shadow_scene(sphere);
+    let space = scalar_space(ParamKind::Translate(DVec3::X));
+    let term = |guiding: Guiding| -> Vec<Box<dyn DerivativeTerm>> {
+        vec![Box::new(SecondaryTerm { samples_per_pixel: Some(32.0), nee_fraction: 0.5, guiding })]
+    };
+    let guide = {
+        let ctx = Context { scene: &scene, space: &space, spp: 32, seed: 1000 };
+        SecondaryTerm::default().build_guide(&ctx).expect("a guide")
+    };
+    assert!(guide.pilot_lines > 0 && guide.occluders() == 1);
+    let batches = 10;
+    let mut sums = Vec::new();
+    for guiding in [Guiding::Off, Guiding::pilot(), Guiding::Fixed(guide)] {
+        let terms = term(guiding);
+        let v: Vec<f64> = (0..batches)
+            .map(|seed| {
+                let ctx = Context { scene: &scene, space: &space, spp: 32, seed };
+                derivative_image_with(&ctx, &terms, &|_| 1.0).pixels.iter().map(|p| p[0] + p[1] + p[2]).sum()
+            })
+            .collect();
+        let m = v.iter().sum::<f64>() / batches as f64;
+        let se = (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / ((batches - 1) * batches) as f64).sqrt();
+        sums.push((m, se));
+    }
+    println!("image sums (off, pilot, fixed): {sums:?}");
+    assert!(sums[0].0.abs() > 5.0 * sums[0].1, "the scene must have a derivative");
+    for &(m, se) in &sums[1..] {
+        let (m0, se0) = sums[0];
+        assert!((m - m0).abs() < 4.0 * se.hypot(se0), "guided {m} ± {se} vs unguided {m0} ± {se0}");
+    }
+}

@@ -83,8 +83,8 @@ use isopath_estimators::spec::replace_surface;
 use isopath_estimators::driver::derivative_image_with;
 use isopath_estimators::{Context, DerivativeTerm, ParamSpace};
 use isopath_render::emitter::{EnvMap, Emitter};
-use isopath_sdf::{mesh_to_sdf, GridSdf, Interp, MeshToSdfOptions, TriMesh};
-use isopath_tests::{compare, scalar_space};
+use isopath_sdf::{GridSdf, Interp};
+use isopath_tests::{bunny_grid, compare, scalar_space};
 
 /// Looking down at the floor: the top of the (square, 40°) view is 6.6° below the
 /// horizontal, so every point above the eye's height (0.6) is out of view; a shape there
@@ -162,15 +162,6 @@ fn environment_shadows_constant_and_map() {
     check_fd("environment map: translation x", &map, sphere, ParamKind::Translate(DVec3::X), s);
 }
 
-fn bunny(n: usize) -> Arc<GridSdf> {
-    let mesh = TriMesh::load_obj(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/data/meshes/bunny.obj")).expect("bunny mesh");
-    let b = isopath_sdf::Aabb::from_points(mesh.vertices.iter().copied());
-    let s = 0.7 / b.size().max_element();
-    let to_unit = DAffine3::from_scale(DVec3::splat(s)) * DAffine3::from_translation(-b.center());
-    let mesh = TriMesh { vertices: mesh.vertices.iter().map(|&v| to_unit.transform_point3(v) + DVec3::splat(0.5)).collect(), ..mesh };
-    Arc::new(mesh_to_sdf(&mesh, DAffine3::IDENTITY, &MeshToSdfOptions::cubic(n)))
-}
-
 /// A grid shape in the unit cube under a rectangle light to its upper left, on a floor,
 /// seen by the camera: self-shadows and the shadow on the floor (all three terms).
 fn self_shadow_scene(surface: Arc<dyn ImplicitSurface>) -> Scene {
@@ -187,13 +178,13 @@ fn all_terms(h: f64) -> FdSettings {
 
 #[test]
 fn grid_bunny_self_shadowing_translation() {
-    let g: Arc<dyn ImplicitSurface> = bunny(32);
+    let g: Arc<dyn ImplicitSurface> = bunny_grid(32);
     check_fd("bunny self-shadow: translation x", &self_shadow_scene, g, ParamKind::Translate(DVec3::X), all_terms(4e-3));
 }
 
 #[test]
 fn grid_bunny_self_shadowing_rotation() {
-    let g: Arc<dyn ImplicitSurface> = bunny(32);
+    let g: Arc<dyn ImplicitSurface> = bunny_grid(32);
     let kind = ParamKind::Rotate { axis: DVec3::Y, centre: DVec3::splat(0.5) };
     check_fd("bunny self-shadow: rotation", &self_shadow_scene, g, kind, all_terms(4e-3));
 }
@@ -202,7 +193,7 @@ fn grid_bunny_self_shadowing_rotation() {
 /// without it fails the FD test (guards against the test passing on the other terms).
 #[test]
 fn grid_bunny_shadow_needs_the_secondary_term() {
-    let g: Arc<dyn ImplicitSurface> = bunny(32);
+    let g: Arc<dyn ImplicitSurface> = bunny_grid(32);
     let space = scalar_space(ParamKind::Translate(DVec3::X));
     let kind = ParamKind::Translate(DVec3::X);
     let base = self_shadow_scene(g.clone());

@@ -41,7 +41,7 @@ use isopath_sdf::{Aabb, ImplicitSurface, Ray, RayHit, Stencil};
 use rayon::prelude::*;
 use smallvec::SmallVec;
 
-use super::guide::{cell_of, face_uv, Guiding, SecondaryGuide};
+use super::guide::{cell_of, point_density, Guiding, SecondaryGuide};
 use super::tangent::{RectLight, TangentSampler};
 use crate::output::SampleOutput;
 use crate::term::{Context, DerivativeTerm, PreparedTerm};
@@ -338,15 +338,7 @@ impl PreparedSecondary<'_> {
     /// the (guided) face densities at p's projections.
     fn pdf_point(&self, oi: usize, p: DVec3, n: DVec3) -> f64 {
         let occ = &self.occluders[oi];
-        (0..3)
-            .map(|b| {
-                let g = match &self.guide {
-                    Some(guide) => guide.faces[oi][b].density(face_uv(&occ.bbox, b, p)),
-                    None => 1.0,
-                };
-                n[b].abs() * g / (3.0 * occ.face_area[b])
-            })
-            .sum()
+        point_density(self.guide.as_ref().map(|g| &g.faces[oi]), &occ.bbox, &occ.face_area, p, n)
     }
 
     /// Trace proxy line `k` of the stream `tag` (with the guide when `guided`): every
@@ -387,11 +379,7 @@ impl PreparedSecondary<'_> {
             let p = project(surface.as_ref(), q + dir * hit.t);
             let (_, g) = surface.value_grad(p);
             let n = g.normalize();
-            let pdf_a = if guided {
-                self.pdf_point(oi, p, n)
-            } else {
-                (0..3).map(|b| n[b].abs() / (3.0 * occ.face_area[b])).sum()
-            };
+            let pdf_a = if guided { self.pdf_point(oi, p, n) } else { point_density(None, &occ.bbox, &occ.face_area, p, n) };
             if !(pdf_a > 0.0 && pdf_a.is_finite()) {
                 continue;
             }

@@ -150,6 +150,18 @@ pub(crate) fn face_uv(bbox: &Aabb, axis: usize, p: DVec3) -> DVec2 {
     DVec2::new((p[a1] - bbox.min[a1]) / e[a1], (p[a2] - bbox.min[a2]) / e[a2])
 }
 
+/// The grazing-point density of a point `p` with unit normal `n` on a surface inside
+/// `bbox` (face areas `face_area`, orthogonal to x, y, z): the 3-axis MIS of the face
+/// densities, guided by `faces` when given (the module docs' formula).
+pub(crate) fn point_density(faces: Option<&[FaceDist; 3]>, bbox: &Aabb, face_area: &[f64; 3], p: DVec3, n: DVec3) -> f64 {
+    (0..3)
+        .map(|b| {
+            let g = faces.map_or(1.0, |f| f[b].density(face_uv(bbox, b, p)));
+            n[b].abs() * g / (3.0 * face_area[b])
+        })
+        .sum()
+}
+
 /// Cell index of face coordinates at resolution `res`.
 pub(crate) fn cell_of(res: usize, uv: DVec2) -> usize {
     let ix = ((uv.x * res as f64) as usize).min(res - 1);
@@ -186,6 +198,59 @@ mod tests {
         for (c, &h) in hist.iter().enumerate() {
             let expect = d.prob[c] * n as f64;
             assert!((h as f64 - expect).abs() < 4.0 * expect.sqrt() + 2.0, "cell {c}: {h} samples, expected {expect}");
+        }
+    }
+
+    /// The density must be exact: over proxy lines drawn from the guided faces, Σ over the
+    /// crossings of a sphere of 1/pdf_A has expectation the sphere's area.
+    #[test]
+    fn guided_point_density_is_exact_on_a_sphere() {
+        let (c, r) = (DVec3::new(0.1, -0.2, 0.3), 0.7);
+        let bbox = Aabb::new(c - DVec3::splat(0.8), c + DVec3::splat(0.9));
+        let e = bbox.size();
+        let area = [e.y * e.z, e.x * e.z, e.x * e.y];
+        let res = 6;
+        // Strongly non-uniform weights, some cells empty (the floor keeps them reachable).
+        let faces: [FaceDist; 3] = std::array::from_fn(|a| {
+            let w: Vec<f64> = (0..res * res).map(|i| if (i + a) % 4 == 0 { 0.0 } else { ((i * 37 + a * 11) % 17) as f64 }).collect();
+            FaceDist::from_weights(res, &w, 0.2)
+        });
+        for guided in [false, true] {
+            let f = guided.then_some(&faces);
+            let lines = 400_000;
+            let mut sum = 0.0;
+            let mut rng = 0x2545_f491_4f6c_dd1du64;
+            let mut next = || {
+                rng ^= rng << 13;
+                rng ^= rng >> 7;
+                rng ^= rng << 17;
+                (rng >> 11) as f64 / (1u64 << 53) as f64
+            };
+            for _ in 0..lines {
+                let axis = ((next() * 3.0) as usize).min(2);
+                let u2 = DVec2::new(next(), next());
+                let uv = if guided { faces[axis].sample(u2) } else { u2 };
+                let (a1, a2) = ((axis + 1) % 3, (axis + 2) % 3);
+                let mut q = bbox.min;
+                q[a1] += uv.x * e[a1];
+                q[a2] += uv.y * e[a2];
+                // Crossings of the line q + t e_axis with the sphere.
+                let d = q - c;
+                let off2 = d.length_squared() - d[axis] * d[axis];
+                if off2 >= r * r {
+                    continue;
+                }
+                let half = (r * r - off2).sqrt();
+                for t in [-d[axis] - half, -d[axis] + half] {
+                    let mut p = q;
+                    p[axis] += t;
+                    let n = (p - c) / r;
+                    sum += 1.0 / point_density(f, &bbox, &area, p, n);
+                }
+            }
+            let estimate = sum / lines as f64;
+            let truth = 4.0 * std::f64::consts::PI * r * r;
+            assert!((estimate / truth - 1.0).abs() < 0.01, "guided {guided}: area {estimate} vs {truth}");
         }
     }
 

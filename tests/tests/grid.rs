@@ -42,11 +42,16 @@ fn grid_sphere_rigid_motions_and_dilation() {
 
 #[test]
 fn grid_bunny_rigid_motions() {
+    // The bunny shadows its own environment light (concave parts), so the secondary term
+    // is part of the derivative here, unlike for the convex sphere.
     let g: Arc<dyn ImplicitSurface> = bunny_grid(32);
-    let s = visible_terms(4e-3);
+    let s = FdSettings { terms: Terms::default(), spp: 32, batches: 10, ..visible_terms(4e-3) };
     check_fd("bunny: translation y", &against_constant_background, g.clone(), ParamKind::Translate(DVec3::Y), s);
     check_fd("bunny: rotation", &against_constant_background, g.clone(), ParamKind::Rotate { axis: DVec3::Y, centre: DVec3::splat(0.5) }, s);
-    check_fd("bunny: dilation", &against_constant_background, g, ParamKind::Offset, s);
+    // A smaller step for dilation: at 32³ the ears nearly touch (the smallest positive
+    // grid value is 2e-5), and an offset of 4e-3 already merges surfaces in the FD
+    // renders — a change of topology, not a derivative.
+    check_fd("bunny: dilation", &against_constant_background, g, ParamKind::Offset, FdSettings { h: 1e-3, ..s });
 }
 
 /// A voxel whose basis function straddles the silhouette of the grid sphere.

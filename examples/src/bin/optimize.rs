@@ -30,7 +30,7 @@ use isopath_estimators::spec::replace_surface;
 use isopath_estimators::Terms;
 use isopath_examples::plot::write_loss_curve;
 use isopath_render::camera::PerspectiveCamera;
-use isopath_render::image_io::{read_exr, write_png};
+use isopath_render::image_io::{read_exr, write_exr, write_png};
 use isopath_render::scene::look_at;
 use isopath_render::{render, xml, Color, Image, RenderOptions, Scene};
 use isopath_sdf::{extract_mesh, mesh_chamfer, mesh_to_sdf, write_vol, GridSdf, ImplicitSurface, MeshToSdfOptions, TriMesh, VolGrid};
@@ -108,6 +108,9 @@ struct Job {
     keys: BTreeMap<String, String>,
     views: Vec<String>,
     file: Option<PathBuf>,
+    /// Keys whose value came from the job file (their paths are relative to its folder;
+    /// paths given as flags are relative to the working directory).
+    from_file: std::collections::BTreeSet<String>,
     resume: Option<bool>,
 }
 
@@ -140,10 +143,16 @@ fn parse_args() -> Result<Job, String> {
             _ => return Err("only one job file".into()),
         }
     }
+    let mut from_file = std::collections::BTreeSet::new();
     let mut set = |k: String, v: String, views: &mut Vec<String>, origin: &str| -> Result<(), String> {
         if k == "view" {
             views.push(v);
         } else if keys.contains_key(&k) {
+            if origin == "command line" {
+                from_file.remove(&k);
+            } else {
+                from_file.insert(k.clone());
+            }
             keys.insert(k, v);
         } else {
             return Err(format!("{origin}: unknown key '{k}' (see --help)"));
@@ -162,8 +171,13 @@ fn parse_args() -> Result<Job, String> {
         set(k, v, &mut flag_views, "command line")?;
     }
     // Views on the command line replace those of the file.
-    let views = if flag_views.is_empty() { file_views } else { flag_views };
-    Ok(Job { keys, views, file, resume })
+    if !flag_views.is_empty() {
+        from_file.remove("view");
+        file_views = flag_views;
+    } else if !file_views.is_empty() {
+        from_file.insert("view".into());
+    }
+    Ok(Job { keys, views: file_views, file, from_file, resume })
 }
 
 impl Job {
@@ -178,19 +192,21 @@ impl Job {
     }
     fn path(&self, k: &str) -> Option<PathBuf> {
         let v = self.get(k);
-        (!v.is_empty()).then(|| self.relative(v))
+        (!v.is_empty()).then(|| self.relative(k, v))
     }
-    /// Paths in a job file are relative to the file's folder.
-    fn relative(&self, v: &str) -> PathBuf {
+    /// Paths in a job file are relative to the file's folder, those of flags to the
+    /// working directory.
+    fn relative(&self, key: &str, v: &str) -> PathBuf {
         match self.file.as_ref().and_then(|f| f.parent()) {
-            Some(dir) if Path::new(v).is_relative() => dir.join(v),
+            Some(dir) if Path::new(v).is_relative() && self.from_file.contains(key) => dir.join(v),
             _ => PathBuf::from(v),
         }
     }
     /// The job as text: every key and view, so that a checkpoint is only resumed by the
-    /// job that wrote it (the output directory and the run flags excluded).
+    /// job that wrote it (excluded: the output directory, how often files are written, and
+    /// the iteration count, which may grow to continue a finished run).
     fn fingerprint(&self) -> String {
-        let mut s: String = self.keys.iter().filter(|(k, _)| !matches!(k.as_str(), "out" | "checkpoint_every" | "preview_every")).map(|(k, v)| format!("{k} = {v}\n")).collect();
+        let mut s: String = self.keys.iter().filter(|(k, _)| !matches!(k.as_str(), "out" | "checkpoint_every" | "preview_every" | "iterations")).map(|(k, v)| format!("{k} = {v}\n")).collect();
         for v in &self.views {
             s += &format!("view = {v}\n");
         }
@@ -253,7 +269,7 @@ fn parse_view(job: &Job, line: &str) -> Result<CameraLine, String> {
             "target" => target = Some(vec()?),
             "up" => up = Some(vec()?),
             "fov" => fov = Some(v.parse::<f64>().map_err(|_| bad("fov: expected degrees".into()))?),
-            "image" => image = Some(job.relative(v)),
+            "image" => image = Some(job.relative("view", v)),
             other => return Err(bad(format!("unknown field '{other}' (origin, target, up, fov, image)"))),
         }
     }
@@ -281,6 +297,15 @@ struct Problem {
     /// The reference mesh (placed in the grid), when known.
     reference: Option<TriMesh>,
     inputs: Vec<PathBuf>,
+    /// (origin, target, up, fov) of every view.
+    cameras: Vec<Camera>,
+}
+
+/// (origin, target, up, horizontal fov in degrees) of a view.
+type Camera = (DVec3, DVec3, Option<DVec3>, f64);
+
+fn fmt3(v: DVec3) -> String {
+    format!("{},{},{}", v.x, v.y, v.z)
 }
 
 fn build_problem(job: &Job, settings: &Settings) -> Result<Problem, String> {
@@ -339,7 +364,7 @@ fn build_problem(job: &Job, settings: &Settings) -> Result<Problem, String> {
         }
         None => None,
     };
-    let eyes: Vec<(DVec3, DVec3, Option<DVec3>, f64)> = if cameras.is_empty() {
+    let eyes: Vec<Camera> = if cameras.is_empty() {
         studio.eyes().into_iter().map(|e| (e, center, None, fov_default)).collect()
     } else {
         cameras.iter().map(|c| (c.origin, c.target, c.up, c.fov.unwrap_or(fov_default))).collect()
@@ -386,7 +411,7 @@ fn build_problem(job: &Job, settings: &Settings) -> Result<Problem, String> {
         };
         views.push(View { scene, target });
     }
-    Ok(Problem { views, shape, initial, reference, inputs })
+    Ok(Problem { views, shape, initial, reference, inputs, cameras: eyes })
 }
 
 /// Write through a temporary file in the same folder, then rename over `path`.
@@ -430,7 +455,7 @@ fn chamfer(g: &GridSdf, reference: &TriMesh) -> f64 {
 fn run(job: Job) -> Result<(), String> {
     let t0 = Instant::now();
     let settings = job.settings()?;
-    let out = PathBuf::from(job.get("out"));
+    let out = job.path("out").ok_or("out: no output directory given")?;
     let checkpoint_every: usize = job.num("checkpoint_every")?;
     let preview_every: usize = job.num("preview_every")?;
     eprintln!("optimize: preparing views and targets…");
@@ -469,6 +494,16 @@ fn run(job: Job) -> Result<(), String> {
         Optimizer::new(problem.views, problem.shape, problem.initial, settings.clone())?
     };
     let targets: Vec<Image> = opt.views().iter().map(|v| v.target.clone()).collect();
+    // The targets as EXR and their cameras as `view` lines: a job file fragment that
+    // optimizes against these images (with `image=`) reproduces this job's views.
+    let mut lines = String::from("# view lines of this job's cameras and targets\n");
+    for (v, (img, cam)) in targets.iter().zip(&problem.cameras).enumerate() {
+        let name = format!("target_{v:02}.exr");
+        atomic(&out.join(&name), |p| write_exr(img, p))?;
+        let up = cam.2.map(|u| format!(" up={}", fmt3(u))).unwrap_or_default();
+        lines += &format!("view = origin={} target={}{up} fov={} image={name}\n", fmt3(cam.0), fmt3(cam.1), cam.3);
+    }
+    atomic(&out.join("views.cfg"), |p| std::fs::write(p, &lines).map_err(|e| e.to_string()))?;
     atomic(&out.join("targets.png"), |p| write_png(&montage(&[targets.clone()]), p))?;
     let preview = |opt: &Optimizer| -> Result<(), String> {
         let current: Vec<Image> = (0..opt.views().len()).map(|v| opt.render_view(v, 16).0).collect();

@@ -6,7 +6,8 @@
 //!
 //! Error: relative RMSE of the secondary derivative image (translation of the sphere
 //! along x) against a reference of the NEE estimator at a large budget over several
-//! seeds; time: wall time of one evaluation (pilot included); efficiency 1/(error²·time).
+//! seeds; time: wall and CPU time of one evaluation (pilot included; CPU time is the
+//! fairer one on shared cores, 10 ms ticks); efficiency 1/(error²·time).
 //! Two more rows: guiding without NEE, and NEE with a guide built once beforehand (64
 //! lines/pixel, untimed) and passed in as `Guiding::Fixed`, as across optimisation
 //! iterations.
@@ -69,6 +70,16 @@ fn scene(indirect: bool, res: usize) -> Scene {
     b.build().unwrap()
 }
 
+/// CPU seconds of this process (user + system, all threads), from /proc/self/stat: robust
+/// to other processes sharing the cores, unlike wall time.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    let fields: Vec<&str> = stat.rsplit(')').next().unwrap_or("").split_whitespace().collect();
+    let ticks = |i: usize| fields.get(i).and_then(|s| s.parse::<f64>().ok()).unwrap_or(0.0);
+    // Fields 14 and 15 of the file (utime, stime) are 12 and 13 after the ')'; 100 ticks/s.
+    (ticks(11) + ticks(12)) / 100.0
+}
+
 fn term(nee: f64, guiding: Guiding, lines: f64) -> Vec<Box<dyn DerivativeTerm>> {
     vec![Box::new(SecondaryTerm { samples_per_pixel: Some(lines), nee_fraction: nee, guiding })]
 }
@@ -88,15 +99,15 @@ fn main() {
         let dir = |_: u32| 1.0;
         let eval = |terms: &[Box<dyn DerivativeTerm>], seed: u64| {
             let ctx = Context { scene: &scene, space: &space, spp: 1, seed };
-            let t = Instant::now();
+            let (t, c) = (Instant::now(), cpu_seconds());
             let img = derivative_image_with(&ctx, terms, &dir);
-            (img.pixels, t.elapsed().as_secs_f64())
+            (img.pixels, t.elapsed().as_secs_f64(), cpu_seconds() - c)
         };
         // Reference.
         let t = Instant::now();
         let mut reference = vec![[0.0; 3]; res * res];
         for seed in 0..ref_seeds {
-            let (img, _) = eval(&term(0.5, Guiding::Off, ref_lines), 1_000_000 + seed);
+            let (img, _, _) = eval(&term(0.5, Guiding::Off, ref_lines), 1_000_000 + seed);
             for (r, p) in reference.iter_mut().zip(&img) {
                 for c in 0..3 {
                     r[c] += p[c] / ref_seeds as f64;
@@ -111,7 +122,10 @@ fn main() {
             let ctx = Context { scene: &scene, space: &space, spp: 1, seed: 2_000_000 };
             SecondaryTerm { samples_per_pixel: Some(64.0), ..SecondaryTerm::default() }.build_guide(&ctx).expect("guide")
         };
-        println!("{:<18} {:>8} {:>9} {:>10} {:>12}", "strategy", "lines/px", "time s", "rel. RMSE", "1/(e²·t)");
+        println!(
+            "{:<18} {:>8} {:>9} {:>9} {:>10} {:>12} {:>12}",
+            "strategy", "lines/px", "wall s", "CPU s", "rel. RMSE", "1/(e²·wall)", "1/(e²·CPU)"
+        );
         for &lines in budgets {
             for (label, nee, guiding) in [
                 ("uniform", 0.0, Guiding::Off),
@@ -121,13 +135,19 @@ fn main() {
                 ("NEE+reused guide", 0.5, Guiding::Fixed(reused.clone())),
             ] {
                 let terms = term(nee, guiding, lines);
-                let (mut e2, mut time) = (0.0, 0.0);
+                let (mut e2, mut time, mut cpu) = (0.0, 0.0, 0.0);
                 for seed in 0..seeds {
-                    let (img, t) = eval(&terms, seed);
+                    let (img, t, c) = eval(&terms, seed);
                     e2 += relative_rmse(&img, &reference).powi(2) / seeds as f64;
                     time += t / seeds as f64;
+                    cpu += c / seeds as f64;
                 }
-                println!("{label:<18} {lines:>8} {time:>9.3} {:>10.4} {:>12.1}", e2.sqrt(), 1.0 / (e2 * time));
+                println!(
+                    "{label:<18} {lines:>8} {time:>9.3} {cpu:>9.2} {:>10.4} {:>12.1} {:>12.1}",
+                    e2.sqrt(),
+                    1.0 / (e2 * time),
+                    1.0 / (e2 * cpu)
+                );
             }
         }
     }

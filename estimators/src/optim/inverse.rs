@@ -431,7 +431,7 @@ impl Optimizer {
                 *v = v.max(*b as f32);
             }
         });
-        let redistanced = s.redistance_every > 0 && (i + 1) % s.redistance_every == 0;
+        let redistanced = s.redistance_every > 0 && (i + 1).is_multiple_of(s.redistance_every);
         if redistanced {
             self.grid = redistance_far_field(&self.grid, s.redistance_band);
         }

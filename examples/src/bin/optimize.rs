@@ -147,13 +147,13 @@ fn parse_args() -> Result<Job, String> {
     let mut set = |k: String, v: String, views: &mut Vec<String>, origin: &str| -> Result<(), String> {
         if k == "view" {
             views.push(v);
-        } else if keys.contains_key(&k) {
+        } else if let Some(slot) = keys.get_mut(&k) {
             if origin == "command line" {
                 from_file.remove(&k);
             } else {
                 from_file.insert(k.clone());
             }
-            keys.insert(k, v);
+            *slot = v;
         } else {
             return Err(format!("{origin}: unknown key '{k}' (see --help)"));
         }
@@ -311,7 +311,7 @@ fn fmt3(v: DVec3) -> String {
 fn build_problem(job: &Job, settings: &Settings) -> Result<Problem, String> {
     let center = job.vec3("grid_center")?;
     let half: f64 = job.num("grid_half")?;
-    if !(half > 0.0) {
+    if half.is_nan() || half <= 0.0 {
         return Err("grid_half must be positive".into());
     }
     let placement = cube_placement(center, half);
@@ -504,7 +504,7 @@ fn run(job: Job) -> Result<(), String> {
         lines += &format!("view = origin={} target={}{up} fov={} image={name}\n", fmt3(cam.0), fmt3(cam.1), cam.3);
     }
     atomic(&out.join("views.cfg"), |p| std::fs::write(p, &lines).map_err(|e| e.to_string()))?;
-    atomic(&out.join("targets.png"), |p| write_png(&montage(&[targets.clone()]), p))?;
+    atomic(&out.join("targets.png"), |p| write_png(&montage(std::slice::from_ref(&targets)), p))?;
     let preview = |opt: &Optimizer| -> Result<(), String> {
         let current: Vec<Image> = (0..opt.views().len()).map(|v| opt.render_view(v, 16).0).collect();
         atomic(&out.join("progress.png"), |p| write_png(&montage(&[targets.clone(), current]), p))?;

@@ -293,6 +293,7 @@ impl PreparedSecondary<'_> {
     }
 
     /// Scatter a segment with its velocity V_eff = V_B − (d/(s+d)) n_B·ẋ_S − (s/(s+d)) n_B·ẋ_D.
+    #[allow(clippy::too_many_arguments)]
     fn emit(
         &self,
         occ: &Occluder,

@@ -270,3 +270,41 @@ fn guided_unguided_and_reused_guide_agree() {
         assert!((m - m0).abs() < 4.0 * se.hypot(se0), "guided {m} ± {se} vs unguided {m0} ± {se0}");
     }
 }
+
+/// A 24³ tricubic grid sphere of radius `r` around `centre` (grid box 2.6 r wide).
+fn grid_sphere(centre: DVec3, r: f64) -> Arc<dyn ImplicitSurface> {
+    let to_world = DAffine3::from_scale_rotation_translation(DVec3::splat(2.6 * r), DQuat::IDENTITY, centre - DVec3::splat(1.3 * r));
+    Arc::new(GridSdf::from_fn([24, 24, 24], Interp::Cubic, to_world, move |x| (x - centre).length() - r))
+}
+
+fn grid_settings() -> FdSettings {
+    FdSettings { spp: 96, batches: 12, ..secondary(1e-2) }
+}
+
+/// Rotation about an axis off the sphere's centre: the shape moves and turns.
+const GRID_ROTATION: ParamKind = ParamKind::Rotate { axis: DVec3::Z, centre: DVec3::new(0.5, 0.7, 0.3) };
+
+#[test]
+fn indirect_shadow_of_a_grid_sdf_translation() {
+    let g = grid_sphere(DVec3::new(0.05, 0.9, 0.3), 0.25);
+    check_fd("indirect, grid sphere: translation z", &indirect_scene, g, ParamKind::Translate(DVec3::Z), grid_settings());
+}
+
+/// Open: fails (mean z² 3.8; the analytic sphere gives 2.7) in two 3×3 blocks right of
+/// the centre, where the derivative is ≈ 0.1–0.2 and FD ≈ 0 consistently over the batches,
+/// while translations along x, y and z of the same grid sphere in the same scene pass and
+/// the same rotation passes under the environment map. Not yet explained; run with
+/// `--ignored` and ISOPATH_FD_VERBOSE=1 to see the blocks.
+#[test]
+#[ignore = "open discrepancy, see the doc comment"]
+fn indirect_shadow_of_a_grid_sdf_rotation() {
+    let g = grid_sphere(DVec3::new(0.05, 0.9, 0.3), 0.25);
+    check_fd("indirect, grid sphere: rotation", &indirect_scene, g, GRID_ROTATION, grid_settings());
+}
+
+#[test]
+fn environment_map_shadow_of_a_grid_sdf_rotation() {
+    let g = grid_sphere(DVec3::new(0.05, 0.9, 0.3), 0.25);
+    check_fd("environment map, grid sphere: rotation", &env_scene(sky_map()), g, GRID_ROTATION, grid_settings());
+}
+

@@ -293,8 +293,11 @@ fn indirect_shadow_of_a_grid_sdf_translation() {
 /// Open: fails (mean z² 3.8; the analytic sphere gives 2.7) in two 3×3 blocks right of
 /// the centre, where the derivative is ≈ 0.1–0.2 and FD ≈ 0 consistently over the batches,
 /// while translations along x, y and z of the same grid sphere in the same scene pass and
-/// the same rotation passes under the environment map. Not yet explained; run with
-/// `--ignored` and ISOPATH_FD_VERBOSE=1 to see the blocks.
+/// the same rotation passes under the environment map. For the analytic sphere the
+/// rotation's derivative image is exactly the combination of the translations' (test
+/// below), whose FD checks pass, so the suspect is the FD reference of the rotated
+/// surface here (or its error estimate), not the estimator. Run with `--ignored` and
+/// ISOPATH_FD_VERBOSE=1 to see the blocks.
 #[test]
 #[ignore = "open discrepancy, see the doc comment"]
 fn indirect_shadow_of_a_grid_sdf_rotation() {
@@ -308,3 +311,27 @@ fn environment_map_shadow_of_a_grid_sdf_rotation() {
     check_fd("environment map, grid sphere: rotation", &env_scene(sky_map()), g, GRID_ROTATION, grid_settings());
 }
 
+
+/// A rotation of a sphere about an off-centre axis is a translation of its centre plus a
+/// spin that does not move the surface: with the same random numbers the derivative image
+/// of the rotation must equal the same combination of the translations' (the velocity is
+/// the only thing that differs, and it enters linearly).
+#[test]
+fn indirect_rotation_is_the_combination_of_translations() {
+    use isopath_estimators::derivative_image;
+    let g: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.05, 0.9, 0.3), 0.25));
+    let scene = indirect_scene(g);
+    // ω × (c − pivot) for ω = e_z, c = (0.05, 0.9, 0.3), pivot = (0.5, 0.7, 0.3).
+    let v = DVec3::Z.cross(DVec3::new(0.05, 0.9, 0.3) - DVec3::new(0.5, 0.7, 0.3));
+    let t = Terms { interior: false, primary: false, secondary: true };
+    for seed in 0..2 {
+        let img = |kind| derivative_image(&Context { scene: &scene, space: &scalar_space(kind), spp: 32, seed }, t, &|_| 1.0).pixels;
+        let (r, x, y) = (img(GRID_ROTATION), img(ParamKind::Translate(DVec3::X)), img(ParamKind::Translate(DVec3::Y)));
+        let scale = r.iter().map(|p| p[0].abs()).fold(0.0, f64::max);
+        assert!(scale > 0.0, "the rotation must have a derivative");
+        for i in 0..r.len() {
+            let comb = v.x * x[i][0] + v.y * y[i][0];
+            assert!((r[i][0] - comb).abs() <= 1e-6 * scale, "pixel {i}: rotation {} vs combination {comb}", r[i][0]);
+        }
+    }
+}

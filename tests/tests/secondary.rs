@@ -295,9 +295,12 @@ fn indirect_shadow_of_a_grid_sdf_translation() {
 /// while translations along x, y and z of the same grid sphere in the same scene pass and
 /// the same rotation passes under the environment map. For the analytic sphere the
 /// rotation's derivative image is exactly the combination of the translations' (test
-/// below), whose FD checks pass, so the suspect is the FD reference of the rotated
-/// surface here (or its error estimate), not the estimator. Run with `--ignored` and
-/// ISOPATH_FD_VERBOSE=1 to see the blocks.
+/// below), whose FD checks pass; and the FD renders disagree with themselves: over 12
+/// seeds at 96 spp, block (5, 4) has FD of the rotation −0.003 against 0.124 for the same
+/// combination of the translations' FDs (the derivative there: 0.110). So the suspect is
+/// the rendering of the rotated surface (`Perturbed::along(.., Rotate, ±h)`) in this
+/// scene, not the estimator. Run with `--ignored` and ISOPATH_FD_VERBOSE=1 to see the
+/// blocks.
 #[test]
 #[ignore = "open discrepancy, see the doc comment"]
 fn indirect_shadow_of_a_grid_sdf_rotation() {

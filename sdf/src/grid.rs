@@ -108,6 +108,8 @@ pub struct GridSdf {
     pub(crate) skip_empty: bool,
     pub(crate) bound_method: BoundMethod,
     trace: Option<TraceParams>,
+    /// Cubic grid on a CPU with AVX2 and FMA: the `avx` kernels are used.
+    fast: bool,
 }
 
 impl GridSdf {
@@ -147,6 +149,7 @@ impl GridSdf {
             skip_empty: true,
             bound_method: BoundMethod::default(),
             trace: None,
+            fast: interp == Interp::Cubic && simd_available(),
         }
     }
 
@@ -416,16 +419,34 @@ impl GridSdf {
     /// φ at an index-space point inside the domain.
     #[inline(always)]
     pub(crate) fn value_index(&self, s: DVec3) -> f64 {
+        #[cfg(target_arch = "x86_64")]
+        if self.fast {
+            // SAFETY: `fast` is set only when the CPU has AVX2 and FMA; taps are clamped in range.
+            return unsafe { avx::v_at(&self.data, self.res, self.clamp_index(s)) };
+        }
         by_interp!(self, s, sum_v)
     }
 
     /// (φ, ∇_s φ) at an index-space point inside the domain.
     #[inline(always)]
     pub(crate) fn value_grad_index(&self, s: DVec3) -> (f64, DVec3) {
+        #[cfg(target_arch = "x86_64")]
+        if self.fast {
+            // SAFETY: as in `value_index`.
+            let r = unsafe { avx::vg_at(&self.data, self.res, self.clamp_index(s)) };
+            return (r[0], DVec3::new(r[1], r[2], r[3]));
+        }
         by_interp!(self, s, sum_vg)
     }
 
     fn value_grad_hess_index(&self, s: DVec3) -> (f64, DVec3, DMat3) {
+        #[cfg(target_arch = "x86_64")]
+        if self.fast {
+            // SAFETY: as in `value_index`.
+            let (r, [xx, xy, xz, yy, zz, yz]) = unsafe { avx::vgh_at(&self.data, self.res, self.clamp_index(s)) };
+            let h = DMat3::from_cols(DVec3::new(xx, xy, xz), DVec3::new(xy, yy, yz), DVec3::new(xz, yz, zz));
+            return (r[0], DVec3::new(r[1], r[2], r[3]), h);
+        }
         by_interp!(self, s, sum_vgh)
     }
 
@@ -439,6 +460,217 @@ impl GridSdf {
         } else {
             (c, (self.from_index.transform_point3(c) - x).length())
         }
+    }
+}
+
+/// Whether the `avx` kernels can run on this CPU (and are not turned off by the
+/// environment variable `ISOPATH_SDF_NO_SIMD`, for comparing against the portable
+/// kernels; read when a grid is built).
+fn simd_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        avx::available() && std::env::var_os("ISOPATH_SDF_NO_SIMD").is_none()
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// AVX2 + FMA versions of the tricubic kernels (x86-64, chosen at run time when
+/// the CPU has both; the portable kernels above are the fallback and the
+/// trilinear path). Same contraction as the portable ones, but staged: per z-slab
+/// the rows are first summed with the y weights (x taps in one 4-lane register,
+/// converted from f32 once), then the slabs with the z weights, then the x weights:
+/// 44 fused multiply-adds for φ+∇φ instead of 48 scalar products, broadcasts and
+/// 48 vector multiply-adds. All arithmetic stays in f64.
+#[cfg(target_arch = "x86_64")]
+mod avx {
+    use super::Axis;
+    use std::arch::x86_64::*;
+
+    /// Whether the CPU runs this module's kernels.
+    pub(super) fn available() -> bool {
+        is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")
+    }
+
+    /// The taps of one axis at index coordinate `s` (inside the domain): as
+    /// [`super::cubic_axis`], with the weights evaluated by Horner's rule on the
+    /// power-basis coefficients, one lane per tap.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn axis(s: f64, n: usize, stride: usize) -> Axis<4> {
+        const P: [[f64; 4]; 4] = {
+            let b = crate::bspline::POWER;
+            [
+                [b[0][0], b[1][0], b[2][0], b[3][0]],
+                [b[0][1], b[1][1], b[2][1], b[3][1]],
+                [b[0][2], b[1][2], b[2][2], b[3][2]],
+                [b[0][3], b[1][3], b[2][3], b[3][3]],
+            ]
+        };
+        let tr = s as isize;
+        let i = if (tr as f64) > s { tr - 1 } else { tr };
+        let a = _mm256_set1_pd(s - i as f64);
+        let (p0, p1, p2, p3) = (load(&P[0]), load(&P[1]), load(&P[2]), load(&P[3]));
+        let two_p2 = _mm256_add_pd(p2, p2);
+        let three_p3 = _mm256_mul_pd(_mm256_set1_pd(3.0), p3);
+        let six_p3 = _mm256_add_pd(three_p3, three_p3);
+        let w = _mm256_fmadd_pd(a, _mm256_fmadd_pd(a, _mm256_fmadd_pd(a, p3, p2), p1), p0);
+        let dw = _mm256_fmadd_pd(a, _mm256_fmadd_pd(a, three_p3, two_p2), p1);
+        let ddw = _mm256_fmadd_pd(a, six_p3, two_p2);
+        let last = n as isize - 1;
+        let mut ax = Axis {
+            idx: [0; 4],
+            contiguous: i >= 1 && i + 2 <= last,
+            w: [0.0; 4],
+            dw: [0.0; 4],
+            ddw: [0.0; 4],
+        };
+        for t in 0..4 {
+            ax.idx[t] = ((i - 1 + t as isize).clamp(0, last) as usize) * stride;
+        }
+        _mm256_storeu_pd(ax.w.as_mut_ptr(), w);
+        _mm256_storeu_pd(ax.dw.as_mut_ptr(), dw);
+        _mm256_storeu_pd(ax.ddw.as_mut_ptr(), ddw);
+        ax
+    }
+
+    /// The three axes at index point `s` (inside the domain) of a grid `res`.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn axes(s: glam::DVec3, res: [usize; 3]) -> (Axis<4>, Axis<4>, Axis<4>) {
+        (axis(s.x, res[0], 1), axis(s.y, res[1], res[0]), axis(s.z, res[2], res[0] * res[1]))
+    }
+
+    /// (φ, ∇_s φ) at index point `s` (inside the domain). Safety: as [`v`].
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn vg_at(data: &[f32], res: [usize; 3], s: glam::DVec3) -> [f64; 4] {
+        let (x, y, z) = axes(s, res);
+        vg(data, &x, &y, &z)
+    }
+
+    /// φ at index point `s` (inside the domain). Safety: as [`v`].
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn v_at(data: &[f32], res: [usize; 3], s: glam::DVec3) -> f64 {
+        let (x, y, z) = axes(s, res);
+        v(data, &x, &y, &z)
+    }
+
+    /// (φ, ∇_s φ, H_s) at index point `s` (inside the domain). Safety: as [`v`].
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn vgh_at(data: &[f32], res: [usize; 3], s: glam::DVec3) -> ([f64; 4], [f64; 6]) {
+        let (x, y, z) = axes(s, res);
+        vgh(data, &x, &y, &z)
+    }
+
+    /// The 4 x-taps of the row starting at `base`, as f64 lanes.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn row(data: &[f32], base: usize, ax: &Axis<4>) -> __m256d {
+        if ax.contiguous {
+            let b = base + ax.idx[0];
+            debug_assert!(b + 4 <= data.len());
+            _mm256_cvtps_pd(_mm_loadu_ps(data.as_ptr().add(b)))
+        } else {
+            let g = |i: usize| {
+                debug_assert!(base + ax.idx[i] < data.len());
+                *data.get_unchecked(base + ax.idx[i])
+            };
+            _mm256_cvtps_pd(_mm_set_ps(g(3), g(2), g(1), g(0)))
+        }
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn load(a: &[f64; 4]) -> __m256d {
+        _mm256_loadu_pd(a.as_ptr())
+    }
+
+    /// [Σa, Σb, Σc, Σd] of four 4-lane vectors.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn hsum4(a: __m256d, b: __m256d, c: __m256d, d: __m256d) -> [f64; 4] {
+        let ab = _mm256_hadd_pd(a, b);
+        let cd = _mm256_hadd_pd(c, d);
+        let lo = _mm256_permute2f128_pd(ab, cd, 0x20);
+        let hi = _mm256_permute2f128_pd(ab, cd, 0x31);
+        let mut out = [0.0; 4];
+        _mm256_storeu_pd(out.as_mut_ptr(), _mm256_add_pd(lo, hi));
+        out
+    }
+
+    /// φ (index space). Safety: AVX2 and FMA available, taps in range.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn v(data: &[f32], ax: &Axis<4>, ay: &Axis<4>, az: &Axis<4>) -> f64 {
+        let mut acc = _mm256_setzero_pd();
+        for k in 0..4 {
+            let zb = az.idx[k];
+            let mut p = _mm256_mul_pd(_mm256_set1_pd(ay.w[0]), row(data, zb + ay.idx[0], ax));
+            for j in 1..4 {
+                p = _mm256_fmadd_pd(_mm256_set1_pd(ay.w[j]), row(data, zb + ay.idx[j], ax), p);
+            }
+            acc = _mm256_fmadd_pd(_mm256_set1_pd(az.w[k]), p, acc);
+        }
+        // The same reduction order as `vg` and `vgh`: φ agrees bit for bit.
+        let z = _mm256_setzero_pd();
+        hsum4(_mm256_mul_pd(acc, load(&ax.w)), z, z, z)[0]
+    }
+
+    /// (φ, ∇_s φ). Safety: as [`v`].
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn vg(data: &[f32], ax: &Axis<4>, ay: &Axis<4>, az: &Axis<4>) -> [f64; 4] {
+        let (mut a, mut by, mut bz) = (_mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd());
+        for k in 0..4 {
+            let zb = az.idx[k];
+            let r = row(data, zb + ay.idx[0], ax);
+            let mut p = _mm256_mul_pd(_mm256_set1_pd(ay.w[0]), r);
+            let mut q = _mm256_mul_pd(_mm256_set1_pd(ay.dw[0]), r);
+            for j in 1..4 {
+                let r = row(data, zb + ay.idx[j], ax);
+                p = _mm256_fmadd_pd(_mm256_set1_pd(ay.w[j]), r, p);
+                q = _mm256_fmadd_pd(_mm256_set1_pd(ay.dw[j]), r, q);
+            }
+            let (wz, dwz) = (_mm256_set1_pd(az.w[k]), _mm256_set1_pd(az.dw[k]));
+            a = _mm256_fmadd_pd(wz, p, a);
+            by = _mm256_fmadd_pd(wz, q, by);
+            bz = _mm256_fmadd_pd(dwz, p, bz);
+        }
+        let (wx, dwx) = (load(&ax.w), load(&ax.dw));
+        hsum4(_mm256_mul_pd(a, wx), _mm256_mul_pd(a, dwx), _mm256_mul_pd(by, wx), _mm256_mul_pd(bz, wx))
+    }
+
+    /// (φ, ∇_s φ, H_s entries [xx, xy, xz, yy, zz, yz]). Safety: as [`v`].
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn vgh(data: &[f32], ax: &Axis<4>, ay: &Axis<4>, az: &Axis<4>) -> ([f64; 4], [f64; 6]) {
+        // Slab sums over y with w, w′, w″; then acc = (w w, w′ w, w w′, w″ w, w w″, w′ w′) (y, z).
+        let mut acc = [_mm256_setzero_pd(); 6];
+        for k in 0..4 {
+            let zb = az.idx[k];
+            let (mut p, mut q, mut r2) = (_mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd());
+            for j in 0..4 {
+                let r = row(data, zb + ay.idx[j], ax);
+                p = _mm256_fmadd_pd(_mm256_set1_pd(ay.w[j]), r, p);
+                q = _mm256_fmadd_pd(_mm256_set1_pd(ay.dw[j]), r, q);
+                r2 = _mm256_fmadd_pd(_mm256_set1_pd(ay.ddw[j]), r, r2);
+            }
+            let (wz, dwz, ddwz) = (_mm256_set1_pd(az.w[k]), _mm256_set1_pd(az.dw[k]), _mm256_set1_pd(az.ddw[k]));
+            acc[0] = _mm256_fmadd_pd(wz, p, acc[0]);
+            acc[1] = _mm256_fmadd_pd(wz, q, acc[1]);
+            acc[2] = _mm256_fmadd_pd(dwz, p, acc[2]);
+            acc[3] = _mm256_fmadd_pd(wz, r2, acc[3]);
+            acc[4] = _mm256_fmadd_pd(ddwz, p, acc[4]);
+            acc[5] = _mm256_fmadd_pd(dwz, q, acc[5]);
+        }
+        let (wx, dwx, ddwx) = (load(&ax.w), load(&ax.dw), load(&ax.ddw));
+        let vg = hsum4(_mm256_mul_pd(acc[0], wx), _mm256_mul_pd(acc[0], dwx), _mm256_mul_pd(acc[1], wx), _mm256_mul_pd(acc[2], wx));
+        let h1 = hsum4(_mm256_mul_pd(acc[0], ddwx), _mm256_mul_pd(acc[1], dwx), _mm256_mul_pd(acc[2], dwx), _mm256_mul_pd(acc[3], wx));
+        let z = _mm256_setzero_pd();
+        let h2 = hsum4(_mm256_mul_pd(acc[4], wx), _mm256_mul_pd(acc[5], wx), z, z);
+        (vg, [h1[0], h1[1], h1[2], h1[3], h2[0], h2[1]])
     }
 }
 
@@ -553,6 +785,30 @@ impl ImplicitSurface for GridSdf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn simd_kernels_match_portable() {
+        let res = [7, 9, 6];
+        let data: Vec<f32> = (0..res[0] * res[1] * res[2]).map(|i| ((i * 7919 % 1013) as f32) * 0.01 - 5.0).collect();
+        let mut g = GridSdf::new(res, data, Interp::Cubic, DAffine3::from_scale(DVec3::new(1.0, 1.3, 0.8)));
+        let fast = g.fast;
+        let mut r = crate::rng::SplitMix64::new(5);
+        let pts: Vec<DVec3> = (0..2000).map(|_| DVec3::new(r.range(-0.2, 1.2), r.range(-0.2, 1.5), r.range(-0.2, 1.0))).collect();
+        let a: Vec<_> = pts.iter().map(|&p| (g.value(p), g.value_grad(p), g.value_grad_hess(p))).collect();
+        for (v, (v1, _), (v2, _, _)) in &a {
+            assert!(v == v1 && v == v2, "φ differs between the kernels: {v} {v1} {v2}");
+        }
+        g.fast = false;
+        for (&p, (v, (v1, g1), (v2, g2, h2))) in pts.iter().zip(a) {
+            let (w, (w1, gg1), (w2, gg2, hh2)) = (g.value(p), g.value_grad(p), g.value_grad_hess(p));
+            for (x, y) in [(v, w), (v1, w1), (v2, w2)] {
+                assert!((x - y).abs() <= 1e-12, "{x} {y} at {p} (fast {fast})");
+            }
+            assert!((g1 - gg1).abs().max_element() <= 1e-11 && (g2 - gg2).abs().max_element() <= 1e-11);
+            assert!((h2 - hh2).to_cols_array().iter().all(|d| d.abs() <= 1e-10));
+            assert_eq!(g1, g2);
+        }
+    }
 
     #[test]
     fn spectral_bound_is_tight_and_safe() {

@@ -3,6 +3,7 @@
 //! Run: `cargo run --release -p isopath-sdf --example sdf_bench`
 //! (add `--features count-evals` to also print grid evaluations per ray; that
 //! build is slightly slower)
+//! (add `-- --sphere` for the 64³ sphere ray figures only)
 //! (set RAYON_NUM_THREADS=1 to keep the grid construction single-threaded too; the
 //! timed loops are single-threaded either way).
 //!
@@ -101,6 +102,13 @@ fn bench_rays(name: &str, g: &mut GridSdf, n: usize) {
 }
 
 fn main() {
+    if std::env::args().any(|a| a == "--sphere") {
+        // `--sphere`: only the 64³ sphere ray figures (the renderer's target scene grid).
+        let sph = Sphere::new(DVec3::splat(0.5), 0.3);
+        let mut gs = GridSdf::from_fn([64, 64, 64], Interp::Cubic, DAffine3::IDENTITY, |x| sph.value(x));
+        bench_rays("64³ sphere cubic", &mut gs, 1_000_000);
+        return;
+    }
     let path = format!("{}/../../shared/data/meshes/bunny.obj", env!("CARGO_MANIFEST_DIR"));
     let unit = Aabb::new(DVec3::ZERO, DVec3::ONE);
     let bunny = TriMesh::load_obj(&path).expect("bunny.obj").normalized_into(&unit, 0.8);

@@ -107,6 +107,9 @@ pub struct Bricks {
     pub origin: f64,
     /// Per-brick bounds, x fastest.
     pub info: Vec<BrickInfo>,
+    /// Index-space box [lo, hi] of the bricks where φ may be ≤ 0 (grown by 10⁻³
+    /// against rounding); φ > 0 everywhere outside it. `None`: φ > 0 everywhere.
+    pub occupied: Option<([f64; 3], [f64; 3])>,
 }
 
 impl Bricks {
@@ -143,14 +146,29 @@ impl Bricks {
         for (i, h) in info.iter_mut().zip(nbr) {
             i.hmax_nbr = h;
         }
-        Self { nb, origin, info }
+        let mut occupied: Option<([f64; 3], [f64; 3])> = None;
+        for (id, i) in info.iter().enumerate() {
+            if i.vmin > 0.0 {
+                continue;
+            }
+            let b = coords(id);
+            let lo: [f64; 3] = std::array::from_fn(|d| origin + (b[d] * BRICK) as f64 - 1e-3);
+            let hi: [f64; 3] = std::array::from_fn(|d| origin + ((b[d] + 1) * BRICK) as f64 + 1e-3);
+            occupied = Some(match occupied {
+                None => (lo, hi),
+                Some((l, h)) => (std::array::from_fn(|d| l[d].min(lo[d])), std::array::from_fn(|d| h[d].max(hi[d]))),
+            });
+        }
+        Self { nb, origin, info, occupied }
     }
 
     /// Brick containing index-space coordinate `s` (clamped to the grid).
     #[inline]
     pub fn brick_of(&self, s: [f64; 3]) -> [usize; 3] {
+        // The float-to-int cast saturates (NaN → 0) and truncates toward zero, which
+        // is the floor for every value that survives the clamp at 0 (no libm call).
         std::array::from_fn(|d| {
-            let b = ((s[d] - self.origin) / BRICK as f64).floor();
+            let b = (s[d] - self.origin) / BRICK as f64;
             (b.max(0.0) as usize).min(self.nb[d] - 1)
         })
     }

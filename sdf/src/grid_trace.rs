@@ -54,17 +54,32 @@ fn walk(g: &GridSdf, ray: &Ray, t0: f64, t1: f64, mut on_hit: impl FnMut(RayHit)
     let so = m.transform_point3(ray.origin);
     let sd = m.transform_vector3(ray.dir);
     let (lo, hi) = g.domain();
-    let Some((ta, tb)) = Aabb::new(lo, hi).clip_ray(so, sd, t0, t1) else {
+    let Some((mut ta, mut tb)) = Aabb::new(lo, hi).clip_ray(so, sd, t0, t1) else {
         return;
     };
+    let bricks = &g.bricks;
+    let mut skipped_sign = 0.0;
+    if g.skip_empty {
+        // φ > 0 outside the box of the bricks that may hold φ ≤ 0: the ray needs
+        // walking only inside it, starting on the positive side when it enters later.
+        let Some((blo, bhi)) = bricks.occupied else {
+            return;
+        };
+        let Some((ca, cb)) = Aabb::new(DVec3::from(blo), DVec3::from(bhi)).clip_ray(so, sd, ta, tb) else {
+            return;
+        };
+        if ca > ta {
+            skipped_sign = 1.0;
+            ta = ca;
+        }
+        tb = cb;
+    }
     let lf = IndexLine { g, so, sd };
     let params = g.trace_params();
     let dir_len = ray.dir.length();
     // Created lazily: a ray that only crosses empty bricks never evaluates φ.
     let mut searcher: Option<Searcher> = None;
-    let mut skipped_sign = 0.0;
     let mut t_cur = ta;
-    let bricks = &g.bricks;
     let bs = BRICK as f64;
     let o = bricks.origin;
     let start = bricks.brick_of((so + sd * ta).to_array());
@@ -95,17 +110,24 @@ fn walk(g: &GridSdf, ray: &Ray, t0: f64, t1: f64, mut on_hit: impl FnMut(RayHit)
                 Some(se) => brick_sign == se.sigma,
                 None => skipped_sign == 0.0 || skipped_sign == brick_sign,
             };
-        let lip = info.lip_along(sdv);
-        let hess = if cubic { info.hess_along(sdv) } else { f64::INFINITY };
+        // The brick's bounds along the ray (not needed to skip before the first evaluation).
+        let bounds = || (info.lip_along(sdv), if cubic { info.hess_along(sdv) } else { f64::INFINITY });
         if skip {
             match &mut searcher {
-                Some(se) => se.skip_to(t_exit, lip, hess),
+                Some(se) => {
+                    let (lip, hess) = bounds();
+                    se.skip_to(t_exit, lip, hess);
+                }
                 None => skipped_sign = brick_sign,
             }
             t_cur = t_cur.max(t_exit);
-        } else if searcher.as_mut().is_some_and(|se| se.skip_proven(t_exit, lip, hess)) {
+        } else if searcher.as_mut().is_some_and(|se| {
+            let (lip, hess) = bounds();
+            se.skip_proven(t_exit, lip, hess)
+        }) {
             // The last evaluation already proves this brick root-free along the ray.
         } else {
+            let (lip, hess) = bounds();
             let se = searcher.get_or_insert_with(|| {
                 if skipped_sign == 0.0 {
                     Searcher::new(&params, &lf, t_cur, dir_len)

@@ -7,8 +7,9 @@
 //! `--key value`, which wins over the file. `optimize --help` lists the keys.
 //!
 //! As it runs it shows a progress bar with the loss and writes into the output directory
-//! (default `out/optimize`): `targets.png` and `progress.png` (targets above, current
-//! renders below), `loss.png`, `checkpoint.ckpt` every `checkpoint_every` iterations, and
+//! (default `out/optimize`): `target_NN.exr` with `views.cfg` (their cameras as `view`
+//! lines, ready for a job against images), `targets.png` and `progress.png` (targets
+//! above, current renders below), `loss.png`, `checkpoint.ckpt` every `checkpoint_every` iterations, and
 //! at the end `result.vol` (Mitsuba grid), `result.obj` (marching tetrahedra) and
 //! `summary.txt` (loss, Chamfer distance to the reference when there is one, wall time).
 //! A directory with a checkpoint of the same job is resumed (`--fresh` starts over);
@@ -485,6 +486,10 @@ fn run(job: Job) -> Result<(), String> {
         None => false,
     };
     let initial_chamfer = problem.reference.as_ref().map(|r| chamfer(&problem.initial, r));
+    let initial_loss = {
+        let probe = Optimizer::new(problem.views.clone(), problem.shape, problem.initial.clone(), settings.clone())?;
+        probe.full_loss(16)
+    };
     let mut opt = if resume {
         let ck = Checkpoint::load(&ckpt_path).map_err(|e| format!("{}: {e}", ckpt_path.display()))?;
         eprintln!("optimize: resuming from iteration {} ({})", ck.iteration, ckpt_path.display());
@@ -541,7 +546,7 @@ fn run(job: Job) -> Result<(), String> {
     atomic(&out.join("result.obj"), |p| mesh.write_obj(p).map_err(|e| e.to_string()))?;
     let final_loss = opt.full_loss(16);
     let mut summary = format!(
-        "iterations {}\ngrid {}³\nfinal loss (all views, 16 spp) {final_loss:.6e}\nlast batch loss {:.6e}\niterations this run {} in {loop_secs:.1} s\ntotal wall time this run {:.1} s\n",
+        "iterations {}\ngrid {}³\nloss (all views, 16 spp): initial {initial_loss:.6e} -> final {final_loss:.6e}\nlast batch loss {:.6e}\niterations this run {} in {loop_secs:.1} s\ntotal wall time this run {:.1} s\n",
         opt.iteration(),
         grid.res()[0],
         opt.losses().last().copied().unwrap_or(f64::NAN),

@@ -242,3 +242,23 @@ pub fn bunny_grid(n: usize) -> Arc<isopath_sdf::GridSdf> {
     let mesh = TriMesh { vertices: mesh.vertices.iter().map(|&v| to_unit.transform_point3(v) + DVec3::splat(0.5)).collect(), ..mesh };
     Arc::new(mesh_to_sdf(&mesh, glam::DAffine3::IDENTITY, &MeshToSdfOptions::cubic(n)))
 }
+
+/// Compare the derivative along one grid value `j` of shape 0 (a grid `g`) with finite
+/// differences of the grid perturbed by ±`settings.h` at that value, and assert that the
+/// voxel changes the image measurably (FD image sum beyond 5σ) and that the comparison
+/// passes as in [`check_fd`].
+pub fn check_voxel_fd(label: &str, scene: &Scene, g: Arc<isopath_sdf::GridSdf>, j: usize, settings: FdSettings) -> FdReport {
+    use isopath_estimators::perturb::Perturbed;
+    use isopath_estimators::spec::replace_surface;
+    let mut space = ParamSpace::new();
+    space.add_grid_values(0, g.as_ref());
+    let dir = move |k: u32| if k as usize == j { 1.0 } else { 0.0 };
+    let plus = replace_surface(scene, 0, Arc::new(Perturbed::param(g.clone(), j, settings.h)));
+    let minus = replace_surface(scene, 0, Arc::new(Perturbed::param(g, j, -settings.h)));
+    let r = compare(scene, &space, &dir, &plus, &minus, settings);
+    println!("{label} (voxel {j}): z² mean {:.2} median {:.2}, sums {:.4} vs FD {:.4} (± {:.4})", r.mean_z2, r.median_z2, r.sum, r.fd_sum, r.sum_diff.1);
+    assert!(r.fd_sum.abs() > 5.0 * r.sum_diff.1, "{label}: the voxel must change the image measurably");
+    assert!(r.mean_z2 < settings.max_z2, "{label}: per-pixel mean z² = {}", r.mean_z2);
+    assert!(r.sum_diff.0.abs() < 4.0 * r.sum_diff.1 + 1e-3 * r.fd_sum.abs(), "{label}: image sums differ by {} ± {}", r.sum_diff.0, r.sum_diff.1);
+    r
+}

@@ -6,15 +6,13 @@ use std::sync::Arc;
 
 use glam::{DAffine3, DVec3};
 use isopath_autodiff::GradBuffer;
-use isopath_estimators::perturb::Perturbed;
-use isopath_estimators::spec::replace_surface;
 use isopath_estimators::driver::gradient_with;
 use isopath_estimators::{derivative_image, Context, ParamKind, ParamSpace, Terms};
 use isopath_render::emitter::Emitter;
 use isopath_render::scene::{Scene, SceneBuilder};
 use isopath_render::Color;
 use isopath_sdf::{GridSdf, ImplicitSurface, Interp};
-use isopath_tests::{bunny_grid, check_fd, compare, single_surface_scene, FdSettings};
+use isopath_tests::{bunny_grid, check_fd, check_voxel_fd, single_surface_scene, FdSettings};
 
 fn against_constant_background(surface: Arc<dyn ImplicitSurface>) -> Scene {
     let env = |b: &mut SceneBuilder| {
@@ -72,19 +70,10 @@ fn single_voxels_against_finite_differences() {
     let g = grid_sphere(16);
     let scene = against_constant_background(g.clone());
     let j = silhouette_voxel(&g, &scene);
-    let mut space = ParamSpace::new();
-    space.add_grid_values(0, g.as_ref());
-    let dir = move |k: u32| if k as usize == j { 1.0 } else { 0.0 };
     // Grid values are distances (±0.3 here): a step of 0.02 moves the surface by about
     // 0.02·w_j ≈ 0.006, a fifth of a pixel, and keeps the FD noise well below the signal.
     let h = 2e-2;
-    let plus = replace_surface(&scene, 0, Arc::new(Perturbed::param(g.clone(), j, h)));
-    let minus = replace_surface(&scene, 0, Arc::new(Perturbed::param(g.clone(), j, -h)));
-    let s = FdSettings { h, ..visible_terms(h) };
-    let r = compare(&scene, &space, &dir, &plus, &minus, s);
-    println!("voxel {j}: z² mean {:.2} median {:.2}, sums {:.4} vs FD {:.4} (± {:.4})", r.mean_z2, r.median_z2, r.sum, r.fd_sum, r.sum_diff.1);
-    assert!(r.fd_sum.abs() > 5.0 * r.sum_diff.1, "the voxel must change the image measurably");
-    assert!(r.mean_z2 < s.max_z2 && r.sum_diff.0.abs() < 4.0 * r.sum_diff.1 + 1e-3 * r.fd_sum.abs());
+    check_voxel_fd("silhouette voxel", &scene, g, j, FdSettings { h, ..visible_terms(h) });
 }
 
 #[test]

@@ -79,12 +79,11 @@ fn moving_receiver_under_a_static_occluder() {
 
 use isopath_estimators::perturb::Perturbed;
 use isopath_estimators::secondary::{Guiding, SecondaryTerm};
-use isopath_estimators::spec::replace_surface;
 use isopath_estimators::driver::derivative_image_with;
-use isopath_estimators::{Context, DerivativeTerm, ParamSpace};
+use isopath_estimators::{Context, DerivativeTerm};
 use isopath_render::emitter::{EnvMap, Emitter};
 use isopath_sdf::{GridSdf, Interp};
-use isopath_tests::{bunny_grid, compare, scalar_space};
+use isopath_tests::{bunny_grid, check_voxel_fd, compare, scalar_space};
 
 /// Looking down at the floor: the top of the (square, 40°) view is 6.6° below the
 /// horizontal, so every point above the eye's height (0.6) is out of view; a shape there
@@ -220,17 +219,8 @@ fn single_voxel_of_a_grid_sphere_shadow() {
     let mut st = isopath_sdf::Stencil::new();
     g.param_stencil(rim, &mut st);
     let j = st.as_slice().iter().max_by(|a, b| a.weight.partial_cmp(&b.weight).unwrap()).unwrap().index;
-    let mut space = ParamSpace::new();
-    space.add_grid_values(0, g.as_ref());
-    let dir = move |k: u32| if k as usize == j { 1.0 } else { 0.0 };
     let h = 2e-2;
-    let plus = replace_surface(&scene, 0, Arc::new(Perturbed::param(g.clone(), j, h)));
-    let minus = replace_surface(&scene, 0, Arc::new(Perturbed::param(g.clone(), j, -h)));
-    let s = FdSettings { spp: 32, batches: 12, ..secondary(h) };
-    let r = compare(&scene, &space, &dir, &plus, &minus, s);
-    println!("shadow voxel {j}: z² mean {:.2} median {:.2}, sums {:.4} vs FD {:.4} (± {:.4})", r.mean_z2, r.median_z2, r.sum, r.fd_sum, r.sum_diff.1);
-    assert!(r.fd_sum.abs() > 5.0 * r.sum_diff.1, "the voxel must change the image measurably");
-    assert!(r.mean_z2 < s.max_z2 && r.sum_diff.0.abs() < 4.0 * r.sum_diff.1 + 1e-3 * r.fd_sum.abs());
+    check_voxel_fd("shadow voxel", &scene, g, j, FdSettings { spp: 32, batches: 12, ..secondary(h) });
 }
 
 /// Guiding changes only the variance: the guided and unguided derivative images of the

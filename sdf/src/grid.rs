@@ -494,73 +494,73 @@ mod avx {
         is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")
     }
 
+    /// Power-basis coefficients of the four taps, one lane per tap: row k holds the
+    /// a^k coefficients of [`crate::bspline::POWER`].
+    const P: [[f64; 4]; 4] = {
+        let b = crate::bspline::POWER;
+        [
+            [b[0][0], b[1][0], b[2][0], b[3][0]],
+            [b[0][1], b[1][1], b[2][1], b[3][1]],
+            [b[0][2], b[1][2], b[2][2], b[3][2]],
+            [b[0][3], b[1][3], b[2][3], b[3][3]],
+        ]
+    };
+
     /// The taps of one axis at index coordinate `s` (inside the domain): as
     /// [`super::cubic_axis`], with the weights evaluated by Horner's rule on the
-    /// power-basis coefficients, one lane per tap.
-    #[inline]
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn axis(s: f64, n: usize, stride: usize) -> Axis<4> {
-        const P: [[f64; 4]; 4] = {
-            let b = crate::bspline::POWER;
-            [
-                [b[0][0], b[1][0], b[2][0], b[3][0]],
-                [b[0][1], b[1][1], b[2][1], b[3][1]],
-                [b[0][2], b[1][2], b[2][2], b[3][2]],
-                [b[0][3], b[1][3], b[2][3], b[3][3]],
-            ]
-        };
-        let tr = s as isize;
-        let i = if (tr as f64) > s { tr - 1 } else { tr };
-        let a = _mm256_set1_pd(s - i as f64);
-        let (p0, p1, p2, p3) = (load(&P[0]), load(&P[1]), load(&P[2]), load(&P[3]));
-        let two_p2 = _mm256_add_pd(p2, p2);
-        let three_p3 = _mm256_mul_pd(_mm256_set1_pd(3.0), p3);
-        let six_p3 = _mm256_add_pd(three_p3, three_p3);
-        let w = _mm256_fmadd_pd(a, _mm256_fmadd_pd(a, _mm256_fmadd_pd(a, p3, p2), p1), p0);
-        let dw = _mm256_fmadd_pd(a, _mm256_fmadd_pd(a, three_p3, two_p2), p1);
-        let ddw = _mm256_fmadd_pd(a, six_p3, two_p2);
-        let last = n as isize - 1;
-        let mut ax = Axis {
-            idx: [0; 4],
-            contiguous: i >= 1 && i + 2 <= last,
-            w: [0.0; 4],
-            dw: [0.0; 4],
-            ddw: [0.0; 4],
-        };
-        for t in 0..4 {
-            ax.idx[t] = ((i - 1 + t as isize).clamp(0, last) as usize) * stride;
-        }
-        _mm256_storeu_pd(ax.w.as_mut_ptr(), w);
-        _mm256_storeu_pd(ax.dw.as_mut_ptr(), dw);
-        _mm256_storeu_pd(ax.ddw.as_mut_ptr(), ddw);
-        ax
+    /// power-basis coefficients, one lane per tap. A macro so that the three axes
+    /// are expanded inside the calling kernel (a helper function was not inlined).
+    macro_rules! axis {
+        ($s:expr, $n:expr, $stride:expr) => {{
+            let (s, n, stride): (f64, usize, usize) = ($s, $n, $stride);
+            let fl = s.floor();
+            let i = fl as isize;
+            let a = _mm256_set1_pd(s - fl);
+            let (p0, p1, p2, p3) = (load(&P[0]), load(&P[1]), load(&P[2]), load(&P[3]));
+            let two_p2 = _mm256_add_pd(p2, p2);
+            let three_p3 = _mm256_mul_pd(_mm256_set1_pd(3.0), p3);
+            let six_p3 = _mm256_add_pd(three_p3, three_p3);
+            let w = _mm256_fmadd_pd(a, _mm256_fmadd_pd(a, _mm256_fmadd_pd(a, p3, p2), p1), p0);
+            let dw = _mm256_fmadd_pd(a, _mm256_fmadd_pd(a, three_p3, two_p2), p1);
+            let ddw = _mm256_fmadd_pd(a, six_p3, two_p2);
+            let last = n as isize - 1;
+            let mut ax = Axis { idx: [0; 4], contiguous: i >= 1 && i + 2 <= last, w: [0.0; 4], dw: [0.0; 4], ddw: [0.0; 4] };
+            for t in 0..4 {
+                ax.idx[t] = ((i - 1 + t as isize).clamp(0, last) as usize) * stride;
+            }
+            _mm256_storeu_pd(ax.w.as_mut_ptr(), w);
+            _mm256_storeu_pd(ax.dw.as_mut_ptr(), dw);
+            _mm256_storeu_pd(ax.ddw.as_mut_ptr(), ddw);
+            ax
+        }};
     }
 
     /// The three axes at index point `s` (inside the domain) of a grid `res`.
-    #[inline]
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn axes(s: glam::DVec3, res: [usize; 3]) -> (Axis<4>, Axis<4>, Axis<4>) {
-        (axis(s.x, res[0], 1), axis(s.y, res[1], res[0]), axis(s.z, res[2], res[0] * res[1]))
+    macro_rules! axes {
+        ($s:expr, $res:expr) => {{
+            let (s, res): (glam::DVec3, [usize; 3]) = ($s, $res);
+            (axis!(s.x, res[0], 1), axis!(s.y, res[1], res[0]), axis!(s.z, res[2], res[0] * res[1]))
+        }};
     }
 
     /// (φ, ∇_s φ) at index point `s` (inside the domain). Safety: as [`v`].
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn vg_at(data: &[f32], res: [usize; 3], s: glam::DVec3) -> [f64; 4] {
-        let (x, y, z) = axes(s, res);
+        let (x, y, z) = axes!(s, res);
         vg(data, &x, &y, &z)
     }
 
     /// φ at index point `s` (inside the domain). Safety: as [`v`].
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn v_at(data: &[f32], res: [usize; 3], s: glam::DVec3) -> f64 {
-        let (x, y, z) = axes(s, res);
+        let (x, y, z) = axes!(s, res);
         v(data, &x, &y, &z)
     }
 
     /// (φ, ∇_s φ, H_s) at index point `s` (inside the domain). Safety: as [`v`].
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn vgh_at(data: &[f32], res: [usize; 3], s: glam::DVec3) -> ([f64; 4], [f64; 6]) {
-        let (x, y, z) = axes(s, res);
+        let (x, y, z) = axes!(s, res);
         vgh(data, &x, &y, &z)
     }
 

@@ -3,7 +3,8 @@
 //! Run: `cargo run --release -p isopath-sdf --example sdf_bench`
 //! (add `--features count-evals` to also print grid evaluations per ray; that
 //! build is slightly slower)
-//! (add `-- --sphere` for the 64³ sphere ray figures only)
+//! (add `-- --sphere` for the 64³ sphere ray figures only, `-- --kernels` for the
+//! kernel costs on that grid)
 //! (set RAYON_NUM_THREADS=1 to keep the grid construction single-threaded too; the
 //! timed loops are single-threaded either way).
 //!
@@ -102,6 +103,30 @@ fn bench_rays(name: &str, g: &mut GridSdf, n: usize) {
 }
 
 fn main() {
+    if std::env::args().any(|a| a == "--kernels") {
+        // `--kernels`: φ, φ+∇φ, φ+∇φ+H and the stencil at random points of a 64³ grid
+        // (1 MB: mostly cache-resident, unlike the 128³ bunny figures below).
+        let sph = Sphere::new(DVec3::splat(0.5), 0.3);
+        let g = GridSdf::from_fn([64, 64, 64], Interp::Cubic, DAffine3::IDENTITY, |x| sph.value(x));
+        let n = 400_000;
+        let pts = random_points(n, &Aabb::new(DVec3::ZERO, DVec3::ONE), 3);
+        let mut acc = 0.0;
+        let mut st = Stencil::new();
+        let r = [
+            rate(n, || pts.iter().for_each(|&p| acc += g.value(black_box(p)))),
+            rate(n, || pts.iter().for_each(|&p| acc += g.value_grad(black_box(p)).1.x)),
+            rate(n, || pts.iter().for_each(|&p| acc += g.value_grad_hess(black_box(p)).2.x_axis.x)),
+            rate(n, || {
+                pts.iter().for_each(|&p| {
+                    g.param_stencil(black_box(p), &mut st);
+                    acc += st.as_slice()[5].weight;
+                })
+            }),
+        ];
+        black_box(acc);
+        println!("64³ sphere kernels (ns): φ {:.1}  φ+∇φ {:.1}  φ+∇φ+H {:.1}  stencil(64) {:.1}", 1e9 / r[0], 1e9 / r[1], 1e9 / r[2], 1e9 / r[3]);
+        return;
+    }
     if std::env::args().any(|a| a == "--sphere") {
         // `--sphere`: only the 64³ sphere ray figures (the renderer's target scene grid).
         let sph = Sphere::new(DVec3::splat(0.5), 0.3);

@@ -391,20 +391,26 @@ impl GridSdf {
         (dot(&acc[0], &ax.w), g, h)
     }
 
+    /// The taps with their weights and world gradients: ∇w = Aᵀ ∇_s w is split as
+    /// (Aᵀ e_x w′_x)·w_y w_z + (Aᵀ e_y w′_y w_z + Aᵀ e_z w_y w′_z)·w_x, with the first
+    /// factor per x-tap and the second per row precomputed (6 multiplies per tap
+    /// instead of a matrix product).
     fn stencil_t<const T: usize>(&self, ax: &Axis<T>, ay: &Axis<T>, az: &Axis<T>, out: &mut Stencil) {
+        let (c0, c1, c2) = (self.a_t.x_axis, self.a_t.y_axis, self.a_t.z_axis);
+        let gx: [DVec3; T] = std::array::from_fn(|i| c0 * ax.dw[i]);
+        let entries = out.grow(T * T * T);
         for k in 0..T {
             for j in 0..T {
+                let wyz = ay.w[j] * az.w[k];
+                let u = c1 * (ay.dw[j] * az.w[k]) + c2 * (ay.w[j] * az.dw[k]);
+                let base = az.idx[k] + ay.idx[j];
+                let row = &mut entries[(k * T + j) * T..(k * T + j + 1) * T];
                 for i in 0..T {
-                    let gs = DVec3::new(
-                        ax.dw[i] * ay.w[j] * az.w[k],
-                        ax.w[i] * ay.dw[j] * az.w[k],
-                        ax.w[i] * ay.w[j] * az.dw[k],
-                    );
-                    out.push(StencilEntry {
-                        index: az.idx[k] + ay.idx[j] + ax.idx[i],
+                    row[i] = StencilEntry {
+                        index: base + ax.idx[i],
                         weight: ax.w[i] * ay.w[j] * az.w[k],
-                        grad: self.a_t * gs,
-                    });
+                        grad: gx[i] * wyz + u * ax.w[i],
+                    };
                 }
             }
         }

@@ -92,6 +92,13 @@ impl Stencil {
         self.len += 1;
     }
 
+    /// Append `n` entries and return them to be filled in (panics when they do not fit).
+    pub(crate) fn grow(&mut self, n: usize) -> &mut [StencilEntry] {
+        assert!(self.len + n <= MAX_STENCIL, "Stencil overflow: more than {MAX_STENCIL} entries");
+        self.len += n;
+        &mut self.entries[self.len - n..self.len]
+    }
+
     /// The entries written so far.
     pub fn as_slice(&self) -> &[StencilEntry] {
         &self.entries[..self.len]

@@ -9,7 +9,8 @@
 //! Writes OUT.exr (signed f32 RGB) and, beside it, OUT.png in a diverging colour map
 //! (blue negative, red positive, scaled to the 99th percentile of |value|). Prints the
 //! image sum and the time taken; with `--compare REF.exr`, also the relative RMSE against
-//! a reference derivative image (e.g. one made with `--fd`).
+//! a reference derivative image (e.g. one made with `--fd`). `--boundary-scale S` sets the
+//! boundary terms' samples per pixel to S × spp (default 1; the primary term takes half).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -18,7 +19,8 @@ use std::time::Instant;
 use isopath_estimators::colormap::{diverging, robust_scale};
 use isopath_estimators::spec::ParamSpec;
 use isopath_estimators::validate::image_sum;
-use isopath_estimators::{derivative_image, Context, Terms};
+use isopath_estimators::driver::derivative_image_with;
+use isopath_estimators::{Context, Terms};
 use isopath_render::image_io::write_exr;
 use isopath_render::{render, xml, Image, RenderOptions};
 
@@ -32,9 +34,10 @@ struct Args {
     defines: Vec<(String, String)>,
     out: PathBuf,
     compare: Option<PathBuf>,
+    boundary_scale: f64,
 }
 
-const USAGE: &str = "usage: derivative SCENE.xml --param SPEC [--spp N] [--seed S] [--terms interior,primary,secondary] [--fd H] [--compare REF.exr] [-D name=value]... [-o OUT.exr]
+const USAGE: &str = "usage: derivative SCENE.xml --param SPEC [--spp N] [--seed S] [--terms interior,primary,secondary] [--fd H] [--compare REF.exr] [--boundary-scale S] [-D name=value]... [-o OUT.exr]
   SPEC: translate:ID:x|y|z | rotate:ID:x|y|z | offset:ID | voxel:ID:i,j,k";
 
 fn parse_args() -> Result<Args, String> {
@@ -44,6 +47,7 @@ fn parse_args() -> Result<Args, String> {
     let mut defines = Vec::new();
     let mut out = PathBuf::from("derivative.exr");
     let mut compare = None;
+    let mut boundary_scale = isopath_estimators::driver::IMAGE_BOUNDARY_SCALE;
     while let Some(a) = it.next() {
         let mut value = || it.next().ok_or_else(|| format!("{a} needs a value"));
         match a.as_str() {
@@ -65,6 +69,12 @@ fn parse_args() -> Result<Args, String> {
             }
             "-o" => out = PathBuf::from(value()?),
             "--compare" => compare = Some(PathBuf::from(value()?)),
+            "--boundary-scale" => {
+                boundary_scale = value()?.parse().map_err(|_| "--boundary-scale needs a number".to_string())?;
+                if !(boundary_scale.is_finite() && boundary_scale > 0.0) {
+                    return Err("--boundary-scale must be positive".into());
+                }
+            }
             "-h" | "--help" => return Err(String::new()),
             s if s.starts_with('-') => return Err(format!("unknown option {s}")),
             s if scene.is_none() => scene = Some(PathBuf::from(s)),
@@ -84,6 +94,7 @@ fn parse_args() -> Result<Args, String> {
         defines,
         out,
         compare,
+        boundary_scale,
     })
 }
 
@@ -117,7 +128,8 @@ fn run(a: Args) -> Result<(), String> {
             let (space, index) = spec.space(&scene);
             let ctx = Context { scene: &scene, space: &space, spp, seed };
             let direction = move |j: u32| if j == index { 1.0 } else { 0.0 };
-            let d = derivative_image(&ctx, a.terms, &direction);
+            let terms = isopath_estimators::driver::terms_for(a.terms, a.boundary_scale, spp);
+            let d = derivative_image_with(&ctx, &terms, &direction);
             for r in &d.reports {
                 let state = if r.ran { format!("{:.3} s", r.time.as_secs_f64()) } else { "skipped".into() };
                 eprintln!("  {:<10} {state:<10} {}{}", r.name, r.summary, if r.rejected > 0 { format!(" ({} non-finite samples dropped)", r.rejected) } else { String::new() });

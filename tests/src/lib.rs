@@ -6,7 +6,9 @@
 //! renders (common random numbers). Per pixel, the batch mean of (derivative − FD) is
 //! divided by its standard error (with a floor of `floor_rel` · RMS(FD) for FD truncation
 //! and f32 rounding); the test passes when the mean z² over pixels is below `max_z2` and
-//! the image sums agree within 4σ (+ `floor_rel` relative).
+//! the image sums agree within 4σ (+ `floor_rel` relative). With `ISOPATH_FD_VERBOSE=1`
+//! the harness also prints the largest z² and every block whose z² exceeds 20, with its
+//! derivative and FD values, for looking at a failure.
 
 use std::sync::Arc;
 

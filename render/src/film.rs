@@ -211,6 +211,10 @@ impl Image {
     pub fn new(width: usize, height: usize) -> Self {
         Image { width, height, data: vec![[0.0; 3]; width * height] }
     }
+    /// The pixels widened to f64 (for comparisons and accumulation).
+    pub fn to_f64(&self) -> Vec<[f64; 3]> {
+        self.data.iter().map(|p| [p[0] as f64, p[1] as f64, p[2] as f64]).collect()
+    }
     /// Pixel (x, y).
     pub fn get(&self, x: usize, y: usize) -> [f32; 3] {
         self.data[y * self.width + x]

@@ -27,7 +27,7 @@ use isopath_sdf::ImplicitSurface;
 /// Render `scene` with `seed`, as f64 pixels.
 pub fn image_of(scene: &Scene, seed: u64) -> Vec<[f64; 3]> {
     let opts = RenderOptions { seed: Some(seed), ..RenderOptions::default() };
-    render(scene, &opts).image.data.iter().map(|p| [p[0] as f64, p[1] as f64, p[2] as f64]).collect()
+    render(scene, &opts).image.to_f64()
 }
 
 /// A parameter space with one scalar parameter of shape 0.
@@ -146,9 +146,8 @@ pub fn compare(
         let d = derivative_image(&ctx, s.terms, direction);
         assert!(d.reports.iter().all(|r| r.rejected == 0), "non-finite derivative samples: {:?}", d.reports);
         let (_, o) = opts(seed);
-        let to_f64 = |img: isopath_render::Image| -> Vec<[f64; 3]> { img.data.iter().map(|p| [p[0] as f64, p[1] as f64, p[2] as f64]).collect() };
-        let p = to_f64(render(plus, &o).image);
-        let m = to_f64(render(minus, &o).image);
+        let p = render(plus, &o).image.to_f64();
+        let m = render(minus, &o).image.to_f64();
         let fd: Vec<[f64; 3]> = p.iter().zip(&m).map(|(p, m)| std::array::from_fn(|c| (p[c] - m[c]) / (2.0 * s.h))).collect();
         let dd: Vec<[f64; 3]> = d.pixels.iter().zip(&fd).map(|(a, b)| std::array::from_fn(|c| a[c] - b[c])).collect();
         diff.push(&blocks(&dd));

@@ -117,7 +117,7 @@ fn main() {
     if let Some(path) = arg("--reference") {
         match isopath_render::image_io::read_exr(&path) {
             Ok(r) => {
-                let rp: Vec<[f64; 3]> = r.data.iter().map(|p| [p[0] as f64, p[1] as f64, p[2] as f64]).collect();
+                let rp = r.to_f64();
                 println!("\nfull derivative (all terms) against the finite-difference reference {}:", path.display());
                 for (spp, secs, img) in &full_at {
                     let e = relative_rmse(img, &rp);

@@ -148,7 +148,7 @@ fn run(a: Args) -> Result<(), String> {
         if (r.width, r.height) != (w, h) {
             return Err(format!("{} is {}×{}, not {w}×{h}", reference.display(), r.width, r.height));
         }
-        let rpx: Vec<[f64; 3]> = r.data.iter().map(|p| [p[0] as f64, p[1] as f64, p[2] as f64]).collect();
+        let rpx = r.to_f64();
         println!(
             "relative RMSE against {}: {:.4} (reference image sum {:.6e})",
             reference.display(),

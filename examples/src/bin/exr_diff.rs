@@ -19,8 +19,7 @@ fn run() -> Result<(), String> {
     if (ia.width, ia.height) != (ib.width, ib.height) {
         return Err(format!("sizes differ: {}×{} vs {}×{}", ia.width, ia.height, ib.width, ib.height));
     }
-    let f = |img: &isopath_render::Image| -> Vec<[f64; 3]> { img.data.iter().map(|p| [p[0] as f64, p[1] as f64, p[2] as f64]).collect() };
-    let (pa, pb) = (f(&ia), f(&ib));
+    let (pa, pb) = (ia.to_f64(), ib.to_f64());
     let diff: Vec<f64> = pa.iter().zip(&pb).map(|(x, y)| ((x[0] - y[0]) + (x[1] - y[1]) + (x[2] - y[2])) / 3.0).collect();
     let scale = robust_scale(pb.iter().map(|p| (p[0] + p[1] + p[2]) / 3.0));
     let bytes: Vec<u8> = diff.iter().flat_map(|&v| diverging(v, scale)).collect();

@@ -19,6 +19,7 @@ pub mod term;
 pub mod optim;
 pub mod perturb;
 pub mod primary;
+pub mod radiance;
 pub mod secondary;
 pub mod spec;
 pub mod validate;

@@ -14,13 +14,14 @@
 //! points hidden from the camera, behind it or off the film contribute nothing.
 
 use isopath_autodiff::{Tape, Var};
-use isopath_render::integrator::{CameraSample, NoRecord, PathIntegrator};
+use isopath_render::integrator::PathIntegrator;
 use isopath_render::sampler::SampleStream;
 use isopath_sdf::{ImplicitSurface, Stencil};
 use smallvec::SmallVec;
 
 use super::silhouette::{leaf_depth, Silhouette};
 use crate::output::SampleOutput;
+use crate::radiance::radiance_along;
 use crate::term::{Context, DerivativeTerm, PreparedTerm};
 
 /// Silhouette samples per block of work.
@@ -128,14 +129,7 @@ impl PreparedPrimary<'_> {
         let c = scene.camera.position();
         let d = target - c;
         let r = d.length();
-        let dir = d / r;
-        let cam = CameraSample { pixel: [0, 0], film: [0.5, 0.5], origin: c, dir, tmin: 0.99 * r, tmax: scene.camera.far_clip, weight: 1.0 };
-        let l = self.integrator.trace(scene, &cam, stream, &mut NoRecord);
-        if l.is_finite() {
-            [l.r, l.g, l.b]
-        } else {
-            [0.0; 3]
-        }
+        radiance_along(&self.integrator, scene, c, d / r, 0.99 * r, scene.camera.far_clip, stream)
     }
 }
 

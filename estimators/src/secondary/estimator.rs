@@ -33,7 +33,9 @@ use std::sync::Arc;
 
 use glam::{DVec2, DVec3};
 use isopath_autodiff::{Tape, Var};
-use isopath_render::integrator::{connect_to_camera, CameraSample, NoRecord, PathIntegrator};
+use isopath_render::integrator::{connect_to_camera, PathIntegrator};
+
+use crate::radiance::radiance_along;
 use isopath_render::sampler::SampleStream;
 use isopath_render::scene::IntegratorSettings;
 use isopath_render::shape::Hit;
@@ -213,13 +215,7 @@ fn project(surface: &dyn ImplicitSurface, mut p: DVec3) -> DVec3 {
 
 impl PreparedSecondary<'_> {
     fn radiance(&self, origin: DVec3, dir: DVec3, stream: &mut SampleStream) -> [f64; 3] {
-        let cam = CameraSample { pixel: [0, 0], film: [0.5, 0.5], origin, dir, tmin: 0.0, tmax: f64::INFINITY, weight: 1.0 };
-        let l = self.side.trace(self.ctx.scene, &cam, stream, &mut NoRecord);
-        if l.is_finite() {
-            [l.r, l.g, l.b]
-        } else {
-            [0.0; 3]
-        }
+        radiance_along(&self.side, self.ctx.scene, origin, dir, 0.0, f64::INFINITY, stream)
     }
 
     /// Parameter partials of the normal velocity at a hit on a moving implicit surface,

@@ -45,7 +45,7 @@ use roxmltree::{Document, Node};
 
 use crate::error::SceneError;
 use crate::scene::{Scene, SceneBuilder};
-use props::{parse_numbers, Props, Value};
+use props::{parse_number, parse_numbers, BadNumber, Props, Value};
 
 /// Load a scene file; `params` play the role of Mitsuba's `-D name=value` (they
 /// override `<default>`s). Relative file names in the scene are resolved against the
@@ -133,8 +133,9 @@ impl Reader<'_> {
     pub(crate) fn number(&self, n: Node, name: &str) -> Result<Option<f64>, SceneError> {
         match self.attr(n, name)? {
             None => Ok(None),
-            Some(s) => s.trim().parse::<f64>().map(Some).map_err(|_| {
-                SceneError::at(self.line(n), format!("attribute '{name}' of <{}> is not a number: '{s}'", n.tag_name().name()))
+            Some(s) => parse_number(&s).map(Some).map_err(|e| {
+                let tag = n.tag_name().name();
+                SceneError::at(self.line(n), e.message(|| format!("attribute '{name}' of <{tag}> is not a number: '{s}'")))
             }),
         }
     }
@@ -142,8 +143,9 @@ impl Reader<'_> {
     /// A list of numbers in an attribute (required).
     pub(crate) fn numbers(&self, n: Node, name: &str) -> Result<Vec<f64>, SceneError> {
         let s = self.req(n, name)?;
-        parse_numbers(&s).ok_or_else(|| {
-            SceneError::at(self.line(n), format!("attribute '{name}' of <{}> is not a list of numbers: '{s}'", n.tag_name().name()))
+        parse_numbers(&s).map_err(|e| {
+            let tag = n.tag_name().name();
+            SceneError::at(self.line(n), e.message(|| format!("attribute '{name}' of <{tag}> is not a list of numbers: '{s}'")))
         })
     }
 
@@ -230,6 +232,7 @@ impl Reader<'_> {
     fn value(&self, c: Node, tag: &str) -> Result<Value, SceneError> {
         let line = self.line(c);
         let bad = |s: &str| SceneError::at(line, format!("<{tag}> value is not valid: '{s}'"));
+        let bad_number = |s: &str, e: BadNumber| SceneError::at(line, e.message(|| format!("<{tag}> value is not valid: '{s}'")));
         if tag == "point" || tag == "vector" {
             if self.attr(c, "value")?.is_some() {
                 let v = self.numbers(c, "value")?;
@@ -247,7 +250,7 @@ impl Reader<'_> {
         let s = self.req(c, "value")?;
         Ok(match tag {
             "integer" => Value::Int(s.trim().parse().map_err(|_| bad(&s))?),
-            "float" => Value::Float(s.trim().parse().map_err(|_| bad(&s))?),
+            "float" => Value::Float(parse_number(&s).map_err(|e| bad_number(&s, e))?),
             "boolean" => match s.trim() {
                 "true" => Value::Bool(true),
                 "false" => Value::Bool(false),
@@ -255,7 +258,7 @@ impl Reader<'_> {
             },
             "string" => Value::Str(s),
             "rgb" => {
-                let v = parse_numbers(&s).ok_or_else(|| bad(&s))?;
+                let v = parse_numbers(&s).map_err(|e| bad_number(&s, e))?;
                 match v.len() {
                     1 => Value::Rgb([v[0]; 3]),
                     3 => Value::Rgb([v[0], v[1], v[2]]),
@@ -263,9 +266,11 @@ impl Reader<'_> {
                 }
             }
             "spectrum" => {
-                let v = parse_numbers(&s).filter(|v| v.len() == 1).ok_or_else(|| {
-                    SceneError::at(line, format!("only constant <spectrum> values are supported, found '{s}'"))
-                })?;
+                let constant = || format!("only constant <spectrum> values are supported, found '{s}'");
+                let v = parse_numbers(&s).map_err(|e| SceneError::at(line, e.message(constant)))?;
+                if v.len() != 1 {
+                    return Err(SceneError::at(line, constant()));
+                }
                 Value::Float(v[0])
             }
             _ => unreachable!("value() is called for property tags only"),

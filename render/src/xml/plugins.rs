@@ -20,6 +20,17 @@ use crate::scene::{IntegratorKind, IntegratorSettings};
 use crate::shape::Geometry;
 use crate::spectrum::Color;
 
+/// Largest film accepted (2²⁶ pixels, e.g. 8192²: its f32 RGB accumulation buffers
+/// alone take ~1 GiB); a bigger one is a typo, not a render.
+const MAX_PIXELS: i64 = 1 << 26;
+
+/// Largest sample_count accepted (2²⁴ per pixel, far beyond any reference render):
+/// above it the value is an error, and above u32 it would wrap.
+const MAX_SPP: i64 = 1 << 24;
+
+/// Most values of an inline sdfgrid (2³¹: 8 GiB as f32 before any parsing overhead).
+const MAX_GRID_VALUES: i64 = 1 << 31;
+
 /// Named indices of refraction (Mitsuba's table).
 const IOR: &[(&str, f64)] = &[
     ("vacuum", 1.0),
@@ -87,17 +98,24 @@ impl Reader<'_> {
         let mut s = IntegratorSettings { kind, ..Default::default() };
         if kind == IntegratorKind::Direct {
             let shading = p.int("shading_samples", 1)?;
-            s.emitter_samples = p.int("emitter_samples", shading)?.max(0) as u32;
-            s.bsdf_samples = p.int("bsdf_samples", shading)?.max(0) as u32;
-            if s.emitter_samples + s.bsdf_samples == 0 {
+            let count = |name: &str| -> Result<u32, SceneError> {
+                let v = p.int(name, shading)?;
+                u32::try_from(v).map_err(|_| SceneError::at(p.line_of(name), format!("direct: {name} must be in 0..2^32, got {v}")))
+            };
+            s.emitter_samples = count("emitter_samples")?;
+            s.bsdf_samples = count("bsdf_samples")?;
+            if s.emitter_samples as u64 + s.bsdf_samples as u64 == 0 {
                 return Err(SceneError::at(line, "direct: emitter_samples + bsdf_samples must be positive"));
             }
         } else {
-            s.max_depth = p.int("max_depth", -1)? as i32;
-            s.rr_depth = p.int("rr_depth", 5)? as i32;
-            if s.max_depth < -1 {
-                return Err(SceneError::at(p.line_of("max_depth"), "max_depth must be -1 (unbounded) or ≥ 0"));
-            }
+            let (max_depth, rr_depth) = (p.int("max_depth", -1)?, p.int("rr_depth", 5)?);
+            s.max_depth = i32::try_from(max_depth).ok().filter(|&d| d >= -1).ok_or_else(|| {
+                SceneError::at(p.line_of("max_depth"), format!("max_depth must be -1 (unbounded) or in 0..2^31, got {max_depth}"))
+            })?;
+            // Mitsuba refuses rr_depth ≤ 0 too.
+            s.rr_depth = i32::try_from(rr_depth).ok().filter(|&d| d >= 1).ok_or_else(|| {
+                SceneError::at(p.line_of("rr_depth"), format!("rr_depth must be in 1..2^31, got {rr_depth}"))
+            })?;
         }
         s.hide_emitters = p.bool("hide_emitters", false)?;
         p.finish()?;
@@ -112,6 +130,9 @@ impl Reader<'_> {
         }
         let (p, objects) = self.props(n)?;
         let fov = p.float("fov", f64::NAN)?;
+        if p.has("fov") && !(fov > 0.0 && fov < 180.0) {
+            return Err(SceneError::at(p.line_of("fov"), format!("fov must be in (0, 180) degrees, got {fov}")));
+        }
         if p.has("focal_length") {
             return Err(SceneError::at(p.line_of("focal_length"), "focal_length is not supported: give 'fov'"));
         }
@@ -142,8 +163,11 @@ impl Reader<'_> {
                     let (fp, fobj) = self.props(o)?;
                     let width = fp.int("width", 768)?;
                     let height = fp.int("height", 576)?;
-                    if width <= 0 || height <= 0 || width > 1 << 16 || height > 1 << 16 {
-                        return Err(SceneError::at(fp.line, format!("film size {width}×{height} is not valid")));
+                    if width <= 0 || height <= 0 || width > 1 << 16 || height > 1 << 16 || width * height > MAX_PIXELS {
+                        return Err(SceneError::at(
+                            fp.line,
+                            format!("film size {width}×{height} is not valid (1 to 65536 per side, at most {MAX_PIXELS} pixels)"),
+                        ));
                     }
                     (w, h) = (width as usize, height as usize);
                     for name in ["pixel_format", "component_format", "file_format"] {
@@ -179,6 +203,9 @@ impl Reader<'_> {
                     let seed = sp.int("seed", 0)?;
                     if spp <= 0 {
                         return Err(SceneError::at(sp.line_of("sample_count"), "sample_count must be positive"));
+                    }
+                    if spp > MAX_SPP {
+                        return Err(SceneError::at(sp.line_of("sample_count"), format!("sample_count {spp} is too large (at most {MAX_SPP})")));
                     }
                     sp.finish()?;
                     self.builder.sampler(spp as u32, seed as u64);
@@ -376,20 +403,26 @@ impl Reader<'_> {
             p.choice("interpolation", &[("cubic", Interp::Cubic), ("linear", Interp::Linear)])?.unwrap_or(Interp::Cubic);
         let (res, data) = if let Some((f, l)) = p.string("filename")? {
             let path = self.file(&f, l)?;
-            let v = isopath_sdf::read_vol(&path).map_err(|e| SceneError::at(l, format!("cannot read grid {}: {e:?}", path.display())))?;
+            let v = isopath_sdf::read_vol(&path).map_err(|e| SceneError::at(l, format!("cannot read grid {}: {e}", path.display())))?;
             if v.channels != 1 {
                 return Err(SceneError::at(l, format!("{}: an sdfgrid needs 1 channel, found {}", path.display(), v.channels)));
+            }
+            if v.res.iter().any(|&r| r < 2) {
+                return Err(SceneError::at(l, format!("{}: sdfgrid resolution {:?}: every axis needs ≥ 2 samples", path.display(), v.res)));
             }
             (v.res, v.data)
         } else if let Some((d, l)) = p.string("data")? {
             let res = [p.int("res_x", 0)?, p.int("res_y", 0)?, p.int("res_z", 0)?];
-            let vals = parse_numbers(&d).ok_or_else(|| SceneError::at(l, "sdfgrid data is not a list of numbers"))?;
+            let vals = parse_numbers(&d).map_err(|e| SceneError::at(l, format!("sdfgrid data: {}", e.message(|| "not a list of numbers".into()))))?;
             if res.iter().any(|&r| r < 2) {
                 return Err(SceneError::at(p.line, "an inline sdfgrid needs res_x, res_y, res_z ≥ 2"));
             }
+            let count = res.iter().try_fold(1i64, |a, &r| a.checked_mul(r)).filter(|&c| c <= MAX_GRID_VALUES).ok_or_else(|| {
+                SceneError::at(p.line, format!("an inline sdfgrid of {res:?} values is too large (at most {MAX_GRID_VALUES})"))
+            })?;
             let res = res.map(|r| r as usize);
-            if vals.len() != res[0] * res[1] * res[2] {
-                return Err(SceneError::at(l, format!("sdfgrid data has {} values, res_x·res_y·res_z = {}", vals.len(), res[0] * res[1] * res[2])));
+            if vals.len() as i64 != count {
+                return Err(SceneError::at(l, format!("sdfgrid data has {} values, res_x·res_y·res_z = {count}", vals.len())));
             }
             (res, vals.into_iter().map(|v| v as f32).collect())
         } else {

@@ -52,9 +52,37 @@ pub(crate) struct Props {
     list: Vec<Prop>,
 }
 
-/// Parse a list of numbers separated by commas and/or whitespace.
-pub(crate) fn parse_numbers(s: &str) -> Option<Vec<f64>> {
-    s.split(|c: char| c == ',' || c.is_whitespace()).filter(|t| !t.is_empty()).map(|t| t.parse::<f64>().ok()).collect()
+/// Why a number in the file was refused.
+#[derive(Debug)]
+pub(crate) enum BadNumber {
+    /// Not a number at all.
+    Syntax,
+    /// Parsed, but NaN or infinite: Rust's parser takes "nan", "inf" and overflowing
+    /// literals such as "1e400", and no scene quantity may be non-finite.
+    NonFinite(String),
+}
+
+impl BadNumber {
+    /// The message for a refused value: `syntax` when it is not a number, else the
+    /// offending token.
+    pub fn message(&self, syntax: impl FnOnce() -> String) -> String {
+        match self {
+            BadNumber::Syntax => syntax(),
+            BadNumber::NonFinite(t) => format!("'{t}' is not a finite number"),
+        }
+    }
+}
+
+/// Parse one finite number.
+pub(crate) fn parse_number(t: &str) -> Result<f64, BadNumber> {
+    let t = t.trim();
+    let v = t.parse::<f64>().map_err(|_| BadNumber::Syntax)?;
+    if v.is_finite() { Ok(v) } else { Err(BadNumber::NonFinite(t.to_string())) }
+}
+
+/// Parse a list of finite numbers separated by commas and/or whitespace.
+pub(crate) fn parse_numbers(s: &str) -> Result<Vec<f64>, BadNumber> {
+    s.split(|c: char| c == ',' || c.is_whitespace()).filter(|t| !t.is_empty()).map(parse_number).collect()
 }
 
 impl Props {

@@ -15,7 +15,8 @@ use std::sync::Arc;
 use glam::DVec3;
 use isopath_estimators::perturb::Perturbed;
 use isopath_estimators::validate::{relative_rmse, BatchStats};
-use isopath_estimators::{derivative_image, Context, ParamKind, ParamSpace, Terms};
+use isopath_estimators::driver::{derivative_image_with, terms_for, IMAGE_BOUNDARY_SCALE};
+use isopath_estimators::{Context, DerivativeTerm, ParamKind, ParamSpace, Terms};
 use isopath_render::bsdf::Bsdf;
 use isopath_render::film::Filter;
 use isopath_render::math::Transform;
@@ -126,6 +127,20 @@ pub fn compare(
     minus: &Scene,
     s: FdSettings,
 ) -> FdReport {
+    compare_with(base, space, direction, plus, minus, s, &terms_for(s.terms, IMAGE_BOUNDARY_SCALE, s.spp))
+}
+
+/// [`compare`] with explicitly configured terms (`s.terms` is then ignored), e.g. a term
+/// with a feature switched off, to show that a test scene needs that feature.
+pub fn compare_with(
+    base: &Scene,
+    space: &ParamSpace,
+    direction: &(dyn Fn(u32) -> f64 + Sync),
+    plus: &Scene,
+    minus: &Scene,
+    s: FdSettings,
+    terms: &[Box<dyn DerivativeTerm>],
+) -> FdReport {
     let (w, h) = (base.film.width, base.film.height);
     let n = w * h;
     let (bw, bh) = (w.div_ceil(s.block), h.div_ceil(s.block));
@@ -143,7 +158,7 @@ pub fn compare(
     let opts = |seed| (seed, RenderOptions { seed: Some(seed), spp: Some(s.spp), ..RenderOptions::default() });
     for seed in 0..s.batches {
         let ctx = Context { scene: base, space, spp: s.spp, seed };
-        let d = derivative_image(&ctx, s.terms, direction);
+        let d = derivative_image_with(&ctx, terms, direction);
         assert!(d.reports.iter().all(|r| r.rejected == 0), "non-finite derivative samples: {:?}", d.reports);
         let (_, o) = opts(seed);
         let p = render(plus, &o).image.to_f64();

@@ -83,7 +83,7 @@ use isopath_estimators::driver::derivative_image_with;
 use isopath_estimators::{Context, DerivativeTerm};
 use isopath_render::emitter::{EnvMap, Emitter};
 use isopath_sdf::{GridSdf, Interp};
-use isopath_tests::{bunny_grid, check_voxel_fd, compare, scalar_space};
+use isopath_tests::{bunny_grid, check_voxel_fd, compare, compare_with, scalar_space};
 
 /// Looking down at the floor: the top of the (square, 40°) view is 6.6° below the
 /// horizontal, so every point above the eye's height (0.6) is out of view; a shape there
@@ -232,7 +232,7 @@ fn guided_unguided_and_reused_guide_agree() {
     let scene = shadow_scene(sphere);
     let space = scalar_space(ParamKind::Translate(DVec3::X));
     let term = |guiding: Guiding| -> Vec<Box<dyn DerivativeTerm>> {
-        vec![Box::new(SecondaryTerm { samples_per_pixel: Some(32.0), nee_fraction: 0.5, guiding })]
+        vec![Box::new(SecondaryTerm { samples_per_pixel: Some(32.0), nee_fraction: 0.5, guiding, ..SecondaryTerm::default() })]
     };
     let guide = {
         let ctx = Context { scene: &scene, space: &space, spp: 32, seed: 1000 };
@@ -327,4 +327,123 @@ fn indirect_rotation_is_the_combination_of_translations() {
             assert!((r[i][0] - comb).abs() <= 1e-6 * scale, "pixel {i}: rotation {} vs combination {comb}", r[i][0]);
         }
     }
+}
+
+// ---------------------------------------------------------------------------------------
+// Indirect detection: a shadow seen only through a bounce.
+
+/// A floor lit by a square light straight above, a black sphere between them, and a wall
+/// (z = −1, facing +z) that the camera looks at from in front; the camera sees neither the
+/// floor, nor the sphere, nor the light. The wall is lit directly and by the floor, so the
+/// floor's shadow reaches the image only through the wall (paths camera → wall → floor →
+/// light, three segments): its boundary segments end on the floor (p_D), out of the
+/// camera's view, and are detected only by continuing the detector subpath from p_D.
+/// The wall (z = −1, facing +z) and the square light of [`wall_scene`].
+fn wall_and_light(b: &mut SceneBuilder) {
+    let white = b.add_bsdf(Bsdf::diffuse(Color::splat(0.7)));
+    let t = Transform::new(DAffine3::from_scale_rotation_translation(DVec3::splat(2.0), DQuat::IDENTITY, DVec3::new(0.0, 1.0, -1.0))).unwrap();
+    b.add_shape(Geometry::Rectangle(t), white);
+    rectangle_light(b, DVec3::new(0.0, 2.0, 0.0), DVec3::ZERO, 0.3, 20.0);
+}
+
+/// The camera of [`wall_scene`]: in front of the wall, looking at it.
+const WALL_VIEW: (DVec3, DVec3, f64) = (DVec3::new(0.0, 0.5, 0.2), DVec3::new(0.0, 0.5, -1.0), 30.0);
+
+fn wall_scene(surface: Arc<dyn ImplicitSurface>) -> Scene {
+    let extra = |b: &mut SceneBuilder| {
+        floor(b, 0.0, 2.0, true);
+        wall_and_light(b);
+    };
+    single_surface_scene(surface, Color::splat(0.0), WALL_VIEW, 24, 3, &extra)
+}
+
+fn wall_settings() -> FdSettings {
+    FdSettings { spp: 64, batches: 12, ..secondary(5e-3) }
+}
+
+#[test]
+fn indirectly_seen_shadow_translation_and_dilation() {
+    let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.05, 1.0, 0.0), 0.3));
+    check_fd("shadow seen through a wall: translation x", &wall_scene, sphere.clone(), ParamKind::Translate(DVec3::X), wall_settings());
+    check_fd("shadow seen through a wall: offset", &wall_scene, sphere, ParamKind::Offset, wall_settings());
+}
+
+/// The same scene with detection direct only (p_D connected to the camera, no bounce)
+/// fails the FD comparison: the test above passes because of indirect detection.
+#[test]
+fn indirectly_seen_shadow_needs_indirect_detection() {
+    let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.05, 1.0, 0.0), 0.3));
+    let kind = ParamKind::Offset;
+    let s = FdSettings { batches: 6, ..wall_settings() };
+    let (base, plus, minus) = (
+        wall_scene(sphere.clone()),
+        wall_scene(Arc::new(Perturbed::along(sphere.clone(), kind, s.h))),
+        wall_scene(Arc::new(Perturbed::along(sphere, kind, -s.h))),
+    );
+    let direct: Vec<Box<dyn DerivativeTerm>> =
+        vec![Box::new(SecondaryTerm { samples_per_pixel: Some(s.spp as f64), indirect_detection: false, ..SecondaryTerm::default() })];
+    let r = compare_with(&base, &scalar_space(kind), &|_| 1.0, &plus, &minus, s, &direct);
+    println!("direct detection only: z² mean {:.2}, sums {:.4} vs FD {:.4} ± {:.4}", r.mean_z2, r.sum, r.fd_sum, r.sum_diff.1);
+    assert!(r.mean_z2 > 2.0 * s.max_z2, "without indirect detection the wall's shadow must fail: z² {}", r.mean_z2);
+    assert!(r.sum_diff.0.abs() > 10.0 * r.sum_diff.1, "without indirect detection the image sums must differ");
+}
+
+/// The radiance by path length that serves every detector vertex: its sum up to k
+/// segments equals, with the same random numbers, what the tracer with room for exactly
+/// k segments returns (so a detector vertex x_i gets the radiance of paths that fit in
+/// `max_depth`, nothing longer).
+#[test]
+fn radiance_by_path_length_equals_truncated_traces() {
+    use isopath_estimators::secondary::source::DepthRadiance;
+    use isopath_render::integrator::{NoRecord, PathIntegrator, PathStart};
+    use isopath_render::sampler::SampleStream;
+    let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.05, 0.9, 0.3), 0.25));
+    let extra = |b: &mut SceneBuilder| {
+        floor(b, 0.0, 2.0, true);
+        floor(b, 2.0, 2.0, false);
+        rectangle_light(b, DVec3::new(0.3, 1.5, 0.6), DVec3::new(0.3, 2.0, 0.6), 0.25, 60.0);
+    };
+    let scene = single_surface_scene(sphere, Color::splat(0.5), LOW_VIEW, 8, 7, &extra);
+    let tracer = |max_depth| PathIntegrator { max_depth, rr_depth: 3, hide_emitters: false };
+    let mut bins = DepthRadiance::default();
+    let mut nonzero = [0usize; 6];
+    for k in 0..400u64 {
+        let u = ((k as f64 + 0.5) / 400.0, (k * 37 % 400) as f64 / 400.0);
+        let (origin, dir) = (DVec3::new(u.0 * 2.0 - 1.0, 0.01, u.1 * 2.0 - 1.0), DVec3::new(0.3 * (u.1 - 0.5), 1.0, 0.2).normalize());
+        bins.trace(&tracer(7), &scene, origin, dir, &mut SampleStream::new(3, k, 0, 9));
+        for segments in 1..=6usize {
+            let start = PathStart { origin, dir, tmax: f64::INFINITY, depth: 1, pdf_dir: 1.0, delta: true, throughput: Color::splat(1.0) };
+            let l = tracer(segments as i32 + 1).trace_from(&scene, &start, &mut SampleStream::new(3, k, 0, 9), &mut NoRecord);
+            let b = bins.up_to(Some(segments));
+            for (c, v) in [l.r, l.g, l.b].into_iter().enumerate() {
+                assert!((b[c] - v).abs() <= 1e-9 * (1.0 + v.abs()), "ray {k}, {segments} segments: binned {} vs traced {v}", b[c]);
+            }
+            nonzero[segments - 1] += (l.r > 0.0) as usize;
+        }
+    }
+    // The light faces the ceiling: one segment reaches it from the floor only by hitting
+    // its black back; two and more segments carry light.
+    assert!(nonzero[1..].iter().all(|&n| n > 50), "paths of every length must carry light: {nonzero:?}");
+}
+
+/// [`wall_scene`] with the floor as a moving implicit plane under a static black sphere:
+/// the floor's shadow boundary has V_B = 0, and the detector endpoint p_D (on the floor,
+/// reached from the camera through the wall: a material-form vertex of the interior
+/// term's paths) carries the whole boundary velocity, plus the interior term.
+fn moving_floor_wall_scene(floor_surface: Arc<dyn ImplicitSurface>) -> Scene {
+    let extra = |b: &mut SceneBuilder| {
+        let black = b.add_bsdf(Bsdf::diffuse(Color::splat(0.0)));
+        let ball: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.05, 1.0, 0.0), 0.3));
+        b.add_shape(Geometry::Implicit { surface: ball, sphere: None }, black);
+        wall_and_light(b);
+    };
+    single_surface_scene(floor_surface, Color::splat(0.5), WALL_VIEW, 24, 3, &extra)
+}
+
+#[test]
+fn indirectly_seen_moving_receiver() {
+    let plane: Arc<dyn ImplicitSurface> =
+        Arc::new(isopath_sdf::Plane::new(DVec3::Y, 0.0, isopath_sdf::Aabb::new(DVec3::new(-8.0, -0.05, -8.0), DVec3::new(8.0, 0.05, 8.0))));
+    let s = FdSettings { terms: Terms { interior: true, primary: false, secondary: true }, ..wall_settings() };
+    check_fd("moving floor seen through a wall", &moving_floor_wall_scene, plane, ParamKind::Offset, s);
 }

@@ -26,27 +26,31 @@
 //! line through it, three axes combined by MIS: pdf_A = Σ_a ⅓ |n_a| / |F_a|); ω by
 //! [`TangentSampler`] (uniform and NEE to rectangle lights, MIS); optionally the face
 //! points by a guide built from a pilot pass ([`super::guide`]), the density of every
-//! axis then evaluated at p's projections. Detection is the direct connection of p_D to
-//! the camera.
+//! axis then evaluated at p's projections. Detection: the subpath from p_D by light
+//! tracing, every vertex connected to the camera ([`super::detect`]); the radiance
+//! difference by path length, so that each detector vertex gets the part of it that fits
+//! in the scene's `max_depth` ([`super::source`]).
 
 use std::sync::Arc;
 
 use glam::{DVec2, DVec3};
 use isopath_autodiff::{Tape, Var};
-use isopath_render::integrator::{connect_to_camera, PathIntegrator};
-
-use crate::radiance::radiance_along;
+use isopath_render::integrator::PathIntegrator;
 use isopath_render::sampler::SampleStream;
 use isopath_render::scene::IntegratorSettings;
 use isopath_render::shape::Hit;
 use isopath_sdf::{Aabb, ImplicitSurface, Ray, RayHit, Stencil};
 use rayon::prelude::*;
-use smallvec::SmallVec;
 
+use super::detect::{Detection, DetectorWalk};
 use super::guide::{cell_of, point_density, Guiding, SecondaryGuide};
+use super::source::DepthRadiance;
 use super::tangent::{RectLight, TangentSampler};
 use crate::output::SampleOutput;
 use crate::term::{Context, DerivativeTerm, PreparedTerm};
+
+/// Most detector vertices when the scene's depth is unbounded.
+const MAX_DETECTOR_VERTICES: usize = 32;
 
 /// Proxy lines per block of work.
 const BLOCK: usize = 512;
@@ -66,12 +70,16 @@ pub struct SecondaryTerm {
     pub nee_fraction: f64,
     /// Guiding of the grazing points (see [`super::guide`]).
     pub guiding: Guiding,
+    /// Continue the detector subpath from p_D by path tracing (indirect detection); off:
+    /// p_D connected to the camera only.
+    pub indirect_detection: bool,
 }
 
 impl Default for SecondaryTerm {
-    /// NEE for half the tangents, guiding by a pilot pass of 10% of the lines.
+    /// NEE for half the tangents, guiding by a pilot pass of 10% of the lines, indirect
+    /// detection.
     fn default() -> Self {
-        SecondaryTerm { samples_per_pixel: None, nee_fraction: 0.5, guiding: Guiding::pilot() }
+        SecondaryTerm { samples_per_pixel: None, nee_fraction: 0.5, guiding: Guiding::pilot(), indirect_detection: true }
     }
 }
 
@@ -90,24 +98,46 @@ pub struct PreparedSecondary<'a> {
     /// Proxy lines of the estimate (the pilot's are extra, counted in `pilot_lines`).
     samples: usize,
     nee_fraction: f64,
-    /// Path tracer for the radiance on either side of the segment: one segment shorter
-    /// than the scene's (the camera → p_D segment is already used).
+    /// Path tracer for the radiance on either side of the segment (the scene's settings;
+    /// traces start at depth 1: the camera → p_D segment).
     side: PathIntegrator,
+    /// The detector subpath.
+    detector: DetectorWalk,
     guide: Option<Arc<SecondaryGuide>>,
     pilot_lines: usize,
 }
 
-/// One boundary segment that reaches the camera, before its velocity.
+/// One boundary segment that reaches the camera, before its velocity (its detections
+/// are in the [`Scratch`]).
 struct Segment {
     n: DVec3,
     det: Hit,
     source: Option<Hit>,
-    /// Pixels and weights (filter × W·H · κ / (pdfs · lines)).
-    pixels: SmallVec<[(usize, f64); 32]>,
-    /// BSDF at p_D toward the camera times the camera importance, per channel.
-    f: [f64; 3],
-    /// L_fg − L_bg.
-    diff: [f64; 3],
+}
+
+/// One detection of a segment.
+struct Conn {
+    /// Its pixels in [`Scratch::pixels`] (weights: filter × W·H · κ / (pdfs · lines)).
+    range: (usize, usize),
+    /// Detector weight times L_fg − L_bg (up to the path length it has room for), per channel.
+    rgb: [f64; 3],
+    /// Whether the detector vertex is past p_D (ẋ_D then in material form).
+    indirect: bool,
+    /// Index of the detector vertex.
+    vertex: usize,
+}
+
+/// Per-worker buffers, reused across samples.
+#[derive(Default)]
+struct Scratch {
+    crossings: Vec<RayHit>,
+    stencils: (Stencil, Stencil),
+    pairs: Vec<(u32, [f64; 2])>,
+    detections: Vec<Detection>,
+    bg: DepthRadiance,
+    fg: DepthRadiance,
+    conns: Vec<Conn>,
+    pixels: Vec<(usize, f64)>,
 }
 
 impl DerivativeTerm for SecondaryTerm {
@@ -152,11 +182,7 @@ impl SecondaryTerm {
         let pixels = scene.film.pixel_count() as f64;
         let spp = self.samples_per_pixel.unwrap_or(ctx.spp.max(1) as f64);
         let total = ((pixels * spp).ceil() as usize).max(BLOCK);
-        let settings = IntegratorSettings {
-            max_depth: if max_depth < 0 { -1 } else { max_depth - 1 },
-            hide_emitters: false,
-            ..scene.integrator
-        };
+        let settings = IntegratorSettings { hide_emitters: false, ..scene.integrator };
         let n_occ = occluders.len();
         let mut prepared = PreparedSecondary {
             ctx,
@@ -165,6 +191,7 @@ impl SecondaryTerm {
             samples: total,
             nee_fraction: self.nee_fraction,
             side: PathIntegrator::from_settings(&settings),
+            detector: DetectorWalk::new(max_depth, settings.rr_depth, self.indirect_detection, MAX_DETECTOR_VERTICES),
             guide: None,
             pilot_lines: 0,
         };
@@ -214,19 +241,15 @@ fn project(surface: &dyn ImplicitSurface, mut p: DVec3) -> DVec3 {
 }
 
 impl PreparedSecondary<'_> {
-    fn radiance(&self, origin: DVec3, dir: DVec3, stream: &mut SampleStream) -> [f64; 3] {
-        radiance_along(&self.side, self.ctx.scene, origin, dir, 0.0, f64::INFINITY, stream)
-    }
-
     /// Parameter partials of the normal velocity at a hit on a moving implicit surface,
-    /// scaled by `factor(gradient)`, appended to `pairs`.
+    /// scaled by `factor(gradient)` (one factor per velocity variant), appended to `pairs`.
     fn velocity_pairs(
         &self,
         shape: usize,
         p: DVec3,
-        factor: impl Fn(DVec3) -> f64,
-        scratch: &mut (Stencil, Stencil),
-        pairs: &mut Vec<(u32, [f64; 1])>,
+        factor: impl Fn(DVec3) -> [f64; 2],
+        stencils: &mut (Stencil, Stencil),
+        pairs: &mut Vec<(u32, [f64; 2])>,
     ) {
         let scene = self.ctx.scene;
         if !self.ctx.space.moves(shape) {
@@ -235,16 +258,17 @@ impl PreparedSecondary<'_> {
         let Some(surface) = scene.shapes[shape].implicit() else { return };
         let (_, g, h) = surface.value_grad_hess(p);
         let k = factor(g);
-        if k == 0.0 || !k.is_finite() {
+        if k == [0.0; 2] || !k.iter().all(|x| x.is_finite()) {
             return;
         }
-        self.ctx.space.partials_at(shape, surface.as_ref(), p, g, h, &mut scratch.0, &mut scratch.1);
-        pairs.extend(scratch.1.as_slice().iter().map(|e| (e.index as u32, [k * e.weight])));
+        self.ctx.space.partials_at(shape, surface.as_ref(), p, g, h, &mut stencils.0, &mut stencils.1);
+        pairs.extend(stencils.1.as_slice().iter().map(|e| (e.index as u32, [k[0] * e.weight, k[1] * e.weight])));
     }
 
     /// The boundary segment at grazing point `p` of occluder `occ`, weighted by
-    /// `inv_pdf_point` = 1/(pdf_A · P(occluder)), if it has a visible, non-zero jump.
-    fn segment(&self, occ: &Occluder, p: DVec3, inv_pdf_point: f64, stream: &mut SampleStream) -> Option<Segment> {
+    /// `inv_pdf_point` = 1/(pdf_A · P(occluder)), if it has a detected, non-zero jump;
+    /// its detections go to `scratch.conns` / `scratch.pixels`.
+    fn segment(&self, occ: &Occluder, p: DVec3, inv_pdf_point: f64, stream: &mut SampleStream, scratch: &mut Scratch) -> Option<Segment> {
         let scene = self.ctx.scene;
         let surface = scene.shapes[occ.shape].implicit().expect("implicit");
         let (_, g, h) = surface.value_grad_hess(p);
@@ -263,43 +287,50 @@ impl PreparedSecondary<'_> {
         let eps = offset(p);
         let o = p + n * eps;
         let det = scene.intersect(o, -w, f64::INFINITY)?;
-        // Direct detection: connect p_D to the camera; W(p_D) = f_s · |cos θ| · W_e / r² per
-        // unit film area, times W·H per unit pixel area (f_s applied per channel below).
-        let det_bsdf = scene.shapes[det.shape as usize].bsdf;
-        let conn = connect_to_camera(scene, det.p, det.n, det_bsdf, w)?;
+        // Detection: the subpath from p_D, every vertex connected to the camera
+        // (W = β · f_s · |cos θ| · W_e / r² per unit film area, times W·H per unit pixel).
+        self.detector.walk(scene, &det, w, stream, &mut scratch.detections);
         let film = &scene.film;
         let weight = (film.width * film.height) as f64 * kappa * inv_pdf_point / (pdf_theta * self.samples as f64);
-        let mut pixels: SmallVec<[(usize, f64); 32]> = SmallVec::new();
-        film.footprint(conn.film, |j, fw| pixels.push((j, fw * weight)));
-        if pixels.is_empty() {
+        scratch.pixels.clear();
+        scratch.conns.clear();
+        for d in &scratch.detections {
+            let start = scratch.pixels.len();
+            film.footprint(d.film, |j, fw| scratch.pixels.push((j, fw * weight)));
+            if scratch.pixels.len() > start {
+                scratch.conns.push(Conn { range: (start, scratch.pixels.len()), rgb: d.weight.to_array(), indirect: d.vertex > 0, vertex: d.vertex });
+            }
+        }
+        if scratch.conns.is_empty() {
             return None;
         }
-        // Radiance on both sides of the boundary.
+        // Radiance on both sides of the boundary, by path length.
         let source = scene.intersect(o, w, f64::INFINITY);
-        let l_bg = self.radiance(o, w, stream);
+        scratch.bg.trace(&self.side, scene, o, w, stream);
         let delta = 1e-2 * occ.bbox.radius();
         let lift = 1e-4 * occ.bbox.radius();
         let start = p - w * delta + n * lift;
-        let l_fg = self.radiance(start, ((p - n * lift) - start).normalize(), stream);
-        let diff = [l_fg[0] - l_bg[0], l_fg[1] - l_bg[1], l_fg[2] - l_bg[2]];
-        if diff == [0.0; 3] {
+        scratch.fg.trace(&self.side, scene, start, ((p - n * lift) - start).normalize(), stream);
+        let max_depth = scene.integrator.max_depth;
+        let (bg, fg) = (&scratch.bg, &scratch.fg);
+        scratch.conns.retain_mut(|c| {
+            let room = (max_depth >= 0).then(|| (max_depth as usize).saturating_sub(1 + c.vertex));
+            let (b, f) = (bg.up_to(room), fg.up_to(room));
+            for ch in 0..3 {
+                c.rgb[ch] *= f[ch] - b[ch];
+            }
+            c.rgb != [0.0; 3]
+        });
+        if scratch.conns.is_empty() {
             return None;
         }
-        Some(Segment { n, det, source, pixels, f: conn.weight.to_array(), diff })
+        Some(Segment { n, det, source })
     }
 
-    /// Scatter a segment with its velocity V_eff = V_B − (d/(s+d)) n_B·ẋ_S − (s/(s+d)) n_B·ẋ_D.
-    #[allow(clippy::too_many_arguments)]
-    fn emit(
-        &self,
-        occ: &Occluder,
-        p: DVec3,
-        seg: &Segment,
-        tape: &mut Tape,
-        out: &mut SampleOutput<'_, '_>,
-        scratch: &mut (Stencil, Stencil),
-        pairs: &mut Vec<(u32, [f64; 1])>,
-    ) {
+    /// Scatter a segment with its velocity V_eff = V_B − (d/(s+d)) n_B·ẋ_S − (s/(s+d)) n_B·ẋ_D,
+    /// ẋ_D in the camera-ray form for direct detection (p_D is the camera path's first
+    /// vertex) and in material form for indirect detection (as the interior term moves it).
+    fn emit(&self, occ: &Occluder, p: DVec3, seg: &Segment, tape: &mut Tape, out: &mut SampleOutput<'_, '_>, scratch: &mut Scratch) {
         let scene = self.ctx.scene;
         let n = seg.n;
         let det = &seg.det;
@@ -311,24 +342,37 @@ impl PreparedSecondary<'_> {
             }
             None => (0.0, 1.0),
         };
+        let pairs = &mut scratch.pairs;
+        let stencils = &mut scratch.stencils;
         pairs.clear();
-        self.velocity_pairs(occ.shape, p, |g| -1.0 / g.length(), scratch, pairs);
+        self.velocity_pairs(occ.shape, p, |g| [-1.0 / g.length(); 2], stencils, pairs);
         if let Some(src) = &seg.source {
             let Hit { shape, p: ps, .. } = *src;
             // ẋ_S = V_S n_S with V_S = −∂φ/|∇φ|: n_B·ẋ_S = −∂φ (n_S·n_B)/|∇φ|.
-            self.velocity_pairs(shape as usize, ps, |g| coef_s * g.normalize().dot(n) / g.length(), scratch, pairs);
+            self.velocity_pairs(shape as usize, ps, |g| [coef_s * g.normalize().dot(n) / g.length(); 2], stencils, pairs);
         }
         let dc = (det.p - scene.camera.position()).normalize();
-        // ẋ_D = ṫ d_c with ṫ = −∂φ/(∇φ·d_c): n_B·ẋ_D = −∂φ (n_B·d_c)/(∇φ·d_c).
-        self.velocity_pairs(det.shape as usize, det.p, |g| coef_d * n.dot(dc) / g.dot(dc), scratch, pairs);
+        let (direct, indirect) = (scratch.conns.iter().any(|c| !c.indirect), scratch.conns.iter().any(|c| c.indirect));
+        // Camera-ray form: ẋ_D = ṫ d_c with ṫ = −∂φ/(∇φ·d_c), n_B·ẋ_D = −∂φ (n_B·d_c)/(∇φ·d_c);
+        // material form: n_B·ẋ_D = −∂φ (n_D·n_B)/|∇φ|.
+        let factor = |g: DVec3| {
+            [
+                if direct { coef_d * n.dot(dc) / g.dot(dc) } else { 0.0 },
+                if indirect { coef_d * g.normalize().dot(n) / g.length() } else { 0.0 },
+            ]
+        };
+        self.velocity_pairs(det.shape as usize, det.p, factor, stencils, pairs);
         if pairs.is_empty() {
             return;
         }
         tape.clear();
-        let v = tape.input(0.0);
-        tape.add_param_partials([v], pairs.iter().copied());
-        let rgb: [Var<'_>; 3] = std::array::from_fn(|ch| v * (seg.f[ch] * seg.diff[ch]));
-        out.add(tape, &seg.pixels, rgb);
+        let v = [tape.input(0.0), tape.input(0.0)];
+        tape.add_param_partials(v, pairs.iter().copied());
+        for c in &scratch.conns {
+            let v = v[c.indirect as usize];
+            let rgb: [Var<'_>; 3] = std::array::from_fn(|ch| v * c.rgb[ch]);
+            out.add(tape, &scratch.pixels[c.range.0..c.range.1], rgb);
+        }
     }
 
     /// Grazing-point density of `p` (unit normal `n`) on occluder `oi`: the 3-axis MIS of
@@ -347,9 +391,7 @@ impl PreparedSecondary<'_> {
         k: usize,
         tag: u64,
         guided: bool,
-        crossings: &mut Vec<RayHit>,
-        scratch: &mut (Stencil, Stencil),
-        pairs: &mut Vec<(u32, [f64; 1])>,
+        scratch: &mut Scratch,
         mut emit: Option<(&mut Tape, &mut SampleOutput<'_, '_>)>,
     ) -> (usize, usize, DVec2, f64) {
         let scene = self.ctx.scene;
@@ -370,7 +412,8 @@ impl PreparedSecondary<'_> {
         q[a2] += uv.y * (occ.bbox.max[a2] - occ.bbox.min[a2]);
         let mut dir = DVec3::ZERO;
         dir[axis] = 1.0;
-        surface.line_crossings(&Ray::new(q, dir), crossings);
+        let mut crossings = std::mem::take(&mut scratch.crossings);
+        surface.line_crossings(&Ray::new(q, dir), &mut crossings);
         let mut importance = 0.0;
         for hit in crossings.iter() {
             let p = project(surface.as_ref(), q + dir * hit.t);
@@ -380,15 +423,18 @@ impl PreparedSecondary<'_> {
             if !(pdf_a > 0.0 && pdf_a.is_finite()) {
                 continue;
             }
-            let Some(seg) = self.segment(occ, p, n_occ as f64 / pdf_a, &mut stream) else { continue };
+            let Some(seg) = self.segment(occ, p, n_occ as f64 / pdf_a, &mut stream, scratch) else { continue };
             match emit.as_mut() {
-                Some((tape, out)) => self.emit(occ, p, &seg, tape, out, scratch, pairs),
+                Some((tape, out)) => self.emit(occ, p, &seg, tape, out, scratch),
                 None => {
-                    let jump: f64 = (0..3).map(|c| (seg.f[c] * seg.diff[c]).abs()).sum();
-                    importance += jump * seg.pixels.iter().map(|(_, w)| w.abs()).sum::<f64>();
+                    for c in &scratch.conns {
+                        let jump: f64 = c.rgb.iter().map(|x| x.abs()).sum();
+                        importance += jump * scratch.pixels[c.range.0..c.range.1].iter().map(|(_, w)| w.abs()).sum::<f64>();
+                    }
                 }
             }
         }
+        scratch.crossings = crossings;
         (oi, axis, uv, importance)
     }
 
@@ -398,12 +444,10 @@ impl PreparedSecondary<'_> {
         let records: Vec<Vec<(usize, usize, usize, f64)>> = (0..chunks)
             .into_par_iter()
             .map(|c| {
-                let mut crossings: Vec<RayHit> = Vec::with_capacity(16);
-                let mut scratch = (Stencil::new(), Stencil::new());
-                let mut pairs = Vec::new();
+                let mut scratch = Scratch::default();
                 (c * BLOCK..((c + 1) * BLOCK).min(lines))
                     .map(|k| {
-                        let (oi, axis, uv, imp) = self.line(k, PILOT_TAG, false, &mut crossings, &mut scratch, &mut pairs, None);
+                        let (oi, axis, uv, imp) = self.line(k, PILOT_TAG, false, &mut scratch, None);
                         (oi, axis, cell_of(res, uv), if imp.is_finite() { imp } else { 0.0 })
                     })
                     .collect()
@@ -438,13 +482,11 @@ impl PreparedTerm for PreparedSecondary<'_> {
     }
 
     fn run_block(&self, block: usize, tape: &mut Tape, out: &mut SampleOutput<'_, '_>) {
-        let mut crossings: Vec<RayHit> = Vec::with_capacity(16);
-        let mut scratch = (Stencil::new(), Stencil::new());
-        let mut pairs: Vec<(u32, [f64; 1])> = Vec::with_capacity(3 * isopath_sdf::MAX_STENCIL);
+        let mut scratch = Scratch::default();
         let first = block * BLOCK;
         let guided = self.guide.is_some();
         for k in first..(first + BLOCK).min(self.samples) {
-            self.line(k, STREAM_TAG, guided, &mut crossings, &mut scratch, &mut pairs, Some((&mut *tape, &mut *out)));
+            self.line(k, STREAM_TAG, guided, &mut scratch, Some((&mut *tape, &mut *out)));
         }
     }
 

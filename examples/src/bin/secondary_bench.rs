@@ -81,7 +81,7 @@ fn cpu_seconds() -> f64 {
 }
 
 fn term(nee: f64, guiding: Guiding, lines: f64) -> Vec<Box<dyn DerivativeTerm>> {
-    vec![Box::new(SecondaryTerm { samples_per_pixel: Some(lines), nee_fraction: nee, guiding })]
+    vec![Box::new(SecondaryTerm { samples_per_pixel: Some(lines), nee_fraction: nee, guiding, ..SecondaryTerm::default() })]
 }
 
 fn main() {

@@ -1,0 +1,84 @@
+//! Radiance on either side of a boundary segment, by path length (the L_fg − L_bg factor
+//! of MATH.md "Secondary boundary in (p_B, ω) coordinates").
+//!
+//! A detector vertex x_i leaves room for `max_depth − 1 − i` segments from p_B on; one
+//! path trace serves all of them: its contributions are binned by their number of
+//! segments (the first is p_B → p_S) and each detector vertex sums the bins it may use.
+//! The truncated sums are exactly what the same tracer with a smaller `max_depth` would
+//! return with the same random numbers (emission, next-event and roulette decisions of
+//! the shorter prefix are unchanged), so every vertex gets an unbiased estimate.
+
+use glam::DVec3;
+use isopath_render::integrator::{ConnectionEvent, EmissionEvent, PathIntegrator, PathRecorder, PathStart, PathVertex};
+use isopath_render::sampler::SampleStream;
+use isopath_render::{Color, Scene};
+
+/// Radiance contributions by segment count (bin k: k + 1 segments from the origin),
+/// reused across samples without allocation.
+#[derive(Clone, Debug, Default)]
+pub struct DepthRadiance {
+    bins: Vec<[f64; 3]>,
+    vertices: u32,
+}
+
+impl PathRecorder for DepthRadiance {
+    fn vertex(&mut self, _v: PathVertex) -> u32 {
+        self.vertices += 1;
+        self.vertices - 1
+    }
+    fn emission(&mut self, e: EmissionEvent) {
+        // Emission at vertex v (0-based) closes v + 1 segments; an escape closes one
+        // more than the vertices reached.
+        let segments = e.vertex.map_or(self.vertices + 1, |v| v + 1);
+        self.add(segments, e.contribution);
+    }
+    fn connection(&mut self, c: ConnectionEvent) {
+        self.add(c.vertex + 2, c.contribution);
+    }
+}
+
+impl DepthRadiance {
+    fn add(&mut self, segments: u32, c: Color) {
+        let k = segments.max(1) as usize - 1;
+        if self.bins.len() <= k {
+            self.bins.resize(k + 1, [0.0; 3]);
+        }
+        let b = &mut self.bins[k];
+        b[0] += c.r;
+        b[1] += c.g;
+        b[2] += c.b;
+    }
+
+    /// Trace the radiance arriving at `origin` along `dir` with `tracer` (whose depth
+    /// counts the camera → p_D segment as already used) and bin it. A non-finite
+    /// estimate is dropped whole, as the forward render does.
+    pub fn trace(&mut self, tracer: &PathIntegrator, scene: &Scene, origin: DVec3, dir: DVec3, stream: &mut SampleStream) {
+        self.bins.iter_mut().for_each(|b| *b = [0.0; 3]);
+        self.vertices = 0;
+        let start = PathStart {
+            origin,
+            dir,
+            tmax: f64::INFINITY,
+            depth: 1,
+            pdf_dir: 1.0,
+            delta: true,
+            throughput: Color::splat(1.0),
+        };
+        let total = tracer.trace_from(scene, &start, stream, self);
+        if !total.is_finite() {
+            self.bins.iter_mut().for_each(|b| *b = [0.0; 3]);
+        }
+    }
+
+    /// The radiance of paths of at most `segments` segments (`None`: all).
+    pub fn up_to(&self, segments: Option<usize>) -> [f64; 3] {
+        let n = segments.map_or(self.bins.len(), |s| s.min(self.bins.len()));
+        let mut s = [0.0; 3];
+        for b in &self.bins[..n] {
+            for c in 0..3 {
+                s[c] += b[c];
+            }
+        }
+        s
+    }
+}

@@ -10,18 +10,19 @@
 //! W_j(ω) = f_j(ξ(ω)) · W·H · W_e(ω) the pixel filter in solid-angle measure, V_B the
 //! outward normal velocity (the same −∂φ/|∇φ| as the interior term's motion), L_obj the
 //! radiance along a ray that just hits the surface at p_B and L_bg along one that just
-//! passes it. Points are drawn by [`Silhouette::sample`] (arc length per sample included);
+//! passes it, each estimated by the scene's integrator along that fixed camera ray
+//! ([`RayRadiance`]: a path trace, or for `bdpt` light subpaths connected to the ray's
+//! camera-side vertices with MIS over the strategies consistent with it). Points are drawn by [`Silhouette::sample`] (arc length per sample included);
 //! points hidden from the camera, behind it or off the film contribute nothing.
 
 use isopath_autodiff::{Tape, Var};
-use isopath_render::integrator::PathIntegrator;
 use isopath_render::sampler::SampleStream;
 use isopath_sdf::{ImplicitSurface, Stencil};
 use smallvec::SmallVec;
 
 use super::silhouette::{leaf_depth, Silhouette};
 use crate::output::SampleOutput;
-use crate::radiance::radiance_along;
+use crate::radiance::RayRadiance;
 use crate::term::{Context, DerivativeTerm, PreparedTerm};
 
 /// Silhouette samples per block of work.
@@ -57,7 +58,8 @@ pub struct PreparedPrimary<'a> {
     /// Cumulative pick probabilities.
     cdf: Vec<f64>,
     samples: usize,
-    integrator: PathIntegrator,
+    /// ΔL's estimator: the scene's integrator along the fixed camera rays.
+    radiance: RayRadiance,
 }
 
 /// The feature size of a surface for the octree depth: the voxel of a grid, 1/32 of the
@@ -104,8 +106,8 @@ impl DerivativeTerm for PrimaryTerm {
         let pixels = ctx.scene.film.pixel_count() as f64;
         let spp = self.samples_per_pixel.unwrap_or(0.5 * ctx.spp.max(1) as f64);
         let samples = ((pixels * spp).ceil() as usize).max(BLOCK);
-        let integrator = PathIntegrator::from_settings(&ctx.scene.integrator);
-        Some(Box::new(PreparedPrimary { ctx, shapes, cdf, samples, integrator }))
+        let radiance = RayRadiance::for_settings(&ctx.scene.integrator);
+        Some(Box::new(PreparedPrimary { ctx, shapes, cdf, samples, radiance }))
     }
 }
 
@@ -123,13 +125,15 @@ impl PreparedPrimary<'_> {
         })
     }
 
-    /// Radiance along the camera ray toward `target`, started 1% of the distance before it.
+    /// Radiance along the camera ray toward `target`, started 1% of the distance before it,
+    /// by the scene's integrator (for `bdpt`: light subpaths connected to this fixed
+    /// camera ray, [`RayRadiance`]).
     fn radiance_toward(&self, target: glam::DVec3, stream: &mut SampleStream) -> [f64; 3] {
         let scene = self.ctx.scene;
         let c = scene.camera.position();
         let d = target - c;
         let r = d.length();
-        radiance_along(&self.integrator, scene, c, d / r, 0.99 * r, scene.camera.far_clip, stream)
+        self.radiance.along(scene, c, d / r, 0.99 * r, scene.camera.far_clip, stream)
     }
 }
 

@@ -1,5 +1,5 @@
 //! `derivative SCENE.xml --param SPEC [--spp N] [--seed S] [--terms interior,primary,...]
-//!  [--fd H] [-D name=value]... [-o OUT.exr]`
+//!  [--fd H] [--integrator path|bdpt] [-D name=value]... [-o OUT.exr]`
 //!
 //! Renders the derivative image of a scene with respect to one parameter — SPEC is
 //! `translate:ID:x|y|z`, `rotate:ID:x|y|z` (about the shape's bounding-box centre),
@@ -11,6 +11,9 @@
 //! image sum and the time taken; with `--compare REF.exr`, also the relative RMSE against
 //! a reference derivative image (e.g. one made with `--fd`). `--boundary-scale S` sets the
 //! boundary terms' samples per pixel to S × spp (default 1; the primary term takes half).
+//! `--integrator path|bdpt` replaces the scene file's integrator (depth settings kept,
+//! [`isopath_render::Scene::set_integrator`]) for the derivative estimators and the
+//! `--fd` renders alike.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -22,6 +25,7 @@ use isopath_estimators::validate::image_sum;
 use isopath_estimators::driver::derivative_image_with;
 use isopath_estimators::{Context, Terms};
 use isopath_render::image_io::write_exr;
+use isopath_render::scene::IntegratorKind;
 use isopath_render::{render, xml, Image, RenderOptions};
 
 struct Args {
@@ -35,9 +39,10 @@ struct Args {
     out: PathBuf,
     compare: Option<PathBuf>,
     boundary_scale: f64,
+    integrator: Option<IntegratorKind>,
 }
 
-const USAGE: &str = "usage: derivative SCENE.xml --param SPEC [--spp N] [--seed S] [--terms interior,primary,secondary] [--fd H] [--compare REF.exr] [--boundary-scale S] [-D name=value]... [-o OUT.exr]
+const USAGE: &str = "usage: derivative SCENE.xml --param SPEC [--spp N] [--seed S] [--terms interior,primary,secondary] [--fd H] [--compare REF.exr] [--boundary-scale S] [--integrator path|bdpt] [-D name=value]... [-o OUT.exr]
   SPEC: translate:ID:x|y|z | rotate:ID:x|y|z | offset:ID | voxel:ID:i,j,k";
 
 fn parse_args() -> Result<Args, String> {
@@ -47,6 +52,7 @@ fn parse_args() -> Result<Args, String> {
     let mut defines = Vec::new();
     let mut out = PathBuf::from("derivative.exr");
     let mut compare = None;
+    let mut integrator = None;
     let mut boundary_scale = isopath_estimators::driver::IMAGE_BOUNDARY_SCALE;
     while let Some(a) = it.next() {
         let mut value = || it.next().ok_or_else(|| format!("{a} needs a value"));
@@ -75,6 +81,13 @@ fn parse_args() -> Result<Args, String> {
                     return Err("--boundary-scale must be positive".into());
                 }
             }
+            "--integrator" => {
+                let v = value()?;
+                integrator = Some(match IntegratorKind::from_name(&v) {
+                    Some(k @ (IntegratorKind::Path | IntegratorKind::Bdpt)) => k,
+                    _ => return Err(format!("--integrator must be path or bdpt, got '{v}'")),
+                });
+            }
             "-h" | "--help" => return Err(String::new()),
             s if s.starts_with('-') => return Err(format!("unknown option {s}")),
             s if scene.is_none() => scene = Some(PathBuf::from(s)),
@@ -95,6 +108,7 @@ fn parse_args() -> Result<Args, String> {
         out,
         compare,
         boundary_scale,
+        integrator,
     })
 }
 
@@ -111,7 +125,10 @@ fn write_colormap(path: &Path, w: usize, h: usize, px: &[[f64; 3]]) -> Result<f6
 }
 
 fn run(a: Args) -> Result<(), String> {
-    let scene = xml::load_file(&a.scene, &a.defines).map_err(|e| e.to_string())?;
+    let mut scene = xml::load_file(&a.scene, &a.defines).map_err(|e| e.to_string())?;
+    if let Some(kind) = a.integrator {
+        scene.set_integrator(kind);
+    }
     let spec = ParamSpec::parse(&a.param, &scene)?;
     let spp = a.spp.unwrap_or(scene.sampler.spp).max(1);
     let seed = a.seed.unwrap_or(scene.sampler.seed);

@@ -375,7 +375,10 @@ impl BdptIntegrator {
         n
     }
 
-    /// The balance-heuristic weight of strategy (s, t) (pbrt-v3 `MISWeight`).
+    /// The balance-heuristic weight of strategy (s, t) (pbrt-v3 `MISWeight`) among the
+    /// strategies that keep at least `min_t` camera-subpath vertices (1: all of them; 2:
+    /// those consistent with a fixed first segment, [`BdptIntegrator::radiance_along`]).
+    #[allow(clippy::too_many_arguments)]
     fn mis_weight(
         &self,
         ctx: &Ctx,
@@ -384,6 +387,7 @@ impl BdptIntegrator {
         sampled: Option<BdptVertex>,
         s: usize,
         t: usize,
+        min_t: usize,
     ) -> f64 {
         if s + t == 2 {
             return 1.0;
@@ -436,7 +440,8 @@ impl BdptIntegrator {
         let remap = |f: f64| if f != 0.0 { f } else { 1.0 };
         let mut sum = 0.0;
         let mut ri = 1.0;
-        for i in (1..t).rev() {
+        // Ratio i stands for the strategy with i camera vertices.
+        for i in (min_t.max(1)..t).rev() {
             ri *= remap(c_rev[i]) / remap(c_fwd[i]);
             if !c_delta[i] && !c_delta[i - 1] {
                 sum += ri;
@@ -506,6 +511,36 @@ impl BdptIntegrator {
         splats: &mut SplatSink,
         rec: &mut R,
     ) -> Color {
+        self.trace_strategies(scene, cam, stream, splats, rec, 1)
+    }
+
+    /// The radiance arriving at `ray.origin` along the fixed ray `ray` (a boundary
+    /// term's L on either side of an edge, MATH.md "Primary boundary"; no film, no
+    /// pixel filter). The ray is the camera subpath's first segment, given rather than
+    /// sampled, so only strategies that keep it on the camera side are estimators of
+    /// this radiance: t ≥ 2 (light subpaths connected to the camera subpath's vertices
+    /// from the first hit on, s = 0 emission and s = 1 next-event included), and the
+    /// balance heuristic runs over exactly those — the light-tracing strategy t = 1,
+    /// which would have to sample the first hit from the light side, is neither
+    /// evaluated nor counted in the weights, so the weights of every path still sum to
+    /// one and the estimate is unbiased. `ray.origin` acts as the camera vertex (any
+    /// point: the camera, or a point on a surface), `max_depth` counts from the ray's
+    /// first segment. Strategies are reported to `rec` as by [`BdptIntegrator::trace`].
+    pub fn radiance_along<R: BdptRecorder>(&self, scene: &Scene, ray: &CameraSample, stream: &mut SampleStream, rec: &mut R) -> Color {
+        self.trace_strategies(scene, ray, stream, &mut SplatSink::none(&scene.film), rec, 2)
+    }
+
+    /// [`BdptIntegrator::trace`] over the strategies with at least `min_t` camera
+    /// vertices.
+    fn trace_strategies<R: BdptRecorder>(
+        &self,
+        scene: &Scene,
+        cam: &CameraSample,
+        stream: &mut SampleStream,
+        splats: &mut SplatSink,
+        rec: &mut R,
+        min_t: usize,
+    ) -> Color {
         let ctx = Ctx { scene, pick: scene.emitter_pick_pdf() };
         let limit = self.max_vertices();
         let max_segments = if self.max_depth < 0 { usize::MAX } else { self.max_depth as usize };
@@ -566,7 +601,7 @@ impl BdptIntegrator {
         }
         rec.subpaths(&cpath[..nc], &lpath[..nl]);
         let mut result = Color::zero();
-        for t in 1..=nc {
+        for t in min_t.max(1)..=nc {
             for s in 0..=nl {
                 if (s == 1 && t == 1) || s + t < 2 || s + t - 1 > max_segments {
                     continue;
@@ -638,7 +673,7 @@ impl BdptIntegrator {
                 if l.is_black() {
                     continue;
                 }
-                let w = self.mis_weight(&ctx, &lpath[..nl.max(1)], &cpath[..nc], sampled, s, t);
+                let w = self.mis_weight(&ctx, &lpath[..nl.max(1)], &cpath[..nc], sampled, s, t, min_t);
                 let c = l.scale(w);
                 rec.strategy(StrategyEvent { s: s as u32, t: t as u32, sampled, mis_weight: w, contribution: c, splat: splat_pos });
                 match splat_pos {

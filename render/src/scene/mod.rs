@@ -26,6 +26,28 @@ pub enum IntegratorKind {
     Bdpt,
 }
 
+impl IntegratorKind {
+    /// The kind of Mitsuba plugin name `name` (`path`, `direct`, `bdpt`), as the scene
+    /// files and the `--integrator` option of the example binaries spell it.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "path" => Some(IntegratorKind::Path),
+            "direct" => Some(IntegratorKind::Direct),
+            "bdpt" => Some(IntegratorKind::Bdpt),
+            _ => None,
+        }
+    }
+
+    /// The Mitsuba plugin name of this kind.
+    pub fn name(self) -> &'static str {
+        match self {
+            IntegratorKind::Path => "path",
+            IntegratorKind::Direct => "direct",
+            IntegratorKind::Bdpt => "bdpt",
+        }
+    }
+}
+
 /// Integrator parameters (Mitsuba names and defaults).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IntegratorSettings {
@@ -112,6 +134,20 @@ pub fn offset_origin(p: DVec3, n: DVec3, d: DVec3) -> DVec3 {
 }
 
 impl Scene {
+    /// Render (and differentiate: the estimators follow `self.integrator.kind`) with
+    /// `kind` in place of the integrator the scene asked for, keeping its depth,
+    /// roulette and `hide_emitters` settings — the choice between `path` and `bdpt` of
+    /// issue 7, estimating the same integral. Replacing `direct` by a global integrator
+    /// sets `max_depth` to 2 (emission plus direct illumination, what `direct`
+    /// computes) so the image stays the same one.
+    pub fn set_integrator(&mut self, kind: IntegratorKind) {
+        let s = &mut self.integrator;
+        if s.kind == IntegratorKind::Direct && kind != IntegratorKind::Direct {
+            s.max_depth = 2;
+        }
+        s.kind = kind;
+    }
+
     /// Nearest intersection along o + t d, t ∈ (0, tmax], d unit.
     #[inline]
     pub fn intersect(&self, o: DVec3, d: DVec3, tmax: f64) -> Option<Hit> {

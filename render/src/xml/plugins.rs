@@ -87,11 +87,8 @@ impl Reader<'_> {
     pub(super) fn integrator(&mut self, n: Node) -> Result<(), SceneError> {
         let ty = self.ty(n)?;
         let line = self.line(n);
-        let kind = match ty.as_str() {
-            "path" => IntegratorKind::Path,
-            "direct" => IntegratorKind::Direct,
-            "bdpt" => IntegratorKind::Bdpt,
-            _ => return Err(plugin_error(line, "integrator", &ty, "path, direct, bdpt")),
+        let Some(kind) = IntegratorKind::from_name(&ty) else {
+            return Err(plugin_error(line, "integrator", &ty, "path, direct, bdpt"));
         };
         let (p, objects) = self.props(n)?;
         self.no_objects(&objects, "integrator")?;

@@ -1,0 +1,125 @@
+//! Issue 7: the estimators with the bidirectional integrator against the unidirectional
+//! one and against finite differences — the radiance along a fixed ray (the boundary
+//! terms' ΔL), the primary term on a glossy silhouette, and every term on the two scenes
+//! of examples/scenes/ (glossy Suzanne in an indirectly lit room, Suzanne's shadow
+//! through a hole in the ceiling), each with `path` and with `bdpt`.
+
+use std::sync::Arc;
+
+use glam::DVec3;
+use isopath_estimators::radiance::RayRadiance;
+use isopath_estimators::spec::replace_surface;
+use isopath_estimators::{ParamKind, Terms};
+use isopath_render::bsdf::{Bsdf, BsdfModel, Microfacet, MicrofacetKind, RoughConductor};
+use isopath_render::emitter::Emitter;
+use isopath_render::sampler::SampleStream;
+use isopath_render::scene::{IntegratorKind, Scene, SceneBuilder};
+use isopath_render::{xml, Color};
+use isopath_sdf::{ImplicitSurface, Sphere};
+use isopath_tests::{check_fd, rectangle_light, single_surface_scene, FdSettings};
+
+/// A scene of examples/scenes/ at test size, rendered with `integrator`.
+fn example_scene(file: &str, res: usize, max_depth: i32, integrator: IntegratorKind) -> Scene {
+    let path = format!("{}/../examples/scenes/{file}", env!("CARGO_MANIFEST_DIR"));
+    let defines = [("res", res.to_string()), ("max_depth", max_depth.to_string()), ("integrator", integrator.name().to_string())];
+    let defines: Vec<(String, String)> = defines.iter().map(|(k, v)| (k.to_string(), v.clone())).collect();
+    xml::load_file(&path, &defines).unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
+/// Mean and standard error of `n` draws of the radiance along a ray (luminance-like sum
+/// of the channels).
+fn ray_mean(est: &RayRadiance, scene: &Scene, origin: DVec3, target: DVec3, n: u64, tag: u64) -> (f64, f64) {
+    let d = (target - origin).normalize();
+    let (mut s, mut s2) = (0.0, 0.0);
+    for k in 0..n {
+        let mut stream = SampleStream::new(7, tag, k, 0);
+        let l = est.along(scene, origin, d, 0.0, f64::INFINITY, &mut stream);
+        let v = l[0] + l[1] + l[2];
+        s += v;
+        s2 += v * v;
+    }
+    let m = s / n as f64;
+    (m, ((s2 / n as f64 - m * m).max(0.0) / n as f64).sqrt())
+}
+
+/// The bidirectional estimate of the radiance along a fixed ray (light subpaths connected
+/// to the ray's camera-side vertices, balance heuristic over the strategies that keep the
+/// ray) has the path tracer's mean — on camera rays and on rays leaving a surface point —
+/// while dropping the light-tracing strategy from the sum of weights would lose its share
+/// of every path (the test fails that way: see the report of issue 7).
+#[test]
+fn fixed_ray_radiance_bdpt_equals_path_tracing() {
+    let path = example_scene("suzanne_glossy.xml", 16, 4, IntegratorKind::Path);
+    let mut bdpt = path.clone();
+    bdpt.set_integrator(IntegratorKind::Bdpt);
+    let (ep, eb) = (RayRadiance::for_settings(&path.integrator), RayRadiance::for_settings(&bdpt.integrator));
+    assert!(matches!(eb, RayRadiance::Bdpt(_)) && matches!(ep, RayRadiance::Path(_)));
+    let cam = path.camera.position();
+    let rays = [
+        (cam, DVec3::new(0.0, 0.8, 0.0)),           // the glossy Suzanne
+        (cam, DVec3::new(0.5, 0.0, 0.4)),           // the floor
+        (cam, DVec3::new(-1.5, 1.0, -0.5)),         // the red wall
+        (DVec3::new(-0.6, 1e-3, 0.6), DVec3::new(0.6, 2.3, -0.4)), // from the floor to the ceiling near the lit spot
+        (DVec3::new(0.7, 1e-3, -0.2), DVec3::new(0.0, 0.8, 0.0)), // from the floor to Suzanne
+    ];
+    for (i, &(o, t)) in rays.iter().enumerate() {
+        let (mp, sp) = ray_mean(&ep, &path, o, t, 40_000, 2 * i as u64);
+        let (mb, sb) = ray_mean(&eb, &bdpt, o, t, 40_000, 2 * i as u64 + 1);
+        let z = (mb - mp) / sp.hypot(sb);
+        println!("ray {i}: path {mp:.4} ± {sp:.4}, bdpt {mb:.4} ± {sb:.4}, z {z:.2}");
+        assert!(mp > 10.0 * sp, "ray {i} must see light");
+        assert!(z.abs() < 4.0, "ray {i}: bdpt {mb} ± {sb} vs path {mp} ± {sp}");
+    }
+}
+
+/// A gold sphere (rough conductor, α = 0.2) lit by a small rectangle light beside the
+/// camera, in front of a dim constant background: its silhouette (primary) and its
+/// glossy highlight (interior) are the whole derivative, no other surface casts or
+/// receives a shadow. With `bdpt`, ΔL along the silhouette's camera rays is the
+/// bidirectional estimate.
+fn glossy_sphere(surface: Arc<dyn ImplicitSurface>) -> Scene {
+    let extra = |b: &mut SceneBuilder| {
+        b.add_emitter(Emitter::Constant { radiance: Color::splat(0.3) });
+        rectangle_light(b, DVec3::new(1.2, 1.0, 2.0), DVec3::ZERO, 0.3, 15.0);
+    };
+    let mut scene = single_surface_scene(surface, Color::splat(0.5), (DVec3::new(0.0, 0.3, 3.0), DVec3::ZERO, 30.0), 24, 3, &extra);
+    let gold = RoughConductor {
+        distribution: Microfacet { kind: MicrofacetKind::Ggx, alpha: 0.2 },
+        eta: Color::new(0.143, 0.374, 1.442),
+        k: Color::new(3.983, 2.385, 1.603),
+        specular_reflectance: Color::splat(1.0),
+    };
+    scene.bsdfs[scene.shapes[0].bsdf as usize] = Bsdf::new(BsdfModel::RoughConductor(gold));
+    scene.set_integrator(IntegratorKind::Bdpt);
+    scene
+}
+
+#[test]
+fn glossy_silhouette_under_bdpt() {
+    let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.1, 0.0, 0.0), 0.5));
+    let s = FdSettings { h: 5e-3, spp: 48, batches: 12, block: 3, terms: Terms { interior: true, primary: true, secondary: false }, ..FdSettings::default() };
+    check_fd("glossy sphere, bdpt: translation x", &glossy_sphere, sphere.clone(), ParamKind::Translate(DVec3::X), s);
+    check_fd("glossy sphere, bdpt: offset", &glossy_sphere, sphere, ParamKind::Offset, s);
+}
+
+/// Every term on an example scene along parameter `kind` of Suzanne (shape 0).
+fn all_terms_match_fd(label: &str, file: &str, max_depth: i32, kind: ParamKind, integrator: IntegratorKind, s: FdSettings) {
+    let base = example_scene(file, 24, max_depth, integrator);
+    let surface = base.shapes[0].implicit().expect("shape 0 is Suzanne's grid").clone();
+    let build = move |surf: Arc<dyn ImplicitSurface>| replace_surface(&base, 0, surf);
+    check_fd(label, &build, surface, kind, s);
+}
+
+fn all_terms(h: f64) -> FdSettings {
+    FdSettings { h, spp: 16, batches: 12, block: 3, terms: Terms::default(), ..FdSettings::default() }
+}
+
+#[test]
+fn glossy_suzanne_in_an_indirectly_lit_room_path() {
+    all_terms_match_fd("Suzanne, path: offset", "suzanne_glossy.xml", 3, ParamKind::Offset, IntegratorKind::Path, all_terms(5e-3));
+}
+
+#[test]
+fn glossy_suzanne_in_an_indirectly_lit_room_bdpt() {
+    all_terms_match_fd("Suzanne, bdpt: offset", "suzanne_glossy.xml", 3, ParamKind::Offset, IntegratorKind::Bdpt, all_terms(5e-3));
+}

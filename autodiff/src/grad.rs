@@ -95,16 +95,35 @@ macro_rules! impl_grad_scalar {
 }
 impl_grad_scalar!(f32, f64);
 
-/// One worker's dense slice of a [`GradBuffer`].
+/// log2 of the entries per tracked span of a shard (1024 entries: one 4 KiB page of f32).
+const SPAN_BITS: u32 = 10;
+
+/// Words of the touched-span bitmap of a shard of `len` entries.
+fn span_words(len: usize) -> usize {
+    (len >> SPAN_BITS).div_ceil(64) + 1
+}
+
+/// One worker's dense slice of a [`GradBuffer`], with a bitmap of the 1024-entry spans
+/// it wrote to (so that reductions and clears visit only those: a surface touches a small
+/// part of a 256³ grid, and reading untouched zero pages costs a page fault each).
 pub struct GradShard<'a, S: GradScalar> {
     data: &'a mut [S],
+    touched: &'a mut [u64],
 }
 
 impl<S: GradScalar> GradSink for GradShard<'_, S> {
     #[inline]
     fn add(&mut self, index: u32, value: f64) {
         self.data[index as usize].accumulate(value);
+        let span = (index >> SPAN_BITS) as usize;
+        self.touched[span / 64] |= 1 << (span % 64);
     }
+}
+
+/// Whether span `span` is marked in `bits`.
+#[inline]
+fn span_touched(bits: &[u64], span: usize) -> bool {
+    bits[span / 64] >> (span % 64) & 1 == 1
 }
 
 impl<S: GradScalar> GradShard<'_, S> {
@@ -126,6 +145,7 @@ impl<S: GradScalar> GradShard<'_, S> {
 pub struct GradBuffer<S: GradScalar = f32> {
     len: usize,
     shards: Vec<Vec<S>>,
+    touched: Vec<Vec<u64>>,
 }
 
 impl<S: GradScalar> GradBuffer<S> {
@@ -133,7 +153,11 @@ impl<S: GradScalar> GradBuffer<S> {
     pub fn new(len: usize, shard_count: usize) -> Self {
         assert!(len <= u32::MAX as usize, "parameter indices are u32");
         let shard_count = shard_count.max(1);
-        GradBuffer { len, shards: (0..shard_count).map(|_| S::zeroed(len)).collect() }
+        GradBuffer {
+            len,
+            shards: (0..shard_count).map(|_| S::zeroed(len)).collect(),
+            touched: vec![vec![0u64; span_words(len)]; shard_count],
+        }
     }
 
     /// A buffer with one shard per rayon worker thread.
@@ -163,8 +187,8 @@ impl<S: GradScalar> GradBuffer<S> {
         F: Fn(usize, &mut GradShard<'_, S>) + Sync,
     {
         let stride = self.shards.len();
-        self.shards.par_iter_mut().enumerate().for_each(|(s, data)| {
-            let mut shard = GradShard { data: data.as_mut_slice() };
+        self.shards.par_iter_mut().zip(self.touched.par_iter_mut()).enumerate().for_each(|(s, (data, touched))| {
+            let mut shard = GradShard { data: data.as_mut_slice(), touched: touched.as_mut_slice() };
             let mut block = s;
             while block < block_count {
                 work(block, &mut shard);
@@ -175,21 +199,27 @@ impl<S: GradScalar> GradBuffer<S> {
 
     /// Direct access to one shard (single-threaded use).
     pub fn shard(&mut self, s: usize) -> GradShard<'_, S> {
-        GradShard { data: self.shards[s].as_mut_slice() }
+        GradShard { data: self.shards[s].as_mut_slice(), touched: self.touched[s].as_mut_slice() }
     }
 
     /// Sum the shards into `out` (length `len`), in parallel over index ranges and in
-    /// shard order within each index, in f64.
+    /// shard order within each index, in f64. Spans a shard never wrote to are skipped
+    /// (they hold zeros), which gives the same sums.
     pub fn reduce_into(&self, out: &mut [f64]) {
         assert_eq!(out.len(), self.len);
-        const CHUNK: usize = 1 << 14;
+        const SPAN: usize = 1 << SPAN_BITS;
+        const CHUNK: usize = 16 * SPAN;
         out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, dst)| {
-            let base = c * CHUNK;
             dst.fill(0.0);
-            for shard in &self.shards {
-                let n = dst.len();
-                for (d, s) in dst.iter_mut().zip(&shard[base..base + n]) {
-                    *d += s.widen();
+            for (sub, d) in dst.chunks_mut(SPAN).enumerate() {
+                let span = c * (CHUNK / SPAN) + sub;
+                let (base, n) = (span * SPAN, d.len());
+                for (shard, touched) in self.shards.iter().zip(&self.touched) {
+                    if span_touched(touched, span) {
+                        for (d, s) in d.iter_mut().zip(&shard[base..base + n]) {
+                            *d += s.widen();
+                        }
+                    }
                 }
             }
         });
@@ -202,8 +232,16 @@ impl<S: GradScalar> GradBuffer<S> {
         out
     }
 
-    /// Zero every shard, keeping the memory.
+    /// Zero every shard, keeping the memory (only the spans written to are visited).
     pub fn clear(&mut self) {
-        self.shards.par_iter_mut().for_each(|s| s.par_iter_mut().for_each(|x| x.reset()));
+        const SPAN: usize = 1 << SPAN_BITS;
+        self.shards.par_iter_mut().zip(self.touched.par_iter_mut()).for_each(|(s, touched)| {
+            for (span, d) in s.chunks_mut(SPAN).enumerate() {
+                if span_touched(touched, span) {
+                    d.iter_mut().for_each(|x| x.reset());
+                }
+            }
+            touched.fill(0);
+        });
     }
 }

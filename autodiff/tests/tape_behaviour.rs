@@ -264,3 +264,27 @@ fn a_nonfinite_column_only_matters_if_its_node_is_used() {
     assert!(tape.directional_k([a + b], |_| 1.0).is_err());
     assert_eq!(g, vec![0.0, 0.0]);
 }
+
+/// The reduction and the clear visit only the spans a shard wrote to: sparse writes
+/// (span edges, the last index, several shards on one entry) reduce to the dense sums,
+/// and after a clear the buffer is zero and accumulates afresh.
+#[test]
+fn sparse_gradient_reduces_and_clears_like_a_dense_one() {
+    use isopath_autodiff::GradSink;
+    const LEN: usize = 5 * 1024 + 37;
+    let writes: Vec<(usize, u32, f64)> =
+        vec![(0, 0, 1.0), (1, 1023, 2.0), (2, 1024, -3.0), (0, LEN as u32 - 1, 0.5), (3, 1024, 4.0), (1, 4097, 0.25), (2, 4097, 1.5)];
+    let mut buf: GradBuffer<f32> = GradBuffer::new(LEN, 4);
+    let mut dense = vec![0.0f64; LEN];
+    for round in 0..2 {
+        for &(s, i, v) in &writes {
+            buf.shard(s).add(i, v * (round + 1) as f64);
+            dense[i as usize] += v * (round + 1) as f64;
+        }
+        let got = buf.reduce();
+        assert!(got.iter().zip(&dense).all(|(a, b)| a == b), "round {round}");
+        buf.clear();
+        assert!(buf.reduce().iter().all(|&g| g == 0.0), "cleared in round {round}");
+        dense.fill(0.0);
+    }
+}

@@ -3,11 +3,13 @@
 //! [`GradBuffer::run_blocks`]: block b runs on shard b mod S, shards are reduced in order,
 //! so results depend on the shard count only, never on thread timing.
 
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use isopath_autodiff::{GradBuffer, Tape};
 use rayon::prelude::*;
 
+use crate::forward::ForwardPaths;
 use crate::interior::InteriorTerm;
 use crate::output::SampleOutput;
 use crate::primary::PrimaryTerm;
@@ -30,10 +32,16 @@ pub const GRADIENT_BOUNDARY_SCALE: f64 = 0.125;
 /// The terms the `terms` selection asks for, in evaluation order, with boundary budgets
 /// `boundary_scale` × the context's spp (primary: half of that).
 pub fn terms_for(terms: Terms, boundary_scale: f64, spp: u32) -> Vec<Box<dyn DerivativeTerm>> {
+    terms_after(terms, boundary_scale, spp, None)
+}
+
+/// [`terms_for`] with the interior term told which paths of the forward render touched a
+/// moving surface (see [`crate::forward`]).
+fn terms_after(terms: Terms, boundary_scale: f64, spp: u32, forward: Option<Arc<ForwardPaths>>) -> Vec<Box<dyn DerivativeTerm>> {
     let spp = spp.max(1) as f64 * boundary_scale;
     let mut v: Vec<Box<dyn DerivativeTerm>> = Vec::new();
     if terms.interior {
-        v.push(Box::new(InteriorTerm));
+        v.push(Box::new(InteriorTerm { forward }));
     }
     if terms.primary {
         v.push(Box::new(PrimaryTerm { samples_per_pixel: Some(0.5 * spp) }));
@@ -150,10 +158,28 @@ pub fn gradient_with(
     adjoint: &[[f32; 3]],
     grad: &mut GradBuffer<f32>,
 ) -> Vec<TermReport> {
+    run_gradient(ctx, &terms_for(terms, boundary_scale, ctx.spp), adjoint, grad)
+}
+
+/// [`gradient`] of the image that [`crate::forward::render_recording`] rendered with the
+/// context's seed and spp: the interior term traces only the forward paths that touched
+/// a moving surface (the result is the same as [`gradient`]'s with that seed). Paths that
+/// do not match the context (another seed, spp or parameter space) are ignored.
+pub fn gradient_after_forward(
+    ctx: &Context<'_>,
+    terms: Terms,
+    forward: &Arc<ForwardPaths>,
+    adjoint: &[[f32; 3]],
+    grad: &mut GradBuffer<f32>,
+) -> Vec<TermReport> {
+    run_gradient(ctx, &terms_after(terms, GRADIENT_BOUNDARY_SCALE, ctx.spp, Some(forward.clone())), adjoint, grad)
+}
+
+fn run_gradient(ctx: &Context<'_>, terms: &[Box<dyn DerivativeTerm>], adjoint: &[[f32; 3]], grad: &mut GradBuffer<f32>) -> Vec<TermReport> {
     assert_eq!(grad.len(), ctx.space.len(), "gradient buffer does not match the parameter space");
     assert_eq!(adjoint.len(), ctx.scene.film.width * ctx.scene.film.height, "adjoint image has the wrong size");
     let mut reports = Vec::new();
-    for term in terms_for(terms, boundary_scale, ctx.spp) {
+    for term in terms {
         let start = Instant::now();
         let Some(prepared) = term.prepare(ctx) else {
             reports.push(TermReport { name: term.name(), ran: false, summary: "skipped by the planner".into(), time: start.elapsed(), rejected: 0 });

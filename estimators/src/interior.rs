@@ -22,6 +22,8 @@
 //! Limitations, by design of the material form: delta (specular) lobes keep their
 //! recorded weight (the reflected direction is not re-derived), and emitters are static.
 
+use std::sync::Arc;
+
 use glam::DVec3;
 use isopath_autodiff::{Real, Tape, Var, Vector3};
 use isopath_render::emitter::{area_radiance, Emitter};
@@ -32,6 +34,7 @@ use isopath_render::spectrum::{Color, Rgb};
 use isopath_sdf::Stencil;
 use smallvec::SmallVec;
 
+use crate::forward::ForwardPaths;
 use crate::attach::{attach_material_point, attach_ray_point, constant, AttachedVertex};
 use crate::params::ParamSpace;
 
@@ -203,12 +206,20 @@ fn ratio(a: f64, b: f64) -> f64 {
 }
 
 /// The interior term of the path integrator, as a [`DerivativeTerm`](crate::term::DerivativeTerm).
-pub struct InteriorTerm;
+#[derive(Clone, Debug, Default)]
+pub struct InteriorTerm {
+    /// The forward render's record of which paths touched a moving surface
+    /// ([`crate::forward::render_recording`]): when it matches the context (same seed,
+    /// spp, film and moving shapes) only those samples are traced and replayed; the
+    /// others contribute nothing to the derivative, so the result is the same.
+    pub forward: Option<Arc<ForwardPaths>>,
+}
 
 /// The interior term prepared for one scene: one block per image row.
 pub struct PreparedInterior<'a> {
     ctx: &'a crate::term::Context<'a>,
     integrator: isopath_render::integrator::PathIntegrator,
+    forward: Option<Arc<ForwardPaths>>,
 }
 
 impl crate::term::DerivativeTerm for InteriorTerm {
@@ -225,7 +236,8 @@ impl crate::term::DerivativeTerm for InteriorTerm {
             return Some(Box::new(crate::interior_bdpt::PreparedInteriorBdpt::new(ctx)));
         }
         let integrator = isopath_render::integrator::PathIntegrator::from_settings(&ctx.scene.integrator);
-        Some(Box::new(PreparedInterior { ctx, integrator }))
+        let forward = self.forward.clone().filter(|f| f.matches(ctx.scene, ctx.space, ctx.spp, ctx.seed));
+        Some(Box::new(PreparedInterior { ctx, integrator, forward }))
     }
 }
 
@@ -245,6 +257,9 @@ impl crate::term::PreparedTerm for PreparedInterior<'_> {
         for x in 0..w {
             let pixel = y * w + x;
             for s in 0..spp {
+                if self.forward.as_ref().is_some_and(|f| !f.touches(pixel, s)) {
+                    continue;
+                }
                 let mut stream = SampleStream::new(self.ctx.seed, pixel as u64, s as u64, 0);
                 let cam = generate_camera_sample(scene, x as u32, y as u32, &mut stream);
                 self.integrator.trace(scene, &cam, &mut stream, &mut rec);
@@ -257,6 +272,9 @@ impl crate::term::PreparedTerm for PreparedInterior<'_> {
     }
 
     fn summary(&self) -> String {
-        format!("path replay, {} spp", self.ctx.spp)
+        match &self.forward {
+            Some(f) => format!("path replay, {} spp, {} of {} forward paths retraced", self.ctx.spp, f.flagged(), f.samples()),
+            None => format!("path replay, {} spp", self.ctx.spp),
+        }
     }
 }

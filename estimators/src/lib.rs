@@ -11,6 +11,7 @@
 pub mod attach;
 pub mod colormap;
 pub mod driver;
+pub mod forward;
 pub mod interior;
 pub mod interior_bdpt;
 mod output;

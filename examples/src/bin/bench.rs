@@ -23,6 +23,8 @@ use glam::{DAffine3, DVec3};
 use isopath_autodiff::GradBuffer;
 use isopath_estimators::spec::replace_surface;
 use isopath_estimators::validate::relative_rmse;
+use isopath_estimators::driver::gradient_after_forward;
+use isopath_estimators::forward::render_recording;
 use isopath_estimators::{derivative_image, gradient, Context, ParamSpace, Terms};
 use isopath_examples::plot::{Chart, Scale, Series};
 use isopath_render::{render, xml, RenderOptions, Scene};
@@ -46,6 +48,18 @@ fn peak_rss_mib() -> f64 {
         .ok()
         .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok()))
         .map_or(f64::NAN, |kb| kb / 1024.0)
+}
+
+/// CPU seconds used by the whole process so far (user + system, all threads): robust to
+/// other jobs on the machine, unlike wall time.
+fn cpu_seconds() -> f64 {
+    let ticks = std::fs::read_to_string("/proc/self/stat").ok().and_then(|s| {
+        // Fields after the parenthesised command name; utime and stime are the 12th and 13th.
+        let rest = &s[s.rfind(')')? + 2..];
+        let f: Vec<&str> = rest.split_whitespace().collect();
+        Some(f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?)
+    });
+    ticks.map_or(f64::NAN, |t| t / 100.0)
 }
 
 struct Row {
@@ -136,32 +150,55 @@ fn main() {
         None if quick => vec![64],
         None => vec![64, 128, 256],
     };
+    let grad_terms = match arg("--grad-terms") {
+        Some(list) => Terms::parse(&list.to_string_lossy()).unwrap_or_else(|e| panic!("--grad-terms: {e}")),
+        None => Terms::default(),
+    };
     for &n in &sizes {
         let scene = grid_scene(n, 64);
-        let t0 = Instant::now();
-        let img = render(&scene, &RenderOptions::default()).image;
-        let fwd = t0.elapsed().as_secs_f64();
         let mut space = ParamSpace::new();
         let surface = scene.shapes[ball].implicit().unwrap().clone();
         space.add_grid_values(ball, surface.as_ref());
+        let (t0, c0) = (Instant::now(), cpu_seconds());
+        let img = render(&scene, &RenderOptions::default()).image;
+        let (fwd, fwd_cpu) = (t0.elapsed().as_secs_f64(), cpu_seconds() - c0);
+        let (t0, c0) = (Instant::now(), cpu_seconds());
+        let (recorded, paths) = render_recording(&scene, &space, &RenderOptions::default());
+        let (rec, rec_cpu) = (t0.elapsed().as_secs_f64(), cpu_seconds() - c0);
+        assert_eq!(recorded.image.data, img.data, "the recording render must give the forward image");
+        let paths = Arc::new(paths.expect("path integrator"));
+        println!(
+            "  {n}³ ({:.1} M values): forward {fwd:.2} s (CPU {fwd_cpu:.2} s); recording forward {rec:.2} s (CPU {rec_cpu:.2} s), {:.0}% of the paths touch the surface",
+            space.len() as f64 / 1e6,
+            100.0 * paths.flagged() as f64 / paths.samples() as f64
+        );
         // Adjoint of ½‖I − T‖² against a target 10% darker: ∂L/∂I = I − T = 0.1 I.
         let adjoint: Vec<[f32; 3]> = img.data.iter().map(|p| [0.1 * p[0], 0.1 * p[1], 0.1 * p[2]]).collect();
-        let t0 = Instant::now();
-        let mut grad: GradBuffer<f32> = GradBuffer::new(space.len(), isopath_estimators::driver::SHARDS);
-        let ctx = Context { scene: &scene, space: &space, spp: 64, seed: 3 };
-        let reports = gradient(&ctx, Terms::default(), &adjoint, &mut grad);
-        let total = grad.reduce();
-        let split: Vec<String> = reports.iter().map(|r| format!("{} {:.2} s", r.name, r.time.as_secs_f64())).collect();
-        let secs = t0.elapsed().as_secs_f64();
-        let nonzero = total.iter().filter(|g| **g != 0.0).count();
-        println!(
-            "  {n}³ ({:.1} M values): gradient {secs:.2} s = {:.2}× forward ({fwd:.2} s) [{}]; {nonzero} non-zero; peak RSS so far {:.0} MiB",
-            space.len() as f64 / 1e6,
-            secs / fwd,
-            split.join(", "),
-            peak_rss_mib()
-        );
-        rows.push(Row { what: format!("gradient {n}^3"), spp: 64, seconds: secs, error: f64::NAN });
+        for reuse in [false, true] {
+            let (t0, c0) = (Instant::now(), cpu_seconds());
+            let mut grad: GradBuffer<f32> = GradBuffer::new(space.len(), isopath_estimators::driver::SHARDS);
+            let reports = if reuse {
+                let ctx = Context { scene: &scene, space: &space, spp: 64, seed: scene.sampler.seed };
+                gradient_after_forward(&ctx, grad_terms, &paths, &adjoint, &mut grad)
+            } else {
+                let ctx = Context { scene: &scene, space: &space, spp: 64, seed: 3 };
+                gradient(&ctx, grad_terms, &adjoint, &mut grad)
+            };
+            let total = grad.reduce();
+            let split: Vec<String> = reports.iter().map(|r| format!("{} {:.2} s", r.name, r.time.as_secs_f64())).collect();
+            let (secs, cpu) = (t0.elapsed().as_secs_f64(), cpu_seconds() - c0);
+            let nonzero = total.iter().filter(|g| **g != 0.0).count();
+            let how = if reuse { "after the recording forward" } else { "independent seed, all paths retraced" };
+            println!(
+                "    gradient, {how}: {secs:.2} s = {:.2}× forward [{}]; CPU {cpu:.2} s = {:.2}× forward; {nonzero} non-zero; peak RSS so far {:.0} MiB",
+                secs / fwd,
+                split.join(", "),
+                cpu / fwd_cpu,
+                peak_rss_mib()
+            );
+            let what = format!("gradient {n}^3{}", if reuse { " reusing forward paths" } else { "" });
+            rows.push(Row { what, spp: 64, seconds: secs, error: f64::NAN });
+        }
     }
 
     write_outputs(&out_dir, &rows);

@@ -221,9 +221,9 @@ impl SecondaryTerm {
     }
 }
 
-/// Tolerance-level offset of spawned rays around p.
+/// Tolerance-level offset of spawned rays around p (the renderer's, scale-relative).
 fn offset(p: DVec3) -> f64 {
-    1e-5 * (1.0 + p.abs().max_element())
+    isopath_render::scene::ray_epsilon(p)
 }
 
 /// Newton steps along the gradient onto φ = 0 (crossings come to the tracer's tolerance;

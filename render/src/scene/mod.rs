@@ -119,13 +119,23 @@ pub struct Scene {
     pub radius: f64,
 }
 
-/// Relative offset of spawned rays from a surface (in units of 1 + |p|∞).
+/// Relative offset of spawned rays from a surface (in units of |p|∞, see [`ray_epsilon`]).
 pub const RAY_EPSILON: f64 = 1e-5;
+
+/// How far a ray spawned at `p` starts off the surface: RAY_EPSILON·(|p|∞ + 1e-6).
+/// Relative to the coordinates (whose rounding it must exceed), so that a scene scaled by
+/// any factor down to ~1e-4 takes the same decisions; the absolute floor only keeps the
+/// offset non-zero at the origin. (An absolute floor of 1e-5 made a scene of size 1e-3
+/// offset its rays by 1% of its size and render visibly darker.)
+#[inline]
+pub fn ray_epsilon(p: DVec3) -> f64 {
+    RAY_EPSILON * (p.abs().max_element() + 1e-6)
+}
 
 /// Offset `p` off its surface (unit normal `n`) toward the side `d` points to.
 #[inline]
 pub fn offset_origin(p: DVec3, n: DVec3, d: DVec3) -> DVec3 {
-    let eps = RAY_EPSILON * (1.0 + p.abs().max_element());
+    let eps = ray_epsilon(p);
     if n.dot(d) >= 0.0 {
         p + n * eps
     } else {

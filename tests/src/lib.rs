@@ -10,6 +10,8 @@
 //! the harness also prints the largest z² and every block whose z² exceeds 20, with its
 //! derivative and FD values, for looking at a failure.
 
+pub mod stress;
+
 use std::sync::Arc;
 
 use glam::DVec3;

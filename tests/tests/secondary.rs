@@ -280,22 +280,26 @@ fn indirect_shadow_of_a_grid_sdf_translation() {
     check_fd("indirect, grid sphere: translation z", &indirect_scene, g, ParamKind::Translate(DVec3::Z), grid_settings());
 }
 
-/// Open: fails (mean z² 3.8; the analytic sphere gives 2.7) in two 3×3 blocks right of
-/// the centre, where the derivative is ≈ 0.1–0.2 and FD ≈ 0 consistently over the batches,
-/// while translations along x, y and z of the same grid sphere in the same scene pass and
-/// the same rotation passes under the environment map. For the analytic sphere the
-/// rotation's derivative image is exactly the combination of the translations' (test
-/// below), whose FD checks pass; and the FD renders disagree with themselves: over 12
-/// seeds at 96 spp, block (5, 4) has FD of the rotation −0.003 against 0.124 for the same
-/// combination of the translations' FDs (the derivative there: 0.110). So the suspect is
-/// the rendering of the rotated surface (`Perturbed::along(.., Rotate, ±h)`) in this
-/// scene, not the estimator. Run with `--ignored` and ISOPATH_FD_VERBOSE=1 to see the
-/// blocks.
+/// Rotation about an off-centre axis. Its FD reference needs more care than the
+/// translations': this scene's floor samples are heavy-tailed (a floor → ceiling bounce
+/// that lands on the bright spot right above the light carries ~15× a pixel's mean), so a
+/// shadow-edge crossing in an FD render is a rare, large jump; with 12 batches the FD of
+/// a block was typically slightly negative with rare big positive batches (seeds 0–23,
+/// block (3, 3): the derivative 0.11–0.37 every seed, the FD −0.36…+1.54, mean 0.11 and
+/// rising), the batch SE missed the tail and the test failed (z² 3.8). The rotated
+/// surface itself renders right: `Perturbed::along(.., Rotate, ±h)` gives images
+/// bit-identical to the translation by ±h·ω×(c − pivot), its first hits equal a
+/// `GridSdf` with the rotated placement on 200k rays, and the translation along
+/// ω×(c − pivot) failed the same way (z² 3.7). Hence 48 batches of 24 spp (the tail is
+/// then sampled in the SE) and a step of 6e-2 rad: a displacement of 0.03 at the sphere
+/// (|ω×(c − pivot)| = 0.49), small against this indirect shadow's penumbra (≈ 0.3), so
+/// more crossings per FD render. Power: a zero derivative fails (z² 6.0, sums 8σ apart);
+/// a derivative scaled by 0.8 still passes here (the scale is checked on the shadow scene).
 #[test]
-#[ignore = "open discrepancy, see the doc comment"]
 fn indirect_shadow_of_a_grid_sdf_rotation() {
     let g = grid_sphere(DVec3::new(0.05, 0.9, 0.3), 0.25);
-    check_fd("indirect, grid sphere: rotation", &indirect_scene, g, GRID_ROTATION, grid_settings());
+    let s = FdSettings { spp: 24, batches: 48, ..secondary(6e-2) };
+    check_fd("indirect, grid sphere: rotation", &indirect_scene, g, GRID_ROTATION, s);
 }
 
 #[test]

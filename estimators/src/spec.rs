@@ -110,9 +110,18 @@ impl ParamSpec {
 /// `scene` with the surface of shape `shape` replaced (bounding box recomputed, material,
 /// emitter, flip and name kept).
 pub fn replace_surface(scene: &Scene, shape: usize, surface: Arc<dyn ImplicitSurface>) -> Scene {
+    with_geometry_of(scene, shape, &Shape::new(Geometry::Implicit { surface, sphere: None }, 0))
+}
+
+/// `scene` with the geometry of shape `shape` (and what is derived from it: bounding box,
+/// occupancy grid, area) taken from `built`, its material, emitter, flip and name kept.
+/// Many scenes sharing one new surface (the views of an optimization step) build its
+/// [`Shape`] — whose occupancy grid costs range bounds over the whole box — once.
+pub fn with_geometry_of(scene: &Scene, shape: usize, built: &Shape) -> Scene {
     let mut out = scene.clone();
     let old = &scene.shapes[shape];
-    let mut s = Shape::new(Geometry::Implicit { surface, sphere: None }, old.bsdf);
+    let mut s = built.clone();
+    s.bsdf = old.bsdf;
     s.emitter = old.emitter;
     s.flip_normals = old.flip_normals;
     s.name = old.name.clone();

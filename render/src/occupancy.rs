@@ -22,15 +22,40 @@ pub struct Occupancy {
 
 impl Occupancy {
     /// Build by octree subdivision with [`ImplicitSurface::value_bounds`], pruning
-    /// boxes whose bound excludes 0.
+    /// boxes whose bound excludes 0. The 64 subtrees below level 2 are searched in
+    /// parallel (a shape is rebuilt for every new surface of an optimization); their
+    /// marks are OR-ed and their tight boxes joined, so the result does not depend on
+    /// the thread count.
     pub fn build(s: &dyn ImplicitSurface) -> Self {
+        use rayon::prelude::*;
+        const TOP: u32 = 2;
         let bbox = s.bounding_box();
-        let mut occ = Occupancy { bbox, bits: [0; OCC_RES * OCC_RES * OCC_RES / 64], tight: bbox };
-        let mut tight: Option<Aabb> = None;
         // Bounds are taken on boxes grown by 1e-3 of a leaf cell, so rounding in the
         // DDA (a crossing a hair outside the visited cell) cannot skip the surface.
         let eps = 1e-3 * (bbox.max - bbox.min).max_element() / OCC_RES as f64;
-        occ.rec(s, &bbox, [0, 0, 0], DEPTH, eps, &mut tight);
+        let mut top = vec![(bbox, [0usize; 3])];
+        for _ in 0..TOP {
+            top = top.iter().filter(|(b, _)| admits(s, b, eps)).flat_map(|(b, cell)| children(b, *cell)).collect();
+        }
+        let empty = || Occupancy { bbox, bits: [0; OCC_RES * OCC_RES * OCC_RES / 64], tight: bbox };
+        let parts: Vec<(Occupancy, Option<Aabb>)> = top
+            .par_iter()
+            .map(|(b, cell)| {
+                let (mut part, mut tight) = (empty(), None);
+                part.rec(s, b, *cell, DEPTH - TOP, eps, &mut tight);
+                (part, tight)
+            })
+            .collect();
+        let mut occ = empty();
+        let mut tight: Option<Aabb> = None;
+        for (part, t) in parts {
+            for (a, b) in occ.bits.iter_mut().zip(part.bits) {
+                *a |= b;
+            }
+            if let Some(t) = t {
+                tight = Some(tight.map_or(t, |a| a.union(&t)));
+            }
+        }
         occ.tight = match tight {
             Some(t) => t.intersection(&bbox),
             None => Aabb::new(bbox.center(), bbox.center()),
@@ -39,8 +64,7 @@ impl Occupancy {
     }
 
     fn rec(&mut self, s: &dyn ImplicitSurface, b: &Aabb, cell: [usize; 3], depth: u32, eps: f64, tight: &mut Option<Aabb>) {
-        let r = s.value_bounds(&b.grown(eps));
-        if r.lo > 0.0 || r.hi < 0.0 {
+        if !admits(s, b, eps) {
             return;
         }
         if depth == 0 {
@@ -53,21 +77,8 @@ impl Occupancy {
             });
             return;
         }
-        let c = b.center();
-        for k in 0..8usize {
-            let pick = |axis: usize| (k >> axis) & 1;
-            let lo = DVec3::new(
-                if pick(0) == 0 { b.min.x } else { c.x },
-                if pick(1) == 0 { b.min.y } else { c.y },
-                if pick(2) == 0 { b.min.z } else { c.z },
-            );
-            let hi = DVec3::new(
-                if pick(0) == 0 { c.x } else { b.max.x },
-                if pick(1) == 0 { c.y } else { b.max.y },
-                if pick(2) == 0 { c.z } else { b.max.z },
-            );
-            let child = [cell[0] * 2 + pick(0), cell[1] * 2 + pick(1), cell[2] * 2 + pick(2)];
-            self.rec(s, &Aabb::new(lo, hi), child, depth - 1, eps, tight);
+        for (child, index) in children(b, cell) {
+            self.rec(s, &child, index, depth - 1, eps, tight);
         }
     }
 
@@ -149,6 +160,31 @@ impl Occupancy {
             tnext[a] += tdelta[a];
         }
     }
+}
+
+/// Whether the bound of φ over `b` grown by `eps` admits 0.
+fn admits(s: &dyn ImplicitSurface, b: &Aabb, eps: f64) -> bool {
+    let r = s.value_bounds(&b.grown(eps));
+    r.lo <= 0.0 && r.hi >= 0.0
+}
+
+/// The eight octants of `b` with their cell indices one level down.
+fn children(b: &Aabb, cell: [usize; 3]) -> [(Aabb, [usize; 3]); 8] {
+    let c = b.center();
+    std::array::from_fn(|k| {
+        let pick = |axis: usize| (k >> axis) & 1;
+        let lo = DVec3::new(
+            if pick(0) == 0 { b.min.x } else { c.x },
+            if pick(1) == 0 { b.min.y } else { c.y },
+            if pick(2) == 0 { b.min.z } else { c.z },
+        );
+        let hi = DVec3::new(
+            if pick(0) == 0 { c.x } else { b.max.x },
+            if pick(1) == 0 { c.y } else { b.max.y },
+            if pick(2) == 0 { c.z } else { b.max.z },
+        );
+        (Aabb::new(lo, hi), [cell[0] * 2 + pick(0), cell[1] * 2 + pick(1), cell[2] * 2 + pick(2)])
+    })
 }
 
 #[cfg(test)]

@@ -22,6 +22,7 @@ use std::time::Instant;
 use glam::{DAffine3, DMat3, DVec3};
 use isopath_autodiff::GradBuffer;
 use isopath_render::sampler::mix64;
+use isopath_render::shape::{Geometry, Shape};
 use isopath_render::{render, Image, RenderOptions, Scene};
 use isopath_sdf::{Aabb, GridSdf, ImplicitSurface, Interp};
 
@@ -29,7 +30,7 @@ use super::checkpoint::Checkpoint;
 use super::regularize::{eikonal, laplacian, Dims};
 use super::{loss, views, Adam, LearningRate};
 use crate::driver::SHARDS;
-use crate::spec::replace_surface;
+use crate::spec::{replace_surface, with_geometry_of};
 use crate::{gradient, Context, ParamSpace, Terms};
 
 /// One view of the job: a complete scene (camera, film, lights, other shapes; the
@@ -359,17 +360,33 @@ impl Optimizer {
         replace_surface(&self.views[v].scene, self.shape, Arc::new(self.grid.clone()))
     }
 
-    /// Render view `v` at the current grid with `spp` samples (seed fixed per view, for
-    /// progress pictures) and its L2 loss against the target.
-    pub fn render_view(&self, v: usize, spp: u32) -> (Image, f64) {
-        let img = render(&self.scene_of(v), &RenderOptions { spp: Some(spp), seed: Some(stream_seed(self.settings.seed, usize::MAX, v, 2)), ..Default::default() }).image;
+    /// The optimized shape's geometry at the current grid, built once for all views.
+    fn current_shape(&self) -> Shape {
+        Shape::new(Geometry::Implicit { surface: Arc::new(self.grid.clone()), sphere: None }, 0)
+    }
+
+    fn render_with(&self, v: usize, spp: u32, built: &Shape) -> (Image, f64) {
+        let scene = with_geometry_of(&self.views[v].scene, self.shape, built);
+        let img = render(&scene, &RenderOptions { spp: Some(spp), seed: Some(stream_seed(self.settings.seed, usize::MAX, v, 2)), ..Default::default() }).image;
         let l = loss::l2(&img, &self.views[v].target).0;
         (img, l)
     }
 
+    /// Render view `v` at the current grid with `spp` samples (seed fixed per view, for
+    /// progress pictures) and its L2 loss against the target.
+    pub fn render_view(&self, v: usize, spp: u32) -> (Image, f64) {
+        self.render_with(v, spp, &self.current_shape())
+    }
+
+    /// [`Optimizer::render_view`] of every view.
+    pub fn render_views(&self, spp: u32) -> Vec<(Image, f64)> {
+        let built = self.current_shape();
+        (0..self.views.len()).map(|v| self.render_with(v, spp, &built)).collect()
+    }
+
     /// Mean L2 loss over all views at the current grid (`spp` samples, fixed seeds).
     pub fn full_loss(&self, spp: u32) -> f64 {
-        (0..self.views.len()).map(|v| self.render_view(v, spp).1).sum::<f64>() / self.views.len() as f64
+        self.render_views(spp).iter().map(|r| r.1).sum::<f64>() / self.views.len() as f64
     }
 
     /// Run one iteration.
@@ -389,11 +406,12 @@ impl Optimizer {
         let mut space = ParamSpace::new();
         space.add_grid_values(self.shape, surface.as_ref());
         let mut buf = GradBuffer::<f32>::new(n, SHARDS);
+        let built = Shape::new(Geometry::Implicit { surface: surface.clone(), sphere: None }, 0);
         let mut loss_sum = 0.0;
         let mut rejected = 0;
         let inv_batch = 1.0 / batch.len() as f32;
         for &v in &batch {
-            let scene = replace_surface(&self.views[v].scene, self.shape, surface.clone());
+            let scene = with_geometry_of(&self.views[v].scene, self.shape, &built);
             let opts = RenderOptions { spp: Some(s.render_spp), seed: Some(stream_seed(s.seed, i, v, 0)), ..Default::default() };
             let img = render(&scene, &opts).image;
             let (l, mut adjoint) = loss::l2(&img, &self.views[v].target);

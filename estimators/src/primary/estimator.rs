@@ -25,8 +25,12 @@ use crate::output::SampleOutput;
 use crate::radiance::RayRadiance;
 use crate::term::{Context, DerivativeTerm, PreparedTerm};
 
-/// Silhouette samples per block of work.
-const BLOCK: usize = 1024;
+/// Silhouette samples per block of work (small enough that a 64×64 gradient's 1024
+/// samples spread over every shard and core).
+const BLOCK: usize = 128;
+
+/// Fewest silhouette samples drawn per evaluation.
+const MIN_SAMPLES: usize = 1024;
 
 /// Random-stream tag of this term (keeps its streams apart from the pixel streams).
 const STREAM_TAG: u64 = 0x5052_494d_0000_0000; // "PRIM"
@@ -105,7 +109,7 @@ impl DerivativeTerm for PrimaryTerm {
         }
         let pixels = ctx.scene.film.pixel_count() as f64;
         let spp = self.samples_per_pixel.unwrap_or(0.5 * ctx.spp.max(1) as f64);
-        let samples = ((pixels * spp).ceil() as usize).max(BLOCK);
+        let samples = ((pixels * spp).ceil() as usize).max(MIN_SAMPLES);
         let radiance = RayRadiance::for_settings(&ctx.scene.integrator);
         Some(Box::new(PreparedPrimary { ctx, shapes, cdf, samples, radiance }))
     }

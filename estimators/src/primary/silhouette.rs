@@ -19,6 +19,7 @@
 
 use glam::DVec3;
 use isopath_sdf::{Aabb, ImplicitSurface};
+use rayon::prelude::*;
 
 /// One leaf box of the octree that may contain silhouette points.
 #[derive(Clone, Copy, Debug)]
@@ -71,23 +72,30 @@ fn psi_and_grad(surface: &dyn ImplicitSurface, x: DVec3, c: DVec3) -> (f64, DVec
 
 impl Silhouette {
     /// Subdivide `surface`'s bounding box to `depth` levels, keeping the leaves whose
-    /// bounds admit φ = 0 and ψ = 0.
+    /// bounds admit φ = 0 and ψ = 0. Level by level, each level's boxes tested in
+    /// parallel; the leaves come out in a fixed order (children in octant order after
+    /// their parent's predecessors), independent of the thread count.
     pub fn find(surface: &dyn ImplicitSurface, camera: DVec3, depth: u32) -> Self {
-        let root = surface.bounding_box();
-        let mut stack: Vec<(Aabb, u32)> = vec![(root, 0)];
-        let mut boxes = Vec::new();
+        let admits = |b: &Aabb| surface.value_bounds(b).contains_zero() && surface.orientation_bounds(b, camera).contains_zero();
+        let mut frontier = vec![surface.bounding_box()];
         let mut tested = 0;
-        while let Some((b, level)) = stack.pop() {
-            tested += 1;
-            if !surface.value_bounds(&b).contains_zero() || !surface.orientation_bounds(&b, camera).contains_zero() {
-                continue;
-            }
+        for level in 0..=depth {
+            tested += frontier.len();
+            let kept: Vec<Aabb> = frontier.par_iter().with_min_len(16).filter(|b| admits(b)).copied().collect();
             if level == depth {
-                boxes.push(SilhouetteBox { bounds: b, axis: proxy_axis(surface, &b, camera) });
+                frontier = kept;
             } else {
-                stack.extend(b.octants().into_iter().map(|o| (o, level + 1)));
+                frontier = kept.iter().flat_map(|b| b.octants()).collect();
             }
         }
+        Self::from_boxes(surface, camera, &frontier, tested)
+    }
+
+    /// The sampling structure over given leaf `boxes` (proxy axis and selection weight
+    /// per box), `tested` counting the range-bound tests that produced them.
+    fn from_boxes(surface: &dyn ImplicitSurface, camera: DVec3, leaves: &[Aabb], tested: usize) -> Self {
+        let boxes: Vec<SilhouetteBox> =
+            leaves.par_iter().with_min_len(16).map(|&b| SilhouetteBox { bounds: b, axis: proxy_axis(surface, &b, camera) }).collect();
         let mut acc = 0.0;
         let cdf = boxes
             .iter()

@@ -511,7 +511,7 @@ fn run(job: Job) -> Result<(), String> {
     atomic(&out.join("views.cfg"), |p| std::fs::write(p, &lines).map_err(|e| e.to_string()))?;
     atomic(&out.join("targets.png"), |p| write_png(&montage(std::slice::from_ref(&targets)), p))?;
     let preview = |opt: &Optimizer| -> Result<(), String> {
-        let current: Vec<Image> = (0..opt.views().len()).map(|v| opt.render_view(v, 16).0).collect();
+        let current: Vec<Image> = opt.render_views(16).into_iter().map(|r| r.0).collect();
         atomic(&out.join("progress.png"), |p| write_png(&montage(&[targets.clone(), current]), p))?;
         if !opt.losses().is_empty() {
             atomic(&out.join("loss.png"), |p| write_loss_curve(p, opt.losses()).map_err(|e| e.to_string()))?;

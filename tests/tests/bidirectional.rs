@@ -123,3 +123,13 @@ fn glossy_suzanne_in_an_indirectly_lit_room_path() {
 fn glossy_suzanne_in_an_indirectly_lit_room_bdpt() {
     all_terms_match_fd("Suzanne, bdpt: offset", "suzanne_glossy.xml", 3, ParamKind::Offset, IntegratorKind::Bdpt, all_terms(5e-3));
 }
+#[test]
+fn shadow_through_a_hole_path() {
+    all_terms_match_fd("hole, path: offset", "shadow_hole.xml", 2, ParamKind::Offset, IntegratorKind::Path, all_terms(1e-2));
+}
+
+#[test]
+fn shadow_through_a_hole_bdpt() {
+    all_terms_match_fd("hole, bdpt: offset", "shadow_hole.xml", 2, ParamKind::Offset, IntegratorKind::Bdpt, all_terms(1e-2));
+}
+

@@ -201,6 +201,10 @@ impl PreparedTerm for PreparedPrimary<'_> {
 
     fn summary(&self) -> String {
         let boxes: usize = self.shapes.iter().map(|s| s.silhouette.boxes().len()).sum();
-        format!("{} silhouette leaf boxes on {} shape(s), {} samples", boxes, self.shapes.len(), self.samples)
+        let by = match self.radiance {
+            RayRadiance::Path(_) => "path tracing",
+            RayRadiance::Bdpt(_) => "bdpt",
+        };
+        format!("{} silhouette leaf boxes on {} shape(s), {} samples, ΔL by {by}", boxes, self.shapes.len(), self.samples)
     }
 }

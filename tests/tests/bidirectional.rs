@@ -116,20 +116,48 @@ fn all_terms(h: f64) -> FdSettings {
 
 #[test]
 fn glossy_suzanne_in_an_indirectly_lit_room_path() {
-    all_terms_match_fd("Suzanne, path: offset", "suzanne_glossy.xml", 3, ParamKind::Offset, IntegratorKind::Path, all_terms(5e-3));
+    all_terms_match_fd("Suzanne, path: offset", "suzanne_glossy.xml", 3, ParamKind::Offset, IntegratorKind::Path, all_terms(1e-3));
 }
 
 #[test]
 fn glossy_suzanne_in_an_indirectly_lit_room_bdpt() {
-    all_terms_match_fd("Suzanne, bdpt: offset", "suzanne_glossy.xml", 3, ParamKind::Offset, IntegratorKind::Bdpt, all_terms(5e-3));
+    all_terms_match_fd("Suzanne, bdpt: offset", "suzanne_glossy.xml", 3, ParamKind::Offset, IntegratorKind::Bdpt, all_terms(1e-3));
 }
 #[test]
 fn shadow_through_a_hole_path() {
-    all_terms_match_fd("hole, path: offset", "shadow_hole.xml", 2, ParamKind::Offset, IntegratorKind::Path, all_terms(1e-2));
+    all_terms_match_fd("hole, path: offset", "shadow_hole.xml", 2, ParamKind::Offset, IntegratorKind::Path, all_terms(2e-3));
 }
 
 #[test]
 fn shadow_through_a_hole_bdpt() {
-    all_terms_match_fd("hole, bdpt: offset", "shadow_hole.xml", 2, ParamKind::Offset, IntegratorKind::Bdpt, all_terms(1e-2));
+    all_terms_match_fd("hole, bdpt: offset", "shadow_hole.xml", 2, ParamKind::Offset, IntegratorKind::Bdpt, all_terms(2e-3));
 }
 
+
+/// Suzanne's grid (diffuse) under a constant environment, seen against it: the outline —
+/// the outer silhouette and the self-occluding contours of the ears, brows and nose — is
+/// most of the derivative (the interior and secondary terms carry the ambient occlusion).
+fn suzanne_in_the_sky(integrator: IntegratorKind) -> impl Fn(Arc<dyn ImplicitSurface>) -> Scene {
+    move |surface| {
+        let env = |b: &mut SceneBuilder| {
+            b.add_emitter(Emitter::Constant { radiance: Color::splat(1.0) });
+        };
+        let mut scene = single_surface_scene(surface, Color::new(0.2, 0.5, 0.8), (DVec3::new(0.0, 0.8, 3.2), DVec3::new(0.0, 0.8, 0.0), 30.0), 24, 2, &env);
+        scene.set_integrator(integrator);
+        scene
+    }
+}
+
+#[test]
+fn suzanne_outline_under_a_constant_sky() {
+    let base = example_scene("suzanne_glossy.xml", 24, 2, IntegratorKind::Path);
+    let surface = base.shapes[0].implicit().expect("Suzanne's grid").clone();
+    // A small step: at h = 5e-3 the FD of this 32³ grid's dilation is 30% off (thin
+    // features near the eye sockets merge), at 1e-3 it agrees with h = 5e-4.
+    let s = FdSettings { h: 1e-3, spp: 24, batches: 10, block: 3, ..FdSettings::default() };
+    for k in KINDS {
+        check_fd(&format!("Suzanne outline, {}: offset", k.name()), &suzanne_in_the_sky(k), surface.clone(), ParamKind::Offset, s);
+    }
+}
+
+const KINDS: [IntegratorKind; 2] = [IntegratorKind::Path, IntegratorKind::Bdpt];

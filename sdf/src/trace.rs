@@ -88,6 +88,9 @@ pub(crate) struct Searcher {
     /// Sign of φ on the current side (+1 outside, −1 inside).
     pub sigma: f64,
     last_pos: f64,
+    /// f ≤ 0 at `last_pos` (the search is moving along a region where φ = 0 exactly:
+    /// a zero plateau is one crossing in and one out, not one per step).
+    last_zero: bool,
     /// Started on the surface and not yet left its tolerance band.
     pub on_surface: bool,
     steps: u32,
@@ -145,6 +148,7 @@ impl Searcher {
             t: t0,
             sigma,
             last_pos: t0,
+            last_zero: false,
             on_surface,
             steps: 0,
             cache: [(t0, phi, d), (f64::NAN, 0.0, 0.0)],
@@ -177,6 +181,7 @@ impl Searcher {
     pub fn skip_to(&mut self, t: f64, lip_t: f64, hess_t: f64) {
         self.t = self.t.max(t);
         self.last_pos = self.t;
+        self.last_zero = false;
         self.acc_l = self.acc_l.max(lip_t);
         self.acc_m = self.acc_m.max(hess_t);
     }
@@ -222,12 +227,13 @@ impl Searcher {
                 // A ray that starts on the surface: no crossing is reported until it
                 // has left the surface's tolerance band.
                 self.on_surface = f <= self.tol_value;
-            } else if f <= 0.0 && self.t > self.last_pos {
+            } else if (f < 0.0 || (f == 0.0 && !self.last_zero)) && self.t > self.last_pos {
                 return Advance::Bracket(self.last_pos, self.t);
             }
             let f = f.max(0.0);
             let fp = self.sigma * dphi;
             self.last_pos = self.t;
+            self.last_zero = f == 0.0;
             if !self.on_surface {
                 self.anchor = (self.t, f, fp);
                 self.acc_l = lip_t;
@@ -334,6 +340,7 @@ impl Searcher {
         self.sigma = -self.sigma;
         self.t = far;
         self.last_pos = far;
+        self.last_zero = false;
     }
 
     /// The hit record for a crossing refined at `t` from the current side.

@@ -161,3 +161,34 @@ fn suzanne_outline_under_a_constant_sky() {
 }
 
 const KINDS: [IntegratorKind; 2] = [IntegratorKind::Path, IntegratorKind::Bdpt];
+
+/// `Scene::set_integrator` keeps the image: `direct` replaced by `path` (or `bdpt`) renders
+/// emission plus direct light only (max_depth 2), the same image within noise; the
+/// estimators follow the new kind.
+#[test]
+fn integrator_override_keeps_the_image() {
+    use isopath_render::{render, RenderOptions};
+    let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.1, 0.0, 0.0), 0.5));
+    let mut direct = glossy_sphere(sphere);
+    direct.integrator = isopath_render::scene::IntegratorSettings { kind: IntegratorKind::Direct, ..Default::default() };
+    let mean = |scene: &Scene| -> (f64, f64) {
+        let sums: Vec<f64> = (0..8)
+            .map(|seed| {
+                let img = render(scene, &RenderOptions { seed: Some(seed), spp: Some(16), ..RenderOptions::default() }).image.to_f64();
+                img.iter().map(|p| p[0] + p[1] + p[2]).sum::<f64>()
+            })
+            .collect();
+        let m = sums.iter().sum::<f64>() / 8.0;
+        (m, (sums.iter().map(|s| (s - m).powi(2)).sum::<f64>() / 56.0).sqrt())
+    };
+    let (md, sd) = mean(&direct);
+    for kind in KINDS {
+        let mut s = direct.clone();
+        s.set_integrator(kind);
+        assert_eq!((s.integrator.kind, s.integrator.max_depth), (kind, 2));
+        assert!(matches!((kind, RayRadiance::for_settings(&s.integrator)), (IntegratorKind::Path, RayRadiance::Path(_)) | (IntegratorKind::Bdpt, RayRadiance::Bdpt(_))));
+        let (m, e) = mean(&s);
+        println!("direct {md:.2} ± {sd:.2}, {} {m:.2} ± {e:.2}", kind.name());
+        assert!((m - md).abs() < 4.0 * sd.hypot(e), "{}: {m} ± {e} vs direct {md} ± {sd}", kind.name());
+    }
+}

@@ -189,16 +189,20 @@ impl Tape {
         assert!(nodes.iter().all(|v| v.is_recorded()), "parameter partials need recorded nodes (use Tape::input)");
         let a = self.arena_mut();
         let (start, wstart) = (a.param_index.len() as u32, a.param_weight.len() as u32);
-        let mut finite = (1u8 << K) - 1;
+        let pairs = pairs.into_iter();
+        let hint = pairs.size_hint().0;
+        a.param_index.reserve(hint);
+        a.param_weight.reserve(hint * K);
+        // Branch-free finiteness bookkeeping: bit c set when some weight of node c is not.
+        let mut bad = 0u8;
         for (i, w) in pairs {
             a.param_index.push(i);
             for (c, &wc) in w.iter().enumerate() {
-                if !wc.is_finite() {
-                    finite &= !(1 << c);
-                }
-                a.param_weight.push(wc);
+                bad |= (!wc.is_finite() as u8) << c;
             }
+            a.param_weight.extend_from_slice(&w);
         }
+        let finite = ((1u8 << K) - 1) & !bad;
         let mut ids = [0u32; MAX_ROW_NODES];
         for (slot, v) in ids.iter_mut().zip(nodes.iter()) {
             *slot = v.index();

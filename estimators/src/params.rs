@@ -141,6 +141,14 @@ impl ParamSpace {
         for b in self.blocks.iter().filter(|b| b.shape == shape) {
             let entry = |dphi: f64, dgrad: DVec3| StencilEntry { index: b.first as usize, weight: dphi, grad: dgrad };
             match b.kind {
+                // The usual case, one grid block and nothing before it: the surface writes
+                // its stencil straight into `out` (no copy per entry).
+                ParamKind::GridValues if out.is_empty() => {
+                    surface.param_stencil(x, out);
+                    if b.first != 0 {
+                        out.as_mut_slice().iter_mut().for_each(|e| e.index += b.first as usize);
+                    }
+                }
                 ParamKind::GridValues => {
                     surface.param_stencil(x, scratch);
                     for e in scratch.as_slice() {

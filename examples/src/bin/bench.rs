@@ -1,19 +1,26 @@
-//! `bench [--quick] [--gradient-only] [--grad-sizes 64,128,256] [--reference FD.exr] [-o DIR]`: the performance table of isopath.
+//! `bench [--quick] [--gradient-only] [--grad-sizes 64,128,256] [--grad-terms LIST] [--reference FD.exr] [-o DIR]`:
+//! the performance table of isopath.
 //!
-//! On the brief's scene — a tricubic grid sphere (radius 0.3) on a diffuse floor under a
-//! 0.8 × 0.8 area light, 128 × 128, max depth 3 (examples/scenes/sphere_floor.xml with its
-//! sphere replaced by a grid) — it measures:
-//! - forward rendering: samples per second on all cores, 64³ grid;
-//! - each derivative term (interior, primary, secondary) of a translation along x at
-//!   several sample counts: run time, relative RMSE against the same term at 16× the
-//!   largest budget, and efficiency 1/(error²·time);
+//! Test scenes: the brief's scene — a tricubic grid sphere (radius 0.3) on a diffuse
+//! floor under a 0.8 × 0.8 area light, 128 × 128, max depth 3
+//! (examples/scenes/sphere_floor.xml with its sphere replaced by a grid) — and the
+//! shadow-only scene examples/scenes/shadow_hole.xml (Suzanne 32³ out of view, lit
+//! through a hole; 64 × 64). It measures:
+//! - forward rendering: samples per second on all cores, brief's scene, 64³ grid;
+//! - per test scene, each derivative term (interior, primary, secondary) of a translation
+//!   along x at several sample counts: run time, relative RMSE against the same term at
+//!   16× the largest budget, and efficiency 1/(error²·time);
 //! - the full derivative image against a finite-difference reference (`--reference`,
-//!   made with `derivative ... --fd`), if given;
+//!   made with `derivative ... --fd` on the brief's scene), if given;
 //! - the gradient of an L2 image loss with respect to every value of 64³, 128³ and 256³
-//!   grids at 64 spp: time against the forward render, and peak memory.
+//!   grids at 64 spp on the brief's scene (terms `--grad-terms`, default all): wall and
+//!   CPU time against the forward render, and peak memory; once with an independent seed
+//!   (every path retraced) and once after a recording forward render whose paths the
+//!   interior term reuses ([`isopath_estimators::forward`]).
 //!
-//! Writes DIR/bench.csv and DIR/bench_error_vs_time.png (default DIR: bench-out).
-//! Prints figures; asserts nothing.
+//! Writes DIR/bench.csv and DIR/bench_error_vs_time.png (log-log, one line per scene and
+//! term; default DIR: bench-out). Prints figures; asserts nothing but that the recording
+//! render reproduces the forward image.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -31,6 +38,11 @@ use isopath_render::{render, xml, RenderOptions, Scene};
 use isopath_sdf::{GridSdf, Interp};
 
 const SCENE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/sphere_floor.xml");
+const SCENE_NAME: &str = "sphere_floor";
+/// The shadow-only test scene (the camera sees Suzanne's shadow, not Suzanne): the
+/// secondary term carries the boundary part of the derivative.
+const SHADOW_SCENE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/shadow_hole.xml");
+const SHADOW_NAME: &str = "shadow_hole";
 
 /// The brief's scene with the sphere replaced by an N³ tricubic grid of its SDF.
 fn grid_scene(n: usize, spp: u32) -> Scene {
@@ -62,11 +74,17 @@ fn cpu_seconds() -> f64 {
     ticks.map_or(f64::NAN, |t| t / 100.0)
 }
 
+/// One line of the table (and of bench.csv).
 struct Row {
+    scene: &'static str,
     what: String,
     spp: u32,
     seconds: f64,
+    /// CPU seconds (gradient rows only).
+    cpu: f64,
     error: f64,
+    /// Peak resident memory of the process so far (gradient rows only).
+    peak_mib: f64,
 }
 
 fn only(name: &str) -> Terms {
@@ -94,37 +112,49 @@ fn main() {
     let samples = (scene.film.pixel_count() * spp_fwd as usize) as f64;
     println!("forward, 64³ tricubic grid, 128², depth 3: {:.2} M samples/s ({spp_fwd} spp in {:.2} s, {} non-finite)", samples / fwd / 1e6, fwd, out.stats.nonfinite);
 
-    // Derivative terms: error against the same term at a large budget.
-    let mut space = ParamSpace::new();
+    // Derivative terms: error against the same term at a large budget, per test scene.
     let ball = scene.shapes.iter().position(|s| s.name == "ball").unwrap();
-    space.add_translation(ball, DVec3::X);
     let budgets: &[u32] = if quick { &[4, 16] } else { &[4, 16, 64] };
     let reference_spp = budgets.last().unwrap() * 16;
-    println!("\nderivative of a translation along x: per term, error against the term at {reference_spp} spp");
-    println!("{:<10} {:>5} {:>9} {:>10} {:>12}", "term", "spp", "time s", "rel. RMSE", "1/(e²·t)");
+    println!("\nderivative of a translation along x: per scene and term, error against the term at {reference_spp} spp");
+    println!("{:<14} {:<10} {:>5} {:>9} {:>10} {:>12}", "scene", "term", "spp", "time s", "rel. RMSE", "1/(e²·t)");
     let dir = |_: u32| 1.0;
     let mut full_at: Vec<(u32, f64, Vec<[f64; 3]>)> = Vec::new();
-    for name in ["interior", "primary", "secondary"].into_iter().filter(|_| !skip_terms) {
-        let ctx = Context { scene: &scene, space: &space, spp: reference_spp, seed: 99 };
-        let reference = derivative_image(&ctx, only(name), &dir).pixels;
-        for &spp in budgets {
-            let ctx = Context { scene: &scene, space: &space, spp, seed: 1 };
-            let t0 = Instant::now();
-            let d = derivative_image(&ctx, only(name), &dir);
-            let secs = t0.elapsed().as_secs_f64();
-            let e = relative_rmse(&d.pixels, &reference);
-            println!("{name:<10} {spp:>5} {secs:>9.3} {e:>10.4} {:>12.1}", 1.0 / (e * e * secs));
-            rows.push(Row { what: name.to_string(), spp, seconds: secs, error: e });
-            match full_at.iter_mut().find(|(s, _, _)| *s == spp) {
-                Some((_, t, img)) => {
-                    *t += secs;
-                    for (a, b) in img.iter_mut().zip(&d.pixels) {
-                        for c in 0..3 {
-                            a[c] += b[c];
+    let shadow = xml::load_file(SHADOW_SCENE, &[]).expect("built-in shadow scene");
+    let suzanne = shadow.shapes.iter().position(|s| s.name == "suzanne").expect("shape id 'suzanne'");
+    let test_scenes: [(&str, &Scene, usize); 2] = [(SCENE_NAME, &scene, ball), (SHADOW_NAME, &shadow, suzanne)];
+    for (scene_name, scene, shape) in test_scenes.into_iter().filter(|_| !skip_terms) {
+        let mut space = ParamSpace::new();
+        space.add_translation(shape, DVec3::X);
+        for name in ["interior", "primary", "secondary"] {
+            let ctx = Context { scene, space: &space, spp: reference_spp, seed: 99 };
+            let reference = derivative_image(&ctx, only(name), &dir);
+            if !reference.reports.iter().any(|r| r.ran) || reference.pixels.iter().all(|p| p.iter().all(|&c| c == 0.0)) {
+                println!("{scene_name:<14} {name:<10}   (no contribution on this scene)");
+                continue;
+            }
+            for &spp in budgets {
+                let ctx = Context { scene, space: &space, spp, seed: 1 };
+                let t0 = Instant::now();
+                let d = derivative_image(&ctx, only(name), &dir);
+                let secs = t0.elapsed().as_secs_f64();
+                let e = relative_rmse(&d.pixels, &reference.pixels);
+                println!("{scene_name:<14} {name:<10} {spp:>5} {secs:>9.3} {e:>10.4} {:>12.1}", 1.0 / (e * e * secs));
+                rows.push(Row { scene: scene_name, what: name.to_string(), spp, seconds: secs, cpu: f64::NAN, error: e, peak_mib: f64::NAN });
+                if scene_name != SCENE_NAME {
+                    continue;
+                }
+                match full_at.iter_mut().find(|(s, _, _)| *s == spp) {
+                    Some((_, t, img)) => {
+                        *t += secs;
+                        for (a, b) in img.iter_mut().zip(&d.pixels) {
+                            for c in 0..3 {
+                                a[c] += b[c];
+                            }
                         }
                     }
+                    None => full_at.push((spp, secs, d.pixels)),
                 }
-                None => full_at.push((spp, secs, d.pixels)),
             }
         }
     }
@@ -136,7 +166,7 @@ fn main() {
                 for (spp, secs, img) in &full_at {
                     let e = relative_rmse(img, &rp);
                     println!("  {spp:>4} spp: {secs:.3} s, relative RMSE {e:.4}");
-                    rows.push(Row { what: "full vs FD".into(), spp: *spp, seconds: *secs, error: e });
+                    rows.push(Row { scene: SCENE_NAME, what: "full vs FD".into(), spp: *spp, seconds: *secs, cpu: f64::NAN, error: e, peak_mib: f64::NAN });
                 }
             }
             Err(e) => println!("cannot read the reference: {e}"),
@@ -197,7 +227,7 @@ fn main() {
                 peak_rss_mib()
             );
             let what = format!("gradient {n}^3{}", if reuse { " reusing forward paths" } else { "" });
-            rows.push(Row { what, spp: 64, seconds: secs, error: f64::NAN });
+            rows.push(Row { scene: SCENE_NAME, what, spp: 64, seconds: secs, cpu, error: f64::NAN, peak_mib: peak_rss_mib() });
         }
     }
 
@@ -205,16 +235,41 @@ fn main() {
 }
 
 fn write_outputs(dir: &Path, rows: &[Row]) {
-    let mut csv = String::from("what,spp,seconds,relative_rmse,efficiency\n");
+    let mut csv = String::from("scene,what,spp,seconds,cpu_seconds,relative_rmse,efficiency,peak_rss_mib\n");
     for r in rows {
-        csv += &format!("{},{},{:.6},{:.6},{:.3}\n", r.what, r.spp, r.seconds, r.error, 1.0 / (r.error * r.error * r.seconds));
+        csv += &format!(
+            "{},{},{},{:.6},{:.3},{:.6},{:.3},{:.1}\n",
+            r.scene,
+            r.what,
+            r.spp,
+            r.seconds,
+            r.cpu,
+            r.error,
+            1.0 / (r.error * r.error * r.seconds),
+            r.peak_mib
+        );
     }
     std::fs::write(dir.join("bench.csv"), csv).expect("bench.csv");
+    // One line per (scene, term): the term's colour, lighter for the second scene.
     let colours = [[200, 40, 40], [40, 120, 200], [40, 160, 60], [120, 60, 160]];
-    let names: Vec<&str> = ["interior", "primary", "secondary", "full vs FD"].into_iter().filter(|n| rows.iter().any(|r| r.what == *n)).collect();
-    let points: Vec<Vec<(f64, f64)>> = names.iter().map(|n| rows.iter().filter(|r| r.what == *n).map(|r| (r.seconds, r.error)).collect()).collect();
-    let series: Vec<Series<'_>> = points.iter().zip(colours).map(|(p, c)| Series { points: p, color: c }).collect();
+    let mut lines: Vec<(String, [u8; 3], Vec<(f64, f64)>)> = Vec::new();
+    for (si, scene) in [SCENE_NAME, SHADOW_NAME].into_iter().enumerate() {
+        for (name, c) in ["interior", "primary", "secondary", "full vs FD"].into_iter().zip(colours) {
+            let pts: Vec<(f64, f64)> = rows.iter().filter(|r| r.scene == scene && r.what == name).map(|r| (r.seconds, r.error)).collect();
+            if !pts.is_empty() {
+                let c = if si == 0 { c } else { c.map(|v| v / 2 + 110) };
+                lines.push((format!("{scene}/{name}"), c, pts));
+            }
+        }
+    }
+    let series: Vec<Series<'_>> = lines.iter().map(|(_, c, p)| Series { points: p, color: *c }).collect();
     let chart = Chart { width: 520, height: 340, x_scale: Scale::Log, y_scale: Scale::Log };
     chart.write_png(&dir.join("bench_error_vs_time.png"), &series).expect("plot");
-    println!("\nwrote {} and {} (lines: {})", dir.join("bench.csv").display(), dir.join("bench_error_vs_time.png").display(), names.join(", "));
+    let names: Vec<&str> = lines.iter().map(|(n, _, _)| n.as_str()).collect();
+    println!(
+        "\nwrote {} and {} (relative RMSE against seconds, log-log; red interior, blue primary, green secondary, purple full vs FD; lighter: {SHADOW_NAME}; lines: {})",
+        dir.join("bench.csv").display(),
+        dir.join("bench_error_vs_time.png").display(),
+        names.join(", ")
+    );
 }

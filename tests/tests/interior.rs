@@ -173,3 +173,26 @@ fn interreflecting_walls_move_in_material_form() {
         check_fd(&format!("{label}: translation"), &build, room.clone(), ParamKind::Translate(DVec3::new(0.3, 1.0, 0.2).normalize()), settings);
     }
 }
+
+/// A `direct` scene is differentiated as the image `direct` renders (emission plus direct
+/// light), not as a global-illumination one: in a room whose walls light each other, its
+/// derivative image equals, bit for bit, the one of the same scene path traced at
+/// `max_depth` 2 (`Scene::set_integrator`), and differs from the unbounded one.
+#[test]
+fn direct_scenes_are_differentiated_as_direct_light() {
+    use isopath_estimators::{derivative_image, Context};
+    use isopath_render::scene::IntegratorKind;
+    let room: Arc<dyn ImplicitSurface> = Arc::new(Room(Sphere::new(DVec3::ZERO, 1.0)));
+    let mut direct = inside_the_room(room, false);
+    direct.integrator = IntegratorSettings { kind: IntegratorKind::Direct, max_depth: -1, ..direct.integrator };
+    let mut two_segments = direct.clone();
+    two_segments.set_integrator(IntegratorKind::Path);
+    let mut unbounded = direct.clone();
+    unbounded.integrator.kind = IntegratorKind::Path;
+    let space = isopath_tests::scalar_space(ParamKind::Offset);
+    let image = |scene: &Scene| derivative_image(&Context { scene, space: &space, spp: 4, seed: 3 }, Terms { secondary: false, ..Terms::default() }, &|_| 1.0).pixels;
+    let d = image(&direct);
+    assert!(d.iter().flatten().any(|v| *v != 0.0), "the walls' offset moves nothing");
+    assert_eq!(d, image(&two_segments), "a direct scene's derivative is not the direct image's");
+    assert_ne!(d, image(&unbounded), "the room does not interreflect: the test cannot tell");
+}

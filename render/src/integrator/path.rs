@@ -224,9 +224,12 @@ pub struct PathIntegrator {
 }
 
 impl PathIntegrator {
-    /// From scene settings.
+    /// From scene settings. A `direct` scene's settings give the path integrator that
+    /// estimates the image `direct` renders (`IntegratorSettings::path_max_depth`), so
+    /// that what traces paths for such a scene (the estimators' replays and radiance
+    /// differences) differentiates that image and not a global-illumination one.
     pub fn from_settings(s: &IntegratorSettings) -> Self {
-        PathIntegrator { max_depth: s.max_depth, rr_depth: s.rr_depth, hide_emitters: s.hide_emitters }
+        PathIntegrator { max_depth: s.path_max_depth(), rr_depth: s.rr_depth, hide_emitters: s.hide_emitters }
     }
 
     /// Trace one camera path, reporting to `rec`; returns the radiance estimate (not

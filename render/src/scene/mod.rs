@@ -66,6 +66,19 @@ pub struct IntegratorSettings {
     pub bsdf_samples: u32,
 }
 
+impl IntegratorSettings {
+    /// The longest path, in segments (−1 unbounded), of the image these settings render,
+    /// whatever the integrator: `direct` renders emission plus direct light, the paths of
+    /// at most 2 segments. What a path-space estimator must bound its paths by.
+    pub fn path_max_depth(&self) -> i32 {
+        if self.kind == IntegratorKind::Direct {
+            2
+        } else {
+            self.max_depth
+        }
+    }
+}
+
 impl Default for IntegratorSettings {
     fn default() -> Self {
         IntegratorSettings {

@@ -87,6 +87,8 @@ pub struct Settings {
     /// Keep the surface this many voxels away from the faces of the grid box (the box
     /// constraint φ ≥ φ_box of diffsdf).
     pub box_margin_voxels: f64,
+    /// Pyramid levels of the image loss ([`loss::multiscale_l2`]; 1: plain L2).
+    pub loss_levels: usize,
 }
 
 impl Default for Settings {
@@ -107,6 +109,7 @@ impl Default for Settings {
             terms: Terms::default(),
             clip: f64::INFINITY,
             box_margin_voxels: 1.5,
+            loss_levels: 1,
         }
     }
 }
@@ -140,8 +143,8 @@ impl Settings {
         if self.stages.iter().any(|s| s.1 < 4) {
             return Err("grid resolutions must be at least 4".into());
         }
-        if self.batch == 0 || self.spp == 0 || self.render_spp == 0 {
-            return Err("batch, spp and render_spp must be positive".into());
+        if self.batch == 0 || self.spp == 0 || self.render_spp == 0 || self.loss_levels == 0 {
+            return Err("batch, spp, render_spp and loss_levels must be positive".into());
         }
         if !(self.lr.base > 0.0 && self.lr.base.is_finite() && self.lr.decay >= 0.0) {
             return Err("the learning rate must be positive and its decay non-negative".into());
@@ -414,7 +417,7 @@ impl Optimizer {
             let scene = with_geometry_of(&self.views[v].scene, self.shape, &built);
             let opts = RenderOptions { spp: Some(s.render_spp), seed: Some(stream_seed(s.seed, i, v, 0)), ..Default::default() };
             let img = render(&scene, &opts).image;
-            let (l, mut adjoint) = loss::l2(&img, &self.views[v].target);
+            let (l, mut adjoint) = loss::multiscale_l2(&img, &self.views[v].target, s.loss_levels);
             loss_sum += l;
             for a in adjoint.iter_mut() {
                 for c in a.iter_mut() {

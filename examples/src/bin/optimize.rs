@@ -44,6 +44,8 @@ Keys (job file `key = value`, or flags `--key value`; defaults are the built-in 
   scene             Mitsuba XML scene holding the optimized shape (default: the studio:
                     constant environment + a light at each camera)
   shape             id of the optimized shape in `scene`
+  scene_args        the scene's $parameters, `name=value` separated by spaces
+                    (e.g. `res=48 integrator=bdpt`)
   view              a camera, repeatable: `origin=x,y,z target=x,y,z [up=x,y,z] [fov=deg]
                     [image=FILE.exr|png]` (default: `views` cameras around the object)
   views 8  distance 2  fov 40  width 64  height 64
@@ -57,6 +59,7 @@ Keys (job file `key = value`, or flags `--key value`; defaults are the built-in 
   lr 0.04  lr_decay 0.01  lr_reference_res 32  warmup 10  clip inf
   redistance_every 10  redistance_band 3   (voxels kept around the surface)
   laplacian 1e-3  eikonal 0  box_margin 1.5
+  loss_levels 1     image-loss pyramid levels (1: plain L2)
   terms all         comma list of interior, primary, secondary
   checkpoint_every 20  preview_every 10  out out/optimize";
 
@@ -65,6 +68,7 @@ const DEFAULTS: &[(&str, &str)] = &[
     ("target_mesh", ""),
     ("scene", ""),
     ("shape", ""),
+    ("scene_args", ""),
     ("views", "8"),
     ("distance", "2"),
     ("fov", "40"),
@@ -96,6 +100,7 @@ const DEFAULTS: &[(&str, &str)] = &[
     ("laplacian", "1e-3"),
     ("eikonal", "0"),
     ("box_margin", "1.5"),
+    ("loss_levels", "1"),
     ("terms", "all"),
     ("checkpoint_every", "20"),
     ("preview_every", "10"),
@@ -239,6 +244,7 @@ impl Job {
             terms: Terms::parse(self.get("terms"))?,
             clip: self.num("clip")?,
             box_margin_voxels: self.num("box_margin")?,
+            loss_levels: self.num("loss_levels")?,
         };
         s.validate()?;
         Ok(s)
@@ -355,7 +361,12 @@ fn build_problem(job: &Job, settings: &Settings) -> Result<Problem, String> {
     let base: Option<(Scene, usize)> = match job.path("scene") {
         Some(p) => {
             inputs.push(p.clone());
-            let s = xml::load_file(&p, &[]).map_err(|e| e.to_string())?;
+            let args = job
+                .get("scene_args")
+                .split_whitespace()
+                .map(|a| a.split_once('=').map(|(k, v)| (k.to_string(), v.to_string())).ok_or_else(|| format!("scene_args: expected name=value, got '{a}'")))
+                .collect::<Result<Vec<_>, _>>()?;
+            let s = xml::load_file(&p, &args).map_err(|e| e.to_string())?;
             let id = job.get("shape");
             let shape = s.shapes.iter().position(|sh| !id.is_empty() && sh.name == id).ok_or_else(|| format!("the scene has no shape with id '{id}' (set `shape`)"))?;
             if s.shapes[shape].implicit().is_none() {

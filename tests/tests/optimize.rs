@@ -1,8 +1,9 @@
 //! Inverse rendering end to end at a tiny size: a sphere grid (12³ then 16³) recovers the
-//! bunny from four 24×24 views in 24 iterations. The loss must drop at least 1.4x and the
-//! Chamfer distance 1.5x; a second run, interrupted by a checkpoint (written, read back
-//! and resumed before a coarse-to-fine stage change), must end bit for bit where the
-//! uninterrupted one does (so two runs agree, and resuming changes nothing).
+//! bunny from four 24×24 views in 24 iterations with the default (3-level multiscale)
+//! image loss. The loss must drop at least 1.6x and the Chamfer distance 1.7x; a second
+//! run, interrupted by a checkpoint (written, read back and resumed before a
+//! coarse-to-fine stage change), must end bit for bit where the uninterrupted one does
+//! (so two runs agree, and resuming changes nothing).
 
 use std::sync::Arc;
 
@@ -64,10 +65,13 @@ fn short_optimization_reduces_loss_and_chamfer_deterministically_and_resumes_exa
     let chamfer1 = chamfer(a.grid(), &j.reference_mesh);
     println!("loss {loss0:.4e} -> {loss1:.4e} ({:.2}x), chamfer {chamfer0:.4} -> {chamfer1:.4} ({:.2}x)", loss0 / loss1, chamfer0 / chamfer1);
     assert_eq!(a.grid().res(), [16; 3], "the coarse-to-fine schedule ends at 16³");
-    // Measured at this commit: loss 1.79x, Chamfer 1.87x smaller (the loss includes the
-    // noise of 64-spp renders and targets, which no shape removes).
-    assert!(loss1 < loss0 / 1.4, "loss {loss0} -> {loss1}: less than a 1.4x reduction");
-    assert!(chamfer1 < chamfer0 / 1.5, "chamfer {chamfer0} -> {chamfer1}: less than a 1.5x reduction");
+    // Measured at this commit: loss 2.27x, Chamfer 2.45x smaller (the loss includes the
+    // noise of 64-spp renders and targets, which no shape removes). Over seeds 0–5 the
+    // Chamfer factor is 1.84x–2.45x with this loss and 1.42x–1.74x with plain L2
+    // (`loss_levels: 1`, which fails here: 1.47x), so the bounds leave room for another
+    // realization of the noise and still require what the multiscale loss buys.
+    assert!(loss1 < loss0 / 1.6, "loss {loss0} -> {loss1}: less than a 1.6x reduction");
+    assert!(chamfer1 < chamfer0 / 1.7, "chamfer {chamfer0} -> {chamfer1}: less than a 1.7x reduction");
 
     // Interrupted before the stage change, checkpointed through a file, resumed.
     let mut b = optimizer(&j);

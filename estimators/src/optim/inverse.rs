@@ -109,7 +109,7 @@ impl Default for Settings {
             terms: Terms::default(),
             clip: f64::INFINITY,
             box_margin_voxels: 1.5,
-            loss_levels: 1,
+            loss_levels: 3,
         }
     }
 }

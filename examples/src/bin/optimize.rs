@@ -59,7 +59,7 @@ Keys (job file `key = value`, or flags `--key value`; defaults are the built-in 
   lr 0.04  lr_decay 0.01  lr_reference_res 32  warmup 10  clip inf
   redistance_every 10  redistance_band 3   (voxels kept around the surface)
   laplacian 1e-3  eikonal 0  box_margin 1.5
-  loss_levels 1     image-loss pyramid levels (1: plain L2)
+  loss_levels 3     image-loss pyramid levels (1: plain L2)
   terms all         comma list of interior, primary, secondary
   checkpoint_every 20  preview_every 10  out out/optimize";
 
@@ -100,7 +100,7 @@ const DEFAULTS: &[(&str, &str)] = &[
     ("laplacian", "1e-3"),
     ("eikonal", "0"),
     ("box_margin", "1.5"),
-    ("loss_levels", "1"),
+    ("loss_levels", "3"),
     ("terms", "all"),
     ("checkpoint_every", "20"),
     ("preview_every", "10"),

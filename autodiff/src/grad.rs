@@ -114,9 +114,18 @@ pub struct GradShard<'a, S: GradScalar> {
 impl<S: GradScalar> GradSink for GradShard<'_, S> {
     #[inline]
     fn add(&mut self, index: u32, value: f64) {
-        self.data[index as usize].accumulate(value);
         let span = (index >> SPAN_BITS) as usize;
-        self.touched[span / 64] |= 1 << (span % 64);
+        let (word, bit) = (span / 64, 1u64 << (span % 64));
+        if self.touched[word] & bit == 0 {
+            self.touched[word] |= bit;
+            // First write into the span, which holds zeros: storing those zeros first makes
+            // the kernel map fresh pages on one write fault, instead of a read fault (the
+            // shared zero page) then a copy-on-write fault for the accumulation.
+            let lo = span << SPAN_BITS;
+            let hi = (lo + (1 << SPAN_BITS)).min(self.data.len());
+            self.data[lo..hi].iter_mut().for_each(|x| x.reset());
+        }
+        self.data[index as usize].accumulate(value);
     }
 }
 

@@ -1,16 +1,15 @@
-//! Stress cases across the crates: bad input refused with a clear message, and surfaces
-//! whose gradient nearly vanishes on the zero set, where nothing may turn into NaN or Inf
-//! in an image, a derivative image or a gradient.
+//! Stress cases across the crates: bad input refused with a clear message (more in
+//! stress_input.rs), and surfaces whose gradient vanishes (on the zero set, over flat
+//! regions, at a degenerate saddle), where nothing may turn into NaN or Inf in an image,
+//! a derivative image or a gradient.
 
 use std::sync::Arc;
 
 use glam::{DAffine3, DVec3};
-use isopath_autodiff::GradBuffer;
-use isopath_estimators::driver::SHARDS;
-use isopath_estimators::{derivative_image, gradient, Context, ParamSpace, Terms};
+use isopath_estimators::ParamSpace;
 use isopath_render::emitter::Emitter;
 use isopath_render::scene::SceneBuilder;
-use isopath_render::{render, xml, Color, RenderOptions};
+use isopath_render::{xml, Color};
 use isopath_sdf::{GridSdf, ImplicitSurface, Interp};
 use isopath_tests::{rectangle_light, single_surface_scene};
 
@@ -71,23 +70,13 @@ fn a_vanishing_gradient_on_the_surface_never_produces_nan_or_inf() {
         rectangle_light(b, DVec3::new(0.5, 2.0, 1.5), centre, 0.3, 10.0);
     };
     let scene = single_surface_scene(g.clone(), Color::splat(0.6), (DVec3::new(0.5, 0.9, 2.5), centre, 30.0), 16, 3, &extra);
-    let img = render(&scene, &RenderOptions { spp: Some(8), ..Default::default() });
-    assert!(img.image.data.iter().all(|p| p.iter().all(|c| c.is_finite())));
-    assert!(img.image.data.iter().any(|p| p[0] > 0.0));
     let mut space = ParamSpace::new();
     space.add_grid_values(0, g.as_ref() as &dyn ImplicitSurface);
     space.add_translation(0, DVec3::X);
-    let ctx = Context { scene: &scene, space: &space, spp: 8, seed: 1 };
-    let translation = (g.param_count()) as u32;
-    let d = derivative_image(&ctx, Terms::default(), &move |j| if j == translation { 1.0 } else { 0.0 });
-    assert!(d.pixels.iter().all(|p| p.iter().all(|c| c.is_finite())), "non-finite derivative image");
-    let adjoint: Vec<[f32; 3]> = img.image.data.iter().map(|p| [p[0] - 0.2, p[1] - 0.2, p[2] - 0.2]).collect();
-    let mut grad: GradBuffer<f32> = GradBuffer::new(space.len(), SHARDS);
-    let reports = gradient(&ctx, Terms::default(), &adjoint, &mut grad);
-    let grad = grad.reduce();
-    assert!(grad.iter().all(|v| v.is_finite()), "non-finite gradient");
-    assert!(grad.iter().any(|v| *v != 0.0), "the gradient should not vanish entirely");
-    println!("{:?}", reports.iter().map(|r| (r.name, r.rejected)).collect::<Vec<_>>());
+    let translation = g.param_count() as u32;
+    let out = isopath_tests::stress::render_derivative_gradient("φ = d³", &scene, &space, &move |j| if j == translation { 1.0 } else { 0.0 }, 8, 1, 0.2);
+    assert!(out.image.iter().any(|p| p[0] > 0.0));
+    assert!(out.gradient.iter().any(|v| *v != 0.0), "the gradient should not vanish entirely");
 }
 
 /// φ = max(d, 0): inside the sphere a plateau where φ = 0 exactly and ∇φ = 0 (the

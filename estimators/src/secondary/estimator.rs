@@ -221,7 +221,7 @@ impl SecondaryTerm {
     }
 }
 
-/// Tolerance-level offset of spawned rays around p (the renderer's, scale-relative).
+/// Tolerance-level offset of spawned rays around p (the renderer's).
 fn offset(p: DVec3) -> f64 {
     isopath_render::scene::ray_epsilon(p)
 }

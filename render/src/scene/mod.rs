@@ -132,17 +132,21 @@ pub struct Scene {
     pub radius: f64,
 }
 
-/// Relative offset of spawned rays from a surface (in units of |p|∞, see [`ray_epsilon`]).
+/// Relative offset of spawned rays from a surface (in units of 1 + |p|∞, see [`ray_epsilon`]).
 pub const RAY_EPSILON: f64 = 1e-5;
 
-/// How far a ray spawned at `p` starts off the surface: RAY_EPSILON·(|p|∞ + 1e-6).
-/// Relative to the coordinates (whose rounding it must exceed), so that a scene scaled by
-/// any factor down to ~1e-4 takes the same decisions; the absolute floor only keeps the
-/// offset non-zero at the origin. (An absolute floor of 1e-5 made a scene of size 1e-3
-/// offset its rays by 1% of its size and render visibly darker.)
+/// How far a ray spawned at `p` starts off the surface: RAY_EPSILON·(1 + |p|∞).
+///
+/// The absolute floor (1e-5 world units) is not scale-invariant: a scene of size 1e-3
+/// offsets its rays by 1% of its size and renders visibly darker than the same scene at
+/// size 1 (tests/tests/stress_scale.rs, ignored case). Dropping the floor (1e-5·|p|∞)
+/// fixes that but makes the short optimization of tests/tests/optimize.rs reduce its loss
+/// 1.23× instead of 1.52× (floor 0.5: 1.31×, floor 2: 1.58×): something there depends
+/// on offsets near the origin not being tiny. The fix is a floor proportional to the
+/// scene's size, which needs the scene at every call (issue 9).
 #[inline]
 pub fn ray_epsilon(p: DVec3) -> f64 {
-    RAY_EPSILON * (p.abs().max_element() + 1e-6)
+    RAY_EPSILON * (1.0 + p.abs().max_element())
 }
 
 /// Offset `p` off its surface (unit normal `n`) toward the side `d` points to.

@@ -398,7 +398,7 @@ fn indirectly_seen_shadow_needs_indirect_detection() {
 /// `max_depth`, nothing longer).
 #[test]
 fn radiance_by_path_length_equals_truncated_traces() {
-    use isopath_estimators::secondary::source::DepthRadiance;
+    use isopath_estimators::secondary::source::{DepthRadiance, SourceTracer};
     use isopath_render::integrator::{NoRecord, PathIntegrator, PathStart};
     use isopath_render::sampler::SampleStream;
     let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.05, 0.9, 0.3), 0.25));
@@ -414,7 +414,7 @@ fn radiance_by_path_length_equals_truncated_traces() {
     for k in 0..400u64 {
         let u = ((k as f64 + 0.5) / 400.0, (k * 37 % 400) as f64 / 400.0);
         let (origin, dir) = (DVec3::new(u.0 * 2.0 - 1.0, 0.01, u.1 * 2.0 - 1.0), DVec3::new(0.3 * (u.1 - 0.5), 1.0, 0.2).normalize());
-        bins.trace(&tracer(7), &scene, origin, dir, &mut SampleStream::new(3, k, 0, 9));
+        bins.trace(&SourceTracer::Path(tracer(7)), &scene, origin, dir, &mut SampleStream::new(3, k, 0, 9));
         for segments in 1..=6usize {
             let start = PathStart { origin, dir, tmax: f64::INFINITY, depth: 1, pdf_dir: 1.0, delta: true, throughput: Color::splat(1.0) };
             let l = tracer(segments as i32 + 1).trace_from(&scene, &start, &mut SampleStream::new(3, k, 0, 9), &mut NoRecord);
@@ -450,4 +450,59 @@ fn indirectly_seen_moving_receiver() {
         Arc::new(isopath_sdf::Plane::new(DVec3::Y, 0.0, isopath_sdf::Aabb::new(DVec3::new(-8.0, -0.05, -8.0), DVec3::new(8.0, 0.05, 8.0))));
     let s = FdSettings { terms: Terms { interior: true, primary: false, secondary: true }, ..wall_settings() };
     check_fd("moving floor seen through a wall", &moving_floor_wall_scene, plane, ParamKind::Offset, s);
+}
+
+// ---------------------------------------------------------------------------------------
+// Bidirectional secondary term (bdpt scenes).
+
+/// [`wall_scene`] rendered and differentiated with `bdpt`.
+fn wall_scene_bdpt(surface: Arc<dyn ImplicitSurface>) -> Scene {
+    let mut s = wall_scene(surface);
+    s.set_integrator(isopath_render::scene::IntegratorKind::Bdpt);
+    s
+}
+
+#[test]
+fn indirectly_seen_shadow_bidirectional() {
+    let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.05, 1.0, 0.0), 0.3));
+    check_fd("bdpt, shadow seen through a wall: translation x", &wall_scene_bdpt, sphere.clone(), ParamKind::Translate(DVec3::X), wall_settings());
+    check_fd("bdpt, shadow seen through a wall: offset", &wall_scene_bdpt, sphere, ParamKind::Offset, wall_settings());
+}
+
+/// Batch mean and standard error of the image sum of the secondary derivative along
+/// `kind` (secondary term only) over `batches` seeds.
+fn secondary_sum(scene: &Scene, kind: ParamKind, spp: u32, batches: u64) -> (f64, f64) {
+    use isopath_estimators::derivative_image;
+    let space = scalar_space(kind);
+    let t = Terms { interior: false, primary: false, secondary: true };
+    let v: Vec<f64> = (0..batches)
+        .map(|seed| derivative_image(&Context { scene, space: &space, spp, seed }, t, &|_| 1.0).pixels.iter().map(|p| p[0] + p[1] + p[2]).sum())
+        .collect();
+    let m = v.iter().sum::<f64>() / batches as f64;
+    (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / ((batches - 1) * batches) as f64).sqrt())
+}
+
+/// The bidirectional detector (every split of the detector side between a subpath from
+/// p_D and a camera subpath, balance heuristic) and the unidirectional one estimate the
+/// same derivative: image sums of the wall scene agree. At 12² a sixth of the image sum
+/// is in border pixels, whose filters reach past the film: camera subpaths through
+/// [0,1]² only, not the padded film, made the bidirectional sum 3% low (fails here).
+#[test]
+fn bidirectional_and_unidirectional_detection_agree() {
+    let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.05, 1.0, 0.0), 0.3));
+    let small = |bdpt: bool| {
+        let mut s = single_surface_scene(sphere.clone(), Color::splat(0.0), WALL_VIEW, 12, 3, &|b: &mut SceneBuilder| {
+            floor(b, 0.0, 2.0, true);
+            wall_and_light(b);
+        });
+        if bdpt {
+            s.set_integrator(isopath_render::scene::IntegratorKind::Bdpt);
+        }
+        s
+    };
+    let kind = ParamKind::Offset;
+    let (u, su) = secondary_sum(&small(false), kind, 512, 32);
+    let (b, sb) = secondary_sum(&small(true), kind, 128, 24);
+    println!("path {u:.4} ± {su:.4}, bdpt {b:.4} ± {sb:.4}");
+    assert!((u - b).abs() < 4.0 * su.hypot(sb), "path {u} ± {su} vs bdpt {b} ± {sb}");
 }

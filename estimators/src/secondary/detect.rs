@@ -69,21 +69,39 @@ impl DetectorWalk {
             let frame = Frame::from_normal(v.n);
             let (u1, u2) = (stream.next_1d(), stream.next_2d());
             let Some(bs) = scene.bsdfs[bsdf_index as usize].sample(frame.to_local(wi), u1, u2) else { break };
-            beta *= bs.weight;
-            if (i + 1) as i32 >= self.rr_depth {
-                let q = beta.max_value().min(0.95);
-                if stream.next_1d() >= q {
-                    break;
-                }
-                beta = beta.scale(1.0 / q);
-            }
-            if beta.is_black() {
-                break;
-            }
-            let d = frame.to_world(bs.wo);
-            let Some(next) = scene.intersect(offset_origin(v.p, v.n, d), d, f64::INFINITY) else { break };
+            let Some((next, d, b)) = continue_walk(scene, v.p, v.n, frame.to_world(bs.wo), beta * bs.weight, i + 1, self.rr_depth, stream) else { break };
+            beta = b;
             v = next;
             wi = -d;
         }
     }
+}
+
+/// After `bounces` BSDF samples with throughput `beta`, Russian roulette as the render
+/// integrator plays it (from `rr_depth` on, continuation min(max β, 0.95)), then the next
+/// hit along world direction `d` from surface point `p` (normal `n`): `None` when the
+/// walk ends.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn continue_walk(
+    scene: &Scene,
+    p: DVec3,
+    n: DVec3,
+    d: DVec3,
+    mut beta: Color,
+    bounces: usize,
+    rr_depth: i32,
+    stream: &mut SampleStream,
+) -> Option<(Hit, DVec3, Color)> {
+    if bounces as i32 >= rr_depth {
+        let q = beta.max_value().min(0.95);
+        if stream.next_1d() >= q {
+            return None;
+        }
+        beta = beta.scale(1.0 / q);
+    }
+    if beta.is_black() {
+        return None;
+    }
+    let next = scene.intersect(offset_origin(p, n, d), d, f64::INFINITY)?;
+    Some((next, d, beta))
 }

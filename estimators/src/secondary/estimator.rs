@@ -29,22 +29,26 @@
 //! axis then evaluated at p's projections. Detection: the subpath from p_D by light
 //! tracing, every vertex connected to the camera ([`super::detect`]); the radiance
 //! difference by path length, so that each detector vertex gets the part of it that fits
-//! in the scene's `max_depth` ([`super::source`]).
+//! in the scene's `max_depth` ([`super::source`]). In `bdpt` scenes both sides are
+//! bidirectional: the source radiance by BDPT along the segment, the detection by every
+//! split of the detector side between a subpath from p_D and a camera subpath, balance
+//! heuristic ([`super::bidir`]).
 
 use std::sync::Arc;
 
 use glam::{DVec2, DVec3};
 use isopath_autodiff::{Tape, Var};
-use isopath_render::integrator::PathIntegrator;
+use isopath_render::integrator::{BdptIntegrator, PathIntegrator};
 use isopath_render::sampler::SampleStream;
-use isopath_render::scene::IntegratorSettings;
+use isopath_render::scene::{IntegratorKind, IntegratorSettings};
 use isopath_render::shape::Hit;
 use isopath_sdf::{Aabb, ImplicitSurface, Ray, RayHit, Stencil};
 use rayon::prelude::*;
 
 use super::detect::{Detection, DetectorWalk};
 use super::guide::{cell_of, point_density, Guiding, SecondaryGuide};
-use super::source::DepthRadiance;
+use super::bidir::{BidirDetector, BidirScratch};
+use super::source::{DepthRadiance, SourceTracer};
 use super::tangent::{RectLight, TangentSampler};
 use crate::output::SampleOutput;
 use crate::term::{Context, DerivativeTerm, PreparedTerm};
@@ -98,11 +102,13 @@ pub struct PreparedSecondary<'a> {
     /// Proxy lines of the estimate (the pilot's are extra, counted in `pilot_lines`).
     samples: usize,
     nee_fraction: f64,
-    /// Path tracer for the radiance on either side of the segment (the scene's settings;
-    /// traces start at depth 1: the camera → p_D segment).
-    side: PathIntegrator,
-    /// The detector subpath.
+    /// Tracer of the radiance on either side of the segment (the scene's integrator;
+    /// depth counts the camera → p_D segment as used).
+    side: SourceTracer,
+    /// The detector subpath (unidirectional).
     detector: DetectorWalk,
+    /// Bidirectional detection, for `bdpt` scenes.
+    bidir: Option<BidirDetector>,
     guide: Option<Arc<SecondaryGuide>>,
     pilot_lines: usize,
 }
@@ -138,6 +144,7 @@ struct Scratch {
     fg: DepthRadiance,
     conns: Vec<Conn>,
     pixels: Vec<(usize, f64)>,
+    bidir: BidirScratch,
 }
 
 impl DerivativeTerm for SecondaryTerm {
@@ -184,14 +191,26 @@ impl SecondaryTerm {
         let total = ((pixels * spp).ceil() as usize).max(BLOCK);
         let settings = IntegratorSettings { hide_emitters: false, ..scene.integrator };
         let n_occ = occluders.len();
+        let detector = DetectorWalk::new(max_depth, settings.rr_depth, self.indirect_detection, MAX_DETECTOR_VERTICES);
+        let (side, bidir) = match settings.kind {
+            IntegratorKind::Bdpt => (
+                SourceTracer::Bdpt(BdptIntegrator::from_settings(&IntegratorSettings {
+                    max_depth: if max_depth < 0 { -1 } else { max_depth - 1 },
+                    ..settings
+                })),
+                Some(BidirDetector { max_intermediate: detector.max_vertices.saturating_sub(1), rr_depth: settings.rr_depth }),
+            ),
+            _ => (SourceTracer::Path(PathIntegrator::from_settings(&settings)), None),
+        };
         let mut prepared = PreparedSecondary {
             ctx,
             occluders,
             lights: RectLight::all(scene),
             samples: total,
             nee_fraction: self.nee_fraction,
-            side: PathIntegrator::from_settings(&settings),
-            detector: DetectorWalk::new(max_depth, settings.rr_depth, self.indirect_detection, MAX_DETECTOR_VERTICES),
+            side,
+            detector,
+            bidir,
             guide: None,
             pilot_lines: 0,
         };
@@ -289,7 +308,10 @@ impl PreparedSecondary<'_> {
         let det = scene.intersect(o, -w, f64::INFINITY)?;
         // Detection: the subpath from p_D, every vertex connected to the camera
         // (W = β · f_s · |cos θ| · W_e / r² per unit film area, times W·H per unit pixel).
-        self.detector.walk(scene, &det, w, stream, &mut scratch.detections);
+        match &self.bidir {
+            Some(b) => b.detect(scene, &det, w, stream, &mut scratch.bidir, &mut scratch.detections),
+            None => self.detector.walk(scene, &det, w, stream, &mut scratch.detections),
+        }
         let film = &scene.film;
         let weight = (film.width * film.height) as f64 * kappa * inv_pdf_point / (pdf_theta * self.samples as f64);
         scratch.pixels.clear();

@@ -1,6 +1,7 @@
 //! The secondary boundary term: visibility boundaries that do not involve the camera
 //! (shadows, indirect occlusion), sampled by grazing points and tangent directions.
 
+pub mod bidir;
 pub mod detect;
 mod estimator;
 pub mod guide;

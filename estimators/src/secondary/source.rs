@@ -7,9 +7,28 @@
 //! The truncated sums are exactly what the same tracer with a smaller `max_depth` would
 //! return with the same random numbers (emission, next-event and roulette decisions of
 //! the shorter prefix are unchanged), so every vertex gets an unbiased estimate.
+//!
+//! In `bdpt` scenes the source side is bidirectional: [`BdptIntegrator::radiance_along`]
+//! with the segment as the camera subpath's fixed first segment (light subpath vertices
+//! connected to p_S and every later vertex, plus the s = 0, 1 strategies, balance
+//! heuristic over exactly those), each strategy (s, t) binned at s + t − 1 segments. The
+//! weights of the strategies of one path length sum to one whatever the subpaths'
+//! lengths, so the truncated sums are unbiased too (not equal, sample by sample, to a
+//! shorter trace: the longer camera walk consumes other random numbers).
+
+/// The tracer of the source side: the scene's integrator.
+#[derive(Clone, Copy, Debug)]
+pub enum SourceTracer {
+    /// Path tracing from p_S, its depth counting the camera → p_D segment as used.
+    Path(PathIntegrator),
+    /// Bidirectional, `max_depth` counted from the boundary segment.
+    Bdpt(BdptIntegrator),
+}
 
 use glam::DVec3;
-use isopath_render::integrator::{ConnectionEvent, EmissionEvent, PathIntegrator, PathRecorder, PathStart, PathVertex};
+use isopath_render::integrator::{
+    BdptIntegrator, BdptRecorder, CameraSample, ConnectionEvent, EmissionEvent, PathIntegrator, PathRecorder, PathStart, PathVertex, StrategyEvent,
+};
 use isopath_render::sampler::SampleStream;
 use isopath_render::{Color, Scene};
 
@@ -37,6 +56,12 @@ impl PathRecorder for DepthRadiance {
     }
 }
 
+impl BdptRecorder for DepthRadiance {
+    fn strategy(&mut self, e: StrategyEvent) {
+        self.add(e.s + e.t - 1, e.contribution);
+    }
+}
+
 impl DepthRadiance {
     fn add(&mut self, segments: u32, c: Color) {
         let k = segments.max(1) as usize - 1;
@@ -49,22 +74,21 @@ impl DepthRadiance {
         b[2] += c.b;
     }
 
-    /// Trace the radiance arriving at `origin` along `dir` with `tracer` (whose depth
-    /// counts the camera → p_D segment as already used) and bin it. A non-finite
-    /// estimate is dropped whole, as the forward render does.
-    pub fn trace(&mut self, tracer: &PathIntegrator, scene: &Scene, origin: DVec3, dir: DVec3, stream: &mut SampleStream) {
+    /// Trace the radiance arriving at `origin` along `dir` with `tracer` and bin it. A
+    /// non-finite estimate is dropped whole, as the forward render does.
+    pub fn trace(&mut self, tracer: &SourceTracer, scene: &Scene, origin: DVec3, dir: DVec3, stream: &mut SampleStream) {
         self.bins.iter_mut().for_each(|b| *b = [0.0; 3]);
         self.vertices = 0;
-        let start = PathStart {
-            origin,
-            dir,
-            tmax: f64::INFINITY,
-            depth: 1,
-            pdf_dir: 1.0,
-            delta: true,
-            throughput: Color::splat(1.0),
+        let total = match tracer {
+            SourceTracer::Path(p) => {
+                let start = PathStart { origin, dir, tmax: f64::INFINITY, depth: 1, pdf_dir: 1.0, delta: true, throughput: Color::splat(1.0) };
+                p.trace_from(scene, &start, stream, self)
+            }
+            SourceTracer::Bdpt(b) => {
+                let ray = CameraSample { pixel: [0, 0], film: [0.5, 0.5], origin, dir, tmin: 0.0, tmax: f64::INFINITY, weight: 1.0 };
+                b.radiance_along(scene, &ray, stream, self)
+            }
         };
-        let total = tracer.trace_from(scene, &start, stream, self);
         if !total.is_finite() {
             self.bins.iter_mut().for_each(|b| *b = [0.0; 3]);
         }

@@ -12,7 +12,14 @@
 //! lines/pixel, untimed) and passed in as `Guiding::Fixed`, as across optimisation
 //! iterations.
 //!
-//! `secondary_bench [--quick] [--res N]`
+//! Then unidirectional against bidirectional (issue 7): the same term (NEE + guiding) on
+//! examples/scenes/shadow_hole.xml (Suzanne's shadow through a hole in the ceiling) and
+//! suzanne_glossy.xml (glossy Suzanne, light turned toward the ceiling), depth 3,
+//! translation of Suzanne along x, once with the scene's integrator `path` (path-traced
+//! source radiance, light tracing from p_D) and once with `bdpt` (bidirectional source
+//! and detector sides), errors against one reference (`bdpt` at the reference budget).
+//!
+//! `secondary_bench [--quick] [--res N] [--bidir-only]`
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -25,7 +32,7 @@ use isopath_estimators::{Context, DerivativeTerm, ParamSpace};
 use isopath_render::bsdf::Bsdf;
 use isopath_render::film::Filter;
 use isopath_render::math::Transform;
-use isopath_render::scene::{IntegratorSettings, Scene, SceneBuilder};
+use isopath_render::scene::{IntegratorKind, IntegratorSettings, Scene, SceneBuilder};
 use isopath_render::shape::Geometry;
 use isopath_render::Color;
 use isopath_sdf::{ImplicitSurface, Sphere};
@@ -92,7 +99,8 @@ fn main() {
     let (ref_lines, ref_seeds) = if quick { (256.0, 4) } else { (2048.0, 8) };
     let seeds: u64 = if quick { 3 } else { 6 };
     println!("secondary_bench: {res}² images, {} threads; reference: NEE at {ref_lines} lines/pixel × {ref_seeds} seeds", rayon::current_num_threads());
-    for indirect in [false, true] {
+    let bidir_only = args.iter().any(|a| a == "--bidir-only");
+    for indirect in [false, true].into_iter().filter(|_| !bidir_only) {
         let scene = scene(indirect, res);
         let mut space = ParamSpace::new();
         space.add_translation(0, DVec3::X);
@@ -148,6 +156,51 @@ fn main() {
                     1.0 / (e2 * time),
                     1.0 / (e2 * cpu)
                 );
+            }
+        }
+    }
+    bidirectional_rows(res, budgets, ref_lines / 4.0, ref_seeds, seeds);
+}
+
+/// Run time against error of the default term under `path` and `bdpt` (see the module doc).
+fn bidirectional_rows(res: usize, budgets: &[f64], ref_lines: f64, ref_seeds: u64, seeds: u64) {
+    for file in ["shadow_hole.xml", "suzanne_glossy.xml"] {
+        let path = format!("{}/scenes/{file}", env!("CARGO_MANIFEST_DIR"));
+        let defines: Vec<(String, String)> = vec![("res".into(), res.to_string()), ("max_depth".into(), "3".into())];
+        let uni = isopath_render::xml::load_file(&path, &defines).expect("example scene");
+        let mut bi = uni.clone();
+        bi.set_integrator(IntegratorKind::Bdpt);
+        let mut space = ParamSpace::new();
+        space.add_translation(0, DVec3::X);
+        let eval = |scene: &Scene, lines: f64, seed: u64| {
+            let ctx = Context { scene, space: &space, spp: 1, seed };
+            let terms: Vec<Box<dyn DerivativeTerm>> = vec![Box::new(SecondaryTerm { samples_per_pixel: Some(lines), ..SecondaryTerm::default() })];
+            let (t, c) = (Instant::now(), cpu_seconds());
+            let img = derivative_image_with(&ctx, &terms, &|_| 1.0);
+            (img.pixels, t.elapsed().as_secs_f64(), cpu_seconds() - c)
+        };
+        let t = Instant::now();
+        let mut reference = vec![[0.0; 3]; res * res];
+        for seed in 0..ref_seeds {
+            let (img, _, _) = eval(&bi, ref_lines, 1_000_000 + seed);
+            for (r, p) in reference.iter_mut().zip(&img) {
+                for c in 0..3 {
+                    r[c] += p[c] / ref_seeds as f64;
+                }
+            }
+        }
+        println!("\n{file}: path vs bdpt (reference: bdpt at {ref_lines} lines/pixel × {ref_seeds} seeds, {:.1} s)", t.elapsed().as_secs_f64());
+        println!("{:<18} {:>8} {:>9} {:>9} {:>10} {:>12} {:>12}", "integrator", "lines/px", "wall s", "CPU s", "rel. RMSE", "1/(e²·wall)", "1/(e²·CPU)");
+        for &lines in budgets.iter().filter(|&&l| l < ref_lines) {
+            for (label, scene) in [("path", &uni), ("bdpt", &bi)] {
+                let (mut e2, mut time, mut cpu) = (0.0, 0.0, 0.0);
+                for seed in 0..seeds {
+                    let (img, t, c) = eval(scene, lines, seed);
+                    e2 += relative_rmse(&img, &reference).powi(2) / seeds as f64;
+                    time += t / seeds as f64;
+                    cpu += c / seeds as f64;
+                }
+                println!("{label:<18} {lines:>8} {time:>9.3} {cpu:>9.2} {:>10.4} {:>12.1} {:>12.1}", e2.sqrt(), 1.0 / (e2 * time), 1.0 / (e2 * cpu));
             }
         }
     }

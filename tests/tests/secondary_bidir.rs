@@ -19,13 +19,16 @@ fn shadow_hole(integrator: IntegratorKind) -> Scene {
     xml::load_file(&path, &defines).unwrap_or_else(|e| panic!("{path}: {e}"))
 }
 
-/// Suzanne dilated (offset): the shadow on the floor (secondary) and the light
-/// Suzanne bounces (interior); the camera does not see Suzanne (no primary term).
+/// Suzanne dilated (FD step 2e-3: the FD of Suzanne's 32³ grid at 5e-3 is 25% smaller,
+/// as tests/tests/bidirectional.rs found for its outline): the shadow on the floor (secondary) and the light
+/// Suzanne bounces (interior); the camera does not see Suzanne (no primary term). Power:
+/// under `path` the derivative's batch error is a third of the FD sum (light reaches
+/// the shadow only through the hole: what bdpt is for), under `bdpt` a ninth.
 fn check(integrator: IntegratorKind) {
     let base = shadow_hole(integrator);
     let surface = base.shapes[0].implicit().expect("shape 0 is Suzanne").clone();
     let build = move |s: Arc<dyn ImplicitSurface>| replace_surface(&base, 0, s);
-    let s = FdSettings { h: 5e-3, spp: 32, batches: 12, block: 3, terms: Terms { interior: true, primary: false, secondary: true }, ..FdSettings::default() };
+    let s = FdSettings { h: 2e-3, spp: 32, batches: 12, block: 3, terms: Terms { interior: true, primary: false, secondary: true }, ..FdSettings::default() };
     check_fd(&format!("shadow through a hole, {}: offset", integrator.name()), &build, surface, ParamKind::Offset, s);
 }
 
@@ -38,3 +41,4 @@ fn shadow_through_a_hole_path() {
 fn shadow_through_a_hole_bdpt() {
     check(IntegratorKind::Bdpt);
 }
+

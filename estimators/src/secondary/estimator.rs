@@ -162,7 +162,7 @@ impl SecondaryTerm {
     /// `None` when it cannot contribute.
     pub fn prepare_secondary<'a>(&self, ctx: &'a Context<'a>) -> Option<PreparedSecondary<'a>> {
         let scene = ctx.scene;
-        let max_depth = scene.integrator.max_depth;
+        let max_depth = scene.integrator.path_max_depth();
         // A boundary segment needs a detector vertex and a segment beyond it: depth ≥ 2.
         if (0..2).contains(&max_depth) || scene.emitters.is_empty() {
             return None;
@@ -333,7 +333,7 @@ impl PreparedSecondary<'_> {
         let lift = 1e-4 * occ.bbox.radius();
         let start = p - w * delta + n * lift;
         scratch.fg.trace(&self.side, scene, start, ((p - n * lift) - start).normalize(), stream);
-        let max_depth = scene.integrator.max_depth;
+        let max_depth = scene.integrator.path_max_depth();
         let (bg, fg) = (&scratch.bg, &scratch.fg);
         scratch.conns.retain_mut(|c| {
             let room = (max_depth >= 0).then(|| (max_depth as usize).saturating_sub(1 + c.vertex));

@@ -65,7 +65,7 @@ fn short_optimization_reduces_loss_and_chamfer_deterministically_and_resumes_exa
     let chamfer1 = chamfer(a.grid(), &j.reference_mesh);
     println!("loss {loss0:.4e} -> {loss1:.4e} ({:.2}x), chamfer {chamfer0:.4} -> {chamfer1:.4} ({:.2}x)", loss0 / loss1, chamfer0 / chamfer1);
     assert_eq!(a.grid().res(), [16; 3], "the coarse-to-fine schedule ends at 16³");
-    // Measured at this commit: loss 2.27x, Chamfer 2.45x smaller (the loss includes the
+    // Measured at this commit: loss 2.11x, Chamfer 2.19x smaller (the loss includes the
     // noise of 64-spp renders and targets, which no shape removes). Over seeds 0–5 the
     // Chamfer factor is 1.84x–2.45x with this loss and 1.42x–1.74x with plain L2
     // (`loss_levels: 1`, which fails here: 1.47x), so the bounds leave room for another

@@ -26,7 +26,9 @@ pub struct Detection {
     /// Subpath throughput to this vertex times the camera connection's weight (the
     /// factor that multiplies the radiance arriving at p_D from p_S).
     pub weight: Color,
-    /// Index of the vertex in the subpath (0: p_D itself).
+    /// Vertices between p_D and the pinhole on the detected path (m; for the subpath of
+    /// [`DetectorWalk`] the index of the connected vertex, 0: p_D itself). The source
+    /// side has room for `max_depth − 1 − m` segments.
     pub vertex: usize,
 }
 

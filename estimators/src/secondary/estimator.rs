@@ -127,9 +127,9 @@ struct Conn {
     range: (usize, usize),
     /// Detector weight times L_fg − L_bg (up to the path length it has room for), per channel.
     rgb: [f64; 3],
-    /// Whether the detector vertex is past p_D (ẋ_D then in material form).
+    /// Whether p_D is not the camera path's first vertex (ẋ_D then in material form).
     indirect: bool,
-    /// Index of the detector vertex.
+    /// Vertices between p_D and the pinhole ([`Detection::vertex`]).
     vertex: usize,
 }
 

@@ -2,8 +2,8 @@
 //! clip planes) and area lights are scaled together; radiance is invariant under a uniform
 //! scaling of a scene lit by area lights and a constant environment, so images must agree
 //! with the unscaled one, and the derivative along a world translation scales as 1/s
-//! (at 1e-3 a known failure, ignored: see render::scene::ray_epsilon). At both scales the
-//! derivative (all terms on) agrees with finite differences.
+//! (rays are spawned off surfaces in proportion to the scene's size, Scene::ray_epsilon).
+//! At both scales the derivative (all terms on) agrees with finite differences.
 
 use std::sync::Arc;
 
@@ -92,12 +92,9 @@ fn a_huge_scene_renders_the_same_image_and_derivative() {
     same_as_unit_scene(1e3);
 }
 
-/// Fails: spawned rays are offset by at least 1e-5 world units (render::scene::ray_epsilon),
-/// 1% of this scene: 5.4% of the image entries differ, the image darker by 1e-3 of its
-/// sum (with the floor dropped, image and derivative match exactly). A scale-relative offset passes it but changes the
-/// optimization test's outcome (see ray_epsilon); left for a scene-relative offset.
+/// Fails with an absolute offset floor for spawned rays (1e-5 world units, 1% of this
+/// scene): 5.4% of the image entries differed and the image was darker by 1e-3 of its sum.
 #[test]
-#[ignore = "known: absolute ray-offset floor (render::scene::ray_epsilon)"]
 fn a_tiny_scene_renders_the_same_image_and_derivative() {
     same_as_unit_scene(1e-3);
 }

@@ -14,7 +14,6 @@ use glam::DVec3;
 use isopath_render::integrator::connect_to_camera;
 use isopath_render::math::Frame;
 use isopath_render::sampler::SampleStream;
-use isopath_render::scene::offset_origin;
 use isopath_render::shape::Hit;
 use isopath_render::{Color, Scene};
 
@@ -104,6 +103,6 @@ pub(crate) fn continue_walk(
     if beta.is_black() {
         return None;
     }
-    let next = scene.intersect(offset_origin(p, n, d), d, f64::INFINITY)?;
+    let next = scene.intersect(scene.offset_origin(p, n, d), d, f64::INFINITY)?;
     Some((next, d, beta))
 }

@@ -240,11 +240,6 @@ impl SecondaryTerm {
     }
 }
 
-/// Tolerance-level offset of spawned rays around p (the renderer's).
-fn offset(p: DVec3) -> f64 {
-    isopath_render::scene::ray_epsilon(p)
-}
-
 /// Newton steps along the gradient onto φ = 0 (crossings come to the tracer's tolerance;
 /// curvature and normal are evaluated at the refined point, RESEARCH.md §4.8).
 fn project(surface: &dyn ImplicitSurface, mut p: DVec3) -> DVec3 {
@@ -303,7 +298,7 @@ impl PreparedSecondary<'_> {
         if kappa <= 0.0 {
             return None;
         }
-        let eps = offset(p);
+        let eps = scene.ray_epsilon(p);
         let o = p + n * eps;
         let det = scene.intersect(o, -w, f64::INFINITY)?;
         // Detection: the subpath from p_D, every vertex connected to the camera

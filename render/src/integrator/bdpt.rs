@@ -21,7 +21,7 @@ use super::Integrator;
 use crate::emitter::Emitter;
 use crate::math::{to_vec, Frame, UNIFORM_SPHERE_PDF};
 use crate::sampler::SampleStream;
-use crate::scene::{offset_origin, IntegratorSettings, Scene};
+use crate::scene::{IntegratorSettings, Scene};
 use crate::spectrum::Color;
 
 /// Most vertices in one subpath (camera or light vertex included).
@@ -369,7 +369,7 @@ impl BdptIntegrator {
                 break;
             }
             d = frame.to_world(bs.wo);
-            o = offset_origin(hit.p, hit.n, d);
+            o = scene.offset_origin(hit.p, hit.n, d);
             tmax = f64::INFINITY;
         }
         n
@@ -587,7 +587,7 @@ impl BdptIntegrator {
                     }
                     lpath[0] = v0;
                     let beta = es.le.scale(cos / (ctx.pick * es.pdf_pos * es.pdf_dir));
-                    let o = if v0.on_surface() { offset_origin(es.p, es.n, es.dir) } else { es.p };
+                    let o = if v0.on_surface() { ctx.scene.offset_origin(es.p, es.n, es.dir) } else { es.p };
                     nl = self.walk(&ctx, o, es.dir, f64::INFINITY, beta, es.pdf_dir, &mut lpath, 1, limit, false, stream);
                     if es.infinite && nl > 1 {
                         let mut p = es.pdf_pos;

@@ -7,7 +7,7 @@ use super::Integrator;
 use crate::emitter::Emitter;
 use crate::math::{mis_power, to_vec, Frame};
 use crate::sampler::SampleStream;
-use crate::scene::{offset_origin, IntegratorSettings, Scene};
+use crate::scene::{IntegratorSettings, Scene};
 use crate::spectrum::Color;
 
 /// The `direct` integrator.
@@ -74,7 +74,7 @@ impl Integrator for DirectIntegrator {
             let u2 = stream.next_2d();
             let Some(bs) = bsdf.sample(wi, u1, u2) else { continue };
             let dir = frame.to_world(bs.wo);
-            let org = offset_origin(hit.p, hit.n, dir);
+            let org = scene.offset_origin(hit.p, hit.n, dir);
             let (le, pdf_l) = match scene.intersect(org, dir, f64::INFINITY) {
                 Some(h2) => match scene.shape_emitter(h2.shape) {
                     Some((_, em @ Emitter::Area { radiance, .. })) if h2.n.dot(-dir) > 0.0 => {

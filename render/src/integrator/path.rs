@@ -15,7 +15,7 @@ use super::render::{CameraSample, SplatSink};
 use super::Integrator;
 use crate::math::{mis_power, solid_angle_to_area, Frame};
 use crate::sampler::SampleStream;
-use crate::scene::{offset_origin, IntegratorSettings, Scene};
+use crate::scene::{IntegratorSettings, Scene};
 use crate::shape::ShapeId;
 use crate::spectrum::Color;
 
@@ -405,7 +405,7 @@ impl PathIntegrator {
                 break;
             }
             d = frame.to_world(bs.wo);
-            o = offset_origin(hit.p, hit.n, d);
+            o = scene.offset_origin(hit.p, hit.n, d);
             tmax = f64::INFINITY;
         }
         result

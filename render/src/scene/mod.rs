@@ -132,35 +132,34 @@ pub struct Scene {
     pub radius: f64,
 }
 
-/// Relative offset of spawned rays from a surface (in units of 1 + |p|∞, see [`ray_epsilon`]).
+/// Relative offset of spawned rays from a surface (in units of the scene's size, see
+/// [`Scene::ray_epsilon`]).
 pub const RAY_EPSILON: f64 = 1e-5;
 
-/// How far a ray spawned at `p` starts off the surface: RAY_EPSILON·(1 + |p|∞).
-///
-/// The absolute floor (1e-5 world units) is not scale-invariant: a scene of size 1e-3
-/// offsets its rays by 1% of its size and renders visibly darker than the same scene at
-/// size 1 (tests/tests/stress_scale.rs, ignored case). Dropping the floor (1e-5·|p|∞)
-/// fixes that but makes the short optimization of tests/tests/optimize.rs reduce its loss
-/// 1.23× instead of 1.52× (floor 0.5: 1.31×, floor 2: 1.58×): something there depends
-/// on offsets near the origin not being tiny. The fix is a floor proportional to the
-/// scene's size, which needs the scene at every call (issue 9).
-#[inline]
-pub fn ray_epsilon(p: DVec3) -> f64 {
-    RAY_EPSILON * (1.0 + p.abs().max_element())
-}
-
-/// Offset `p` off its surface (unit normal `n`) toward the side `d` points to.
-#[inline]
-pub fn offset_origin(p: DVec3, n: DVec3, d: DVec3) -> DVec3 {
-    let eps = ray_epsilon(p);
-    if n.dot(d) >= 0.0 {
-        p + n * eps
-    } else {
-        p - n * eps
-    }
-}
-
 impl Scene {
+    /// How far a ray spawned at `p` starts off its surface: RAY_EPSILON·(r + |p|∞), with r
+    /// the radius of the sphere bounding the scene's geometry. Proportional to the scene's
+    /// size, so that a scene scaled by any factor renders the same image (an absolute
+    /// floor of 1e-5 world units offset a scene of size 1e-3 by 1% of its size and made it
+    /// visibly darker, tests/tests/stress_scale.rs); the |p|∞ part keeps the offset above
+    /// the rounding of coordinates far from the origin.
+    #[inline]
+    pub fn ray_epsilon(&self, p: DVec3) -> f64 {
+        RAY_EPSILON * (self.radius + p.abs().max_element())
+    }
+
+    /// `p` moved off its surface (unit normal `n`) by [`Scene::ray_epsilon`], toward the
+    /// side `d` points to.
+    #[inline]
+    pub fn offset_origin(&self, p: DVec3, n: DVec3, d: DVec3) -> DVec3 {
+        let eps = self.ray_epsilon(p);
+        if n.dot(d) >= 0.0 {
+            p + n * eps
+        } else {
+            p - n * eps
+        }
+    }
+
     /// Render (and differentiate: the estimators follow `self.integrator.kind`) with
     /// `kind` in place of the integrator the scene asked for, keeping its depth,
     /// roulette and `hide_emitters` settings — the choice between `path` and `bdpt` of
@@ -221,8 +220,8 @@ impl Scene {
             return false;
         }
         let dir = d / dist;
-        let oa = if na == DVec3::ZERO { a } else { offset_origin(a, na, dir) };
-        let ob = if nb == DVec3::ZERO { b } else { offset_origin(b, nb, -dir) };
+        let oa = if na == DVec3::ZERO { a } else { self.offset_origin(a, na, dir) };
+        let ob = if nb == DVec3::ZERO { b } else { self.offset_origin(b, nb, -dir) };
         let d2 = ob - oa;
         let l2 = d2.length();
         if l2 <= 0.0 {
@@ -234,7 +233,7 @@ impl Scene {
     /// Whether a ray from surface point `p` (normal `n`) in direction `d` escapes.
     #[inline]
     pub fn escapes(&self, p: DVec3, n: DVec3, d: DVec3) -> bool {
-        let o = if n == DVec3::ZERO { p } else { offset_origin(p, n, d) };
+        let o = if n == DVec3::ZERO { p } else { self.offset_origin(p, n, d) };
         !self.occluded(o, d, f64::INFINITY)
     }
 

@@ -506,3 +506,44 @@ fn bidirectional_and_unidirectional_detection_agree() {
     println!("path {u:.4} ± {su:.4}, bdpt {b:.4} ± {sb:.4}");
     assert!((u - b).abs() < 4.0 * su.hypot(sb), "path {u} ± {su} vs bdpt {b} ± {sb}");
 }
+
+/// Environment NEE through the plane–sphere table (`EnvTable`) against uniform tangent
+/// directions on the env-map shadow (translation x, same line budget, 48 seeds each): both
+/// estimate the same derivative image (image sums within 4σ — a weak check, the uniform
+/// estimate is heavy-tailed; the sampler's densities are checked exactly by the unit tests
+/// of `secondary::tangent` and `secondary::env_table`, and the FD tests above run with the
+/// table), and the table lowers the summed per-pixel variance (measured 3.1×; fails if the
+/// table is not used).
+#[test]
+fn environment_nee_agrees_with_uniform_directions_and_lowers_the_variance() {
+    let scene = env_scene(sky_map())(Arc::new(Sphere::new(DVec3::new(0.0, 0.25, -0.4), 0.25)));
+    let space = scalar_space(ParamKind::Translate(DVec3::X));
+    let run = |nee_fraction: f64| {
+        let term = SecondaryTerm { nee_fraction, guiding: Guiding::Off, ..SecondaryTerm::default() };
+        let terms: Vec<Box<dyn DerivativeTerm>> = vec![Box::new(term)];
+        let start = std::time::Instant::now();
+        let imgs: Vec<Vec<f64>> = (0..48)
+            .map(|seed| {
+                let ctx = Context { scene: &scene, space: &space, spp: 4, seed };
+                derivative_image_with(&ctx, &terms, &|_| 1.0).pixels.iter().map(|p| p[0] + p[1] + p[2]).collect()
+            })
+            .collect();
+        let secs = start.elapsed().as_secs_f64();
+        let n = imgs.len() as f64;
+        let sums: Vec<f64> = imgs.iter().map(|i| i.iter().sum()).collect();
+        let mean = sums.iter().sum::<f64>() / n;
+        let se = (sums.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / (n * (n - 1.0))).sqrt();
+        let var: f64 = (0..imgs[0].len())
+            .map(|j| {
+                let m = imgs.iter().map(|i| i[j]).sum::<f64>() / n;
+                imgs.iter().map(|i| (i[j] - m).powi(2)).sum::<f64>() / (n - 1.0)
+            })
+            .sum();
+        (mean, se, var, secs)
+    };
+    let (mu, su, vu, tu) = run(0.0);
+    let (mt, st, vt, tt) = run(0.5);
+    println!("uniform: sum {mu:.3} ± {su:.3}, variance {vu:.4e}, {tu:.2} s; table: sum {mt:.3} ± {st:.3}, variance {vt:.4e}, {tt:.2} s; variance ratio {:.2}", vu / vt);
+    assert!((mu - mt).abs() < 4.0 * su.hypot(st), "uniform {mu} ± {su} vs table {mt} ± {st}");
+    assert!(vt < vu, "the table does not lower the variance: {vt} vs uniform {vu}");
+}

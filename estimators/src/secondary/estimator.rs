@@ -50,6 +50,7 @@ use super::guide::{cell_of, point_density, Guiding, SecondaryGuide};
 use super::bidir::{BidirDetector, BidirScratch};
 use super::source::{DepthRadiance, SourceTracer};
 use super::tangent::{RectLight, TangentSampler};
+use super::env_table::EnvTable;
 use crate::output::SampleOutput;
 use crate::term::{Context, DerivativeTerm, PreparedTerm};
 
@@ -99,6 +100,8 @@ pub struct PreparedSecondary<'a> {
     ctx: &'a Context<'a>,
     occluders: Vec<Occluder>,
     lights: Vec<RectLight>,
+    /// Plane–sphere table of the environment map, if the scene has one.
+    env: Option<EnvTable>,
     /// Proxy lines of the estimate (the pilot's are extra, counted in `pilot_lines`).
     samples: usize,
     nee_fraction: f64,
@@ -206,6 +209,7 @@ impl SecondaryTerm {
             ctx,
             occluders,
             lights: RectLight::all(scene),
+            env: EnvTable::for_scene(scene),
             samples: total,
             nee_fraction: self.nee_fraction,
             side,
@@ -291,7 +295,7 @@ impl PreparedSecondary<'_> {
             return None;
         }
         let n = g / gl;
-        let sampler = TangentSampler::new(&self.lights, p, n, self.nee_fraction);
+        let sampler = TangentSampler::new(&self.lights, self.env.as_ref(), p, n, self.nee_fraction);
         let u = [stream.next_1d(), stream.next_1d(), stream.next_1d()];
         let (w, pdf_theta) = sampler.sample(u)?;
         let kappa = w.dot(h * w) / gl;

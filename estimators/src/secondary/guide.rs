@@ -219,13 +219,7 @@ mod tests {
             let f = guided.then_some(&faces);
             let lines = 400_000;
             let mut sum = 0.0;
-            let mut rng = 0x2545_f491_4f6c_dd1du64;
-            let mut next = || {
-                rng ^= rng << 13;
-                rng ^= rng >> 7;
-                rng ^= rng << 17;
-                (rng >> 11) as f64 / (1u64 << 53) as f64
-            };
+            let mut next = crate::secondary::test_uniforms(0x2545_f491_4f6c_dd1d);
             for _ in 0..lines {
                 let axis = ((next() * 3.0) as usize).min(2);
                 let u2 = DVec2::new(next(), next());

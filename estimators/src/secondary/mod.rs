@@ -3,10 +3,24 @@
 
 pub mod bidir;
 pub mod detect;
+mod env_table;
 mod estimator;
 pub mod guide;
 pub mod source;
 pub mod tangent;
 
+pub use env_table::EnvTable;
 pub use estimator::{PreparedSecondary, SecondaryTerm};
 pub use guide::{Guiding, SecondaryGuide};
+
+/// A xorshift64 stream of uniform numbers in [0, 1) for the sampling unit tests of this
+/// module (deterministic, no dependency).
+#[cfg(test)]
+fn test_uniforms(mut state: u64) -> impl FnMut() -> f64 {
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    }
+}

@@ -2,12 +2,17 @@
 //! §5.2.2; MATH.md "Sampling ω: next-event estimation on the tangent plane"; RESEARCH.md
 //! §4.6).
 //!
-//! Two strategies, combined by one-sample MIS (balance heuristic):
+//! Three strategies, combined by one-sample MIS (balance heuristic):
 //! - **uniform** θ on the tangent circle, pdf 1/2π: reaches every boundary, indirect
 //!   ones (p_S not on a light) included;
 //! - **NEE**: the tangent plane cuts each rectangle light in a segment of length ℓ; a
 //!   point y uniform on it gives ω = (y − p_B)/|y − p_B| with pdf_θ = |y − p_B| / (ℓ sin β),
-//!   β the angle between the segment and ω.
+//!   β the angle between the segment and ω;
+//! - **environment NEE**: θ from the plane–sphere table of the scene's environment map
+//!   ([`EnvTable`]), the map's luminance along the circle.
+//!
+//! The light strategies share `nee_fraction` of the samples (halved between them when a
+//! light is cut and there is a map), uniform keeps the rest.
 
 use glam::DVec3;
 use isopath_render::emitter::Emitter;
@@ -15,6 +20,8 @@ use isopath_render::math::Frame;
 use isopath_render::shape::Geometry;
 use isopath_render::Scene;
 use smallvec::SmallVec;
+
+use super::env_table::EnvTable;
 
 const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
 
@@ -113,23 +120,32 @@ struct Cut {
 /// The direction sampler at one grazing point.
 pub struct TangentSampler<'a> {
     lights: &'a [RectLight],
+    env: Option<&'a EnvTable>,
     p: DVec3,
-    s: DVec3,
-    t: DVec3,
+    frame: Frame,
     cuts: SmallVec<[Cut; 4]>,
     /// Probability of the NEE strategy (0 when no light is cut).
     c_nee: f64,
+    /// Probability of the environment strategy (0 without a map).
+    c_env: f64,
 }
 
 impl<'a> TangentSampler<'a> {
-    /// The sampler at `p` with unit normal `n`; `nee_fraction` of the samples use NEE
-    /// when some light is cut by the tangent plane.
-    pub fn new(lights: &'a [RectLight], p: DVec3, n: DVec3, nee_fraction: f64) -> Self {
-        let Frame { s, t, .. } = Frame::from_normal(n);
+    /// The sampler at `p` with unit normal `n`; `nee_fraction` of the samples use a light
+    /// strategy when some light is cut by the tangent plane or there is an environment
+    /// table.
+    pub fn new(lights: &'a [RectLight], env: Option<&'a EnvTable>, p: DVec3, n: DVec3, nee_fraction: f64) -> Self {
+        let frame = Frame::from_normal(n);
         let cuts: SmallVec<[Cut; 4]> =
             lights.iter().enumerate().filter_map(|(i, l)| l.cut(p, n).map(|(a, b)| Cut { light: i, a, b })).collect();
-        let c_nee = if cuts.is_empty() { 0.0 } else { nee_fraction.clamp(0.0, 1.0) };
-        TangentSampler { lights, p, s, t, cuts, c_nee }
+        let f = nee_fraction.clamp(0.0, 1.0);
+        let (c_nee, c_env) = match (cuts.is_empty(), env.is_some()) {
+            (false, true) => (0.5 * f, 0.5 * f),
+            (false, false) => (f, 0.0),
+            (true, true) => (0.0, f),
+            (true, false) => (0.0, 0.0),
+        };
+        TangentSampler { lights, env, p, frame, cuts, c_nee, c_env }
     }
 
     /// Density of the NEE strategy for `w` (already the mixture over cut lights).
@@ -151,7 +167,11 @@ impl<'a> TangentSampler<'a> {
     /// The mixture density of `w` on the tangent circle (angle measure).
     pub fn pdf(&self, w: DVec3) -> f64 {
         let nee = if self.c_nee > 0.0 { self.c_nee * self.pdf_nee(w) } else { 0.0 };
-        (1.0 - self.c_nee) / TWO_PI + nee
+        let env = match self.env {
+            Some(table) if self.c_env > 0.0 => self.c_env * table.pdf(&self.frame, w),
+            _ => 0.0,
+        };
+        (1.0 - self.c_nee - self.c_env) / TWO_PI + nee + env
     }
 
     /// Draw a direction from three uniform numbers; returns (ω, mixture pdf).
@@ -167,11 +187,14 @@ impl<'a> TangentSampler<'a> {
             }
             // Re-project onto the tangent plane (the cut is in it up to rounding).
             let w = d / l;
-            let n = self.s.cross(self.t);
+            let n = self.frame.n;
             (w - n * n.dot(w)).normalize()
+        } else if u[0] < self.c_nee + self.c_env {
+            let table = self.env?;
+            table.sample(&self.frame, [(u[0] - self.c_nee) / self.c_env, u[2]])
         } else {
             let theta = TWO_PI * u[2];
-            self.s * theta.cos() + self.t * theta.sin()
+            self.frame.s * theta.cos() + self.frame.t * theta.sin()
         };
         let pdf = self.pdf(w);
         (pdf > 0.0 && pdf.is_finite()).then_some((w, pdf))
@@ -190,13 +213,13 @@ mod tests {
     fn mixture_density_integrates_to_one_over_the_circle() {
         let lights = [light()];
         let n = DVec3::new(0.3, 0.1, 0.05).normalize();
-        let s = TangentSampler::new(&lights, DVec3::new(0.2, 0.1, 0.0), n, 0.5);
+        let s = TangentSampler::new(&lights, None, DVec3::new(0.2, 0.1, 0.0), n, 0.5);
         assert!(s.c_nee > 0.0, "the tangent plane must cut the light in this test");
         let m = 200_000;
         let total: f64 = (0..m)
             .map(|i| {
                 let th = TWO_PI * (i as f64 + 0.5) / m as f64;
-                s.pdf(s.s * th.cos() + s.t * th.sin()) * TWO_PI / m as f64
+                s.pdf(s.frame.s * th.cos() + s.frame.t * th.sin()) * TWO_PI / m as f64
             })
             .sum();
         assert!((total - 1.0).abs() < 1e-3, "∫ pdf dθ = {total}");
@@ -207,11 +230,35 @@ mod tests {
         let lights = [light()];
         let n = DVec3::new(0.3, 0.1, 0.05).normalize();
         let p = DVec3::new(0.2, 0.1, 0.0);
-        let s = TangentSampler::new(&lights, p, n, 1.0);
+        let s = TangentSampler::new(&lights, None, p, n, 1.0);
         for i in 0..100 {
             let (w, pdf) = s.sample([0.0, 0.0, (i as f64 + 0.5) / 100.0]).unwrap();
             assert!(w.dot(n).abs() < 1e-12 && pdf > 0.0);
             assert!(lights[0].hit(p, w).is_some());
         }
+    }
+
+    /// With a light cut and an environment table, the three-way mixture integrates to one
+    /// and its samples follow it: E[g/pdf] = ∫ g dθ.
+    #[test]
+    fn three_way_mixture_is_normalized_and_matches_its_samples() {
+        use isopath_render::emitter::{EnvMap, Emitter};
+        use isopath_render::math::Transform;
+        let data = (0..32 * 16).map(|i| if i / 32 < 4 && (4..10).contains(&(i % 32)) { [12.0, 11.0, 9.0] } else { [0.3, 0.4, 0.6] }).collect();
+        let table = EnvTable::new(&Emitter::EnvMap(Box::new(EnvMap::new(32, 16, data, Transform::IDENTITY, 1.0))));
+        let lights = [light()];
+        let n = DVec3::new(0.3, 0.1, 0.05).normalize();
+        let s = TangentSampler::new(&lights, Some(&table), DVec3::new(0.2, 0.1, 0.0), n, 0.6);
+        assert!(s.c_nee > 0.0 && s.c_env > 0.0);
+        let circle = |th: f64| s.frame.s * th.cos() + s.frame.t * th.sin();
+        let m = 200_000;
+        let total: f64 = (0..m).map(|i| s.pdf(circle(TWO_PI * (i as f64 + 0.5) / m as f64)) * TWO_PI / m as f64).sum();
+        assert!((total - 1.0).abs() < 1e-3, "∫ pdf dθ = {total}");
+        let g = |w: DVec3| 1.5 + w.dot(DVec3::new(0.3, -0.5, 0.4));
+        let mut next = crate::secondary::test_uniforms(0x9e37_79b9_7f4a_7c15);
+        let k = 400_000;
+        let est: f64 = (0..k).filter_map(|_| s.sample([next(), next(), next()])).map(|(w, pdf)| g(w) / pdf).sum::<f64>() / k as f64;
+        let exact = 1.5 * TWO_PI;
+        assert!((est - exact).abs() < 0.01 * exact, "E[g/pdf] = {est}, ∫ g dθ = {exact}");
     }
 }

@@ -21,7 +21,6 @@ use isopath_estimators::driver::{derivative_image_with, terms_for, IMAGE_BOUNDAR
 use isopath_estimators::{Context, DerivativeTerm, ParamKind, ParamSpace, Terms};
 use isopath_render::bsdf::Bsdf;
 use isopath_render::film::Filter;
-use isopath_render::math::Transform;
 use isopath_render::scene::{IntegratorSettings, Scene, SceneBuilder};
 use isopath_render::shape::Geometry;
 use isopath_render::{render, Color, RenderOptions};
@@ -237,16 +236,6 @@ pub fn single_surface_scene(
     b.add_shape(Geometry::Implicit { surface, sphere: None }, bsdf);
     extra(&mut b);
     b.build().expect("test scene")
-}
-
-/// A rectangle area light of half-size `half`, at `position`, facing `target`.
-pub fn rectangle_light(b: &mut SceneBuilder, position: DVec3, target: DVec3, half: f64, radiance: f64) {
-    let black = b.add_bsdf(Bsdf::diffuse(Color::splat(0.0)));
-    let t = isopath_render::scene::look_at(position, target, if (target - position).cross(DVec3::Y).length() < 1e-6 { DVec3::Z } else { DVec3::Y })
-        .expect("light placement");
-    let t = t.after(&Transform::new(glam::DAffine3::from_scale(DVec3::splat(half))).expect("scale"));
-    let id = b.add_shape(Geometry::Rectangle(t), black);
-    b.area_light(id, Color::splat(radiance));
 }
 
 /// The Stanford bunny (../shared/data/meshes/bunny.obj) scaled to 0.7 of the unit cube,

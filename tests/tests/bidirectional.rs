@@ -16,7 +16,7 @@ use isopath_render::sampler::SampleStream;
 use isopath_render::scene::{IntegratorKind, Scene, SceneBuilder};
 use isopath_render::{xml, Color};
 use isopath_sdf::{ImplicitSurface, Sphere};
-use isopath_tests::{check_fd, rectangle_light, single_surface_scene, FdSettings};
+use isopath_tests::{check_fd, single_surface_scene, FdSettings};
 
 /// A scene of examples/scenes/ at test size, rendered with `integrator`.
 fn example_scene(file: &str, res: usize, max_depth: i32, integrator: IntegratorKind) -> Scene {
@@ -80,7 +80,7 @@ fn fixed_ray_radiance_bdpt_equals_path_tracing() {
 fn glossy_sphere(surface: Arc<dyn ImplicitSurface>) -> Scene {
     let extra = |b: &mut SceneBuilder| {
         b.add_emitter(Emitter::Constant { radiance: Color::splat(0.3) });
-        rectangle_light(b, DVec3::new(1.2, 1.0, 2.0), DVec3::ZERO, 0.3, 15.0);
+        b.add_rectangle_light(DVec3::new(1.2, 1.0, 2.0), DVec3::ZERO, 0.3, 15.0);
     };
     let mut scene = single_surface_scene(surface, Color::splat(0.5), (DVec3::new(0.0, 0.3, 3.0), DVec3::ZERO, 30.0), 24, 3, &extra);
     let gold = RoughConductor {

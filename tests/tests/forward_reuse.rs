@@ -15,14 +15,14 @@ use isopath_render::scene::{Scene, SceneBuilder};
 use isopath_render::shape::Geometry;
 use isopath_render::{render, Color, RenderOptions};
 use isopath_sdf::{GridSdf, Interp};
-use isopath_tests::{rectangle_light, single_surface_scene};
+use isopath_tests::single_surface_scene;
 
 /// A 16³ grid sphere on a floor under a rectangle light, depth 3: paths reach the
 /// sphere from the camera, from the floor and not at all.
 fn sphere_on_floor() -> (Scene, Arc<GridSdf>) {
     let g = Arc::new(GridSdf::from_fn([16; 3], Interp::Cubic, DAffine3::IDENTITY, |x| (x - DVec3::new(0.5, 0.35, 0.5)).length() - 0.3));
     let extra = |b: &mut SceneBuilder| {
-        rectangle_light(b, DVec3::new(0.4, 1.6, 0.8), DVec3::new(0.5, 0.0, 0.5), 0.4, 6.0);
+        b.add_rectangle_light(DVec3::new(0.4, 1.6, 0.8), DVec3::new(0.5, 0.0, 0.5), 0.4, 6.0);
         let floor = b.add_bsdf(Bsdf::diffuse(Color::splat(0.6)));
         let t = Transform::new(DAffine3::from_translation(DVec3::new(0.5, 0.05, 0.5)) * DAffine3::from_rotation_x(-std::f64::consts::FRAC_PI_2) * DAffine3::from_scale(DVec3::splat(2.0)))
             .expect("floor placement");

@@ -14,7 +14,7 @@ use isopath_render::scene::{IntegratorSettings, Scene, SceneBuilder};
 use isopath_render::shape::Geometry;
 use isopath_render::Color;
 use isopath_sdf::{Aabb, ImplicitSurface, Plane, Sphere};
-use isopath_tests::{check_fd, rectangle_light, single_surface_scene, FdSettings};
+use isopath_tests::{check_fd, single_surface_scene, FdSettings};
 
 const ALBEDO: Color = Color { r: 0.8, g: 0.6, b: 0.4 };
 
@@ -43,7 +43,9 @@ fn plane_moving_under_a_point_light() {
 }
 
 fn sphere_filling_the_view(surface: Arc<dyn ImplicitSurface>) -> Scene {
-    let light = |b: &mut SceneBuilder| rectangle_light(b, DVec3::new(0.8, 1.5, 1.6), DVec3::ZERO, 0.4, 6.0);
+    let light = |b: &mut SceneBuilder| {
+        b.add_rectangle_light(DVec3::new(0.8, 1.5, 1.6), DVec3::ZERO, 0.4, 6.0);
+    };
     // Camera 1.2 from the centre of a radius-0.5 sphere: its angular radius (24.6°)
     // exceeds the 15° half field of view, so every pixel sees the sphere.
     single_surface_scene(surface, ALBEDO, (DVec3::new(0.0, 0.3, 1.2), DVec3::ZERO, 30.0), 24, 2, &light)

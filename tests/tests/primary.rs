@@ -48,7 +48,7 @@ fn sphere_silhouette_translation_rotation_dilation() {
 fn lit_sphere(surface: Arc<dyn ImplicitSurface>) -> Scene {
     let extra = |b: &mut SceneBuilder| {
         b.add_emitter(Emitter::Constant { radiance: Color::splat(0.3) });
-        isopath_tests::rectangle_light(b, DVec3::new(1.5, 1.0, 1.5), DVec3::ZERO, 0.4, 8.0);
+        b.add_rectangle_light(DVec3::new(1.5, 1.0, 1.5), DVec3::ZERO, 0.4, 8.0);
     };
     single_surface_scene(surface, Color::new(0.7, 0.5, 0.3), (DVec3::new(0.0, 0.3, 3.0), DVec3::ZERO, 30.0), 24, 2, &extra)
 }

@@ -11,7 +11,7 @@ use isopath_render::scene::{Scene, SceneBuilder};
 use isopath_render::shape::Geometry;
 use isopath_render::Color;
 use isopath_sdf::{ImplicitSurface, Sphere};
-use isopath_tests::{check_fd, rectangle_light, single_surface_scene, FdSettings};
+use isopath_tests::{check_fd, single_surface_scene, FdSettings};
 
 /// A floor (y = 0), a square light above it facing down, the shape between them out of
 /// the camera's view, direct lighting only: the shape changes the image only through its
@@ -26,7 +26,7 @@ fn shadow_scene(surface: Arc<dyn ImplicitSurface>) -> Scene {
         ))
         .unwrap();
         b.add_shape(Geometry::Rectangle(t), floor);
-        rectangle_light(b, DVec3::new(0.0, 2.0, 0.0), DVec3::ZERO, 0.3, 20.0);
+        b.add_rectangle_light(DVec3::new(0.0, 2.0, 0.0), DVec3::ZERO, 0.3, 20.0);
     };
     single_surface_scene(surface, Color::splat(0.5), (DVec3::new(0.0, 0.6, -1.6), DVec3::new(0.0, 0.0, 0.1), 40.0), 24, 2, &extra)
 }
@@ -59,7 +59,7 @@ fn moving_receiver_scene(floor: Arc<dyn ImplicitSurface>) -> Scene {
         let white = b.add_bsdf(Bsdf::diffuse(Color::splat(0.5)));
         let ball: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.05, 1.2, 0.0), 0.3));
         b.add_shape(Geometry::Implicit { surface: ball, sphere: None }, white);
-        rectangle_light(b, DVec3::new(0.0, 2.0, 0.0), DVec3::ZERO, 0.3, 20.0);
+        b.add_rectangle_light(DVec3::new(0.0, 2.0, 0.0), DVec3::ZERO, 0.3, 20.0);
     };
     // Looking down steeply enough that the floor's far edge (at 8) stays off screen: an
     // open surface's rim is a boundary of its own, which this test is not about.
@@ -93,10 +93,7 @@ const LOW_VIEW: (DVec3, DVec3, f64) = (DVec3::new(0.0, 0.6, -1.6), DVec3::new(0.
 /// A horizontal rectangle at height `y` (half-size `half`) facing up or down.
 fn floor(b: &mut SceneBuilder, y: f64, half: f64, up: bool) {
     let white = b.add_bsdf(Bsdf::diffuse(Color::splat(0.5)));
-    let angle = if up { -std::f64::consts::FRAC_PI_2 } else { std::f64::consts::FRAC_PI_2 };
-    let t = Transform::new(DAffine3::from_scale_rotation_translation(DVec3::splat(half), DQuat::from_rotation_x(angle), DVec3::new(0.0, y, 0.0)))
-        .unwrap();
-    b.add_shape(Geometry::Rectangle(t), white);
+    b.add_horizontal_square(y, half, up, white);
 }
 
 /// Indirect lighting: a floor and a ceiling (y = 2), a small one-sided light at y = 1.5
@@ -108,7 +105,7 @@ fn indirect_scene(surface: Arc<dyn ImplicitSurface>) -> Scene {
     let extra = |b: &mut SceneBuilder| {
         floor(b, 0.0, 2.0, true);
         floor(b, 2.0, 2.0, false);
-        rectangle_light(b, DVec3::new(0.3, 1.5, 0.6), DVec3::new(0.3, 2.0, 0.6), 0.25, 60.0);
+        b.add_rectangle_light(DVec3::new(0.3, 1.5, 0.6), DVec3::new(0.3, 2.0, 0.6), 0.25, 60.0);
     };
     single_surface_scene(surface, Color::splat(0.5), LOW_VIEW, 24, 3, &extra)
 }
@@ -166,7 +163,7 @@ fn environment_shadows_constant_and_map() {
 fn self_shadow_scene(surface: Arc<dyn ImplicitSurface>) -> Scene {
     let extra = |b: &mut SceneBuilder| {
         floor(b, 0.15, 2.0, true);
-        rectangle_light(b, DVec3::new(-0.6, 1.6, 0.9), DVec3::splat(0.5), 0.2, 40.0);
+        b.add_rectangle_light(DVec3::new(-0.6, 1.6, 0.9), DVec3::splat(0.5), 0.2, 40.0);
     };
     single_surface_scene(surface, Color::splat(0.6), (DVec3::new(0.5, 0.9, 2.6), DVec3::new(0.5, 0.45, 0.5), 32.0), 24, 2, &extra)
 }
@@ -347,7 +344,7 @@ fn wall_and_light(b: &mut SceneBuilder) {
     let white = b.add_bsdf(Bsdf::diffuse(Color::splat(0.7)));
     let t = Transform::new(DAffine3::from_scale_rotation_translation(DVec3::splat(2.0), DQuat::IDENTITY, DVec3::new(0.0, 1.0, -1.0))).unwrap();
     b.add_shape(Geometry::Rectangle(t), white);
-    rectangle_light(b, DVec3::new(0.0, 2.0, 0.0), DVec3::ZERO, 0.3, 20.0);
+    b.add_rectangle_light(DVec3::new(0.0, 2.0, 0.0), DVec3::ZERO, 0.3, 20.0);
 }
 
 /// The camera of [`wall_scene`]: in front of the wall, looking at it.
@@ -405,7 +402,7 @@ fn radiance_by_path_length_equals_truncated_traces() {
     let extra = |b: &mut SceneBuilder| {
         floor(b, 0.0, 2.0, true);
         floor(b, 2.0, 2.0, false);
-        rectangle_light(b, DVec3::new(0.3, 1.5, 0.6), DVec3::new(0.3, 2.0, 0.6), 0.25, 60.0);
+        b.add_rectangle_light(DVec3::new(0.3, 1.5, 0.6), DVec3::new(0.3, 2.0, 0.6), 0.25, 60.0);
     };
     let scene = single_surface_scene(sphere, Color::splat(0.5), LOW_VIEW, 8, 7, &extra);
     let tracer = |max_depth| PathIntegrator { max_depth, rr_depth: 3, hide_emitters: false };

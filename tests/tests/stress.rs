@@ -11,7 +11,7 @@ use isopath_render::emitter::Emitter;
 use isopath_render::scene::SceneBuilder;
 use isopath_render::{xml, Color};
 use isopath_sdf::{GridSdf, ImplicitSurface, Interp};
-use isopath_tests::{rectangle_light, single_surface_scene};
+use isopath_tests::single_surface_scene;
 
 const SCENE_HEAD: &str = r#"<scene version="3.0.0">
     <sensor type="perspective">
@@ -67,7 +67,7 @@ fn a_vanishing_gradient_on_the_surface_never_produces_nan_or_inf() {
     let g: Arc<GridSdf> = Arc::new(GridSdf::from_fn([16, 16, 16], Interp::Cubic, DAffine3::IDENTITY, |x| ((x - centre).length() - 0.3).powi(3)));
     let extra = |b: &mut SceneBuilder| {
         b.add_emitter(Emitter::Constant { radiance: Color::splat(0.5) });
-        rectangle_light(b, DVec3::new(0.5, 2.0, 1.5), centre, 0.3, 10.0);
+        b.add_rectangle_light(DVec3::new(0.5, 2.0, 1.5), centre, 0.3, 10.0);
     };
     let scene = single_surface_scene(g.clone(), Color::splat(0.6), (DVec3::new(0.5, 0.9, 2.5), centre, 30.0), 16, 3, &extra);
     let mut space = ParamSpace::new();
@@ -147,7 +147,7 @@ fn flat_scene_outputs(label: &str, g: Arc<GridSdf>, moving: bool) {
     let centre = DVec3::splat(0.5);
     let extra = |b: &mut SceneBuilder| {
         b.add_emitter(Emitter::Constant { radiance: Color::splat(0.3) });
-        rectangle_light(b, DVec3::new(1.5, 1.2, 1.5), centre, 0.3, 10.0);
+        b.add_rectangle_light(DVec3::new(1.5, 1.2, 1.5), centre, 0.3, 10.0);
     };
     let scene = single_surface_scene(g.clone(), Color::splat(0.6), (DVec3::new(0.5, 0.8, 2.5), centre, 30.0), 16, 3, &extra);
     let mut space = ParamSpace::new();
@@ -193,7 +193,7 @@ fn a_degenerate_saddle_is_traced_and_differentiated_without_nan() {
     }
     let extra = |b: &mut SceneBuilder| {
         b.add_emitter(Emitter::Constant { radiance: Color::splat(0.3) });
-        rectangle_light(b, DVec3::new(1.2, 1.5, 1.4), DVec3::splat(0.5), 0.3, 10.0);
+        b.add_rectangle_light(DVec3::new(1.2, 1.5, 1.4), DVec3::splat(0.5), 0.3, 10.0);
     };
     // Looking down the degenerate line, slightly oblique, from inside the grid's box.
     let scene = single_surface_scene(g.clone(), Color::splat(0.6), (DVec3::new(0.55, 0.47, 0.95), DVec3::new(0.5, 0.5, 0.3), 60.0), 16, 3, &extra);

@@ -14,14 +14,14 @@ use isopath_render::scene::{Scene, SceneBuilder};
 use isopath_render::Color;
 use isopath_sdf::{GridSdf, ImplicitSurface, Interp, Sphere};
 use isopath_tests::stress::{peak_rss_bytes, render_derivative_gradient, Outputs};
-use isopath_tests::{check_fd, rectangle_light, single_surface_scene, FdSettings};
+use isopath_tests::{check_fd, single_surface_scene, FdSettings};
 
 const CENTRE: DVec3 = DVec3::new(0.5, 0.5, 0.5);
 
 fn lit(surface: Arc<dyn ImplicitSurface>) -> Scene {
     let extra = |b: &mut SceneBuilder| {
         b.add_emitter(Emitter::Constant { radiance: Color::splat(0.3) });
-        rectangle_light(b, DVec3::new(1.5, 1.6, 1.8), CENTRE, 0.3, 10.0);
+        b.add_rectangle_light(DVec3::new(1.5, 1.6, 1.8), CENTRE, 0.3, 10.0);
     };
     single_surface_scene(surface, Color::new(0.7, 0.5, 0.3), (DVec3::new(0.6, 0.7, 2.6), CENTRE, 30.0), 16, 2, &extra)
 }

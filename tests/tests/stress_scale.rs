@@ -17,7 +17,7 @@ use isopath_render::scene::{IntegratorSettings, Scene, SceneBuilder};
 use isopath_render::shape::Geometry;
 use isopath_render::Color;
 use isopath_sdf::{GridSdf, ImplicitSurface, Interp};
-use isopath_tests::{check_fd, image_of, rectangle_light, scalar_space, FdSettings};
+use isopath_tests::{check_fd, image_of, scalar_space, FdSettings};
 
 const RES: usize = 24;
 
@@ -45,7 +45,7 @@ fn scene(s: f64, surface: Arc<dyn ImplicitSurface>) -> Scene {
     let grey = b.add_bsdf(Bsdf::diffuse(Color::splat(0.5)));
     let floor = DAffine3::from_scale_rotation_translation(DVec3::splat(2.0 * s), DQuat::from_rotation_x(-std::f64::consts::FRAC_PI_2), DVec3::ZERO);
     b.add_shape(Geometry::Rectangle(Transform::new(floor).unwrap()), grey);
-    rectangle_light(&mut b, DVec3::new(-1.0, 1.8, 0.2) * s, DVec3::new(0.0, 0.4, 0.0) * s, 0.25 * s, 20.0);
+    b.add_rectangle_light(DVec3::new(-1.0, 1.8, 0.2) * s, DVec3::new(0.0, 0.4, 0.0) * s, 0.25 * s, 20.0);
     b.add_emitter(Emitter::Constant { radiance: Color::splat(0.2) });
     b.build().expect("scaled scene")
 }

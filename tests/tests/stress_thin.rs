@@ -15,7 +15,7 @@ use isopath_sdf::{BoxSdf, GridSdf, ImplicitSurface, Interp, Ray, Sphere};
 use isopath_tests::stress::render_derivative_gradient;
 use isopath_estimators::perturb::Perturbed;
 use isopath_estimators::spec::replace_surface;
-use isopath_tests::{compare, rectangle_light, single_surface_scene, FdSettings};
+use isopath_tests::{compare, single_surface_scene, FdSettings};
 
 const CENTRE: DVec3 = DVec3::new(0.5, 0.5, 0.5);
 
@@ -113,7 +113,7 @@ fn a_one_voxel_plate_is_hit_and_differentiates_like_finite_differences() {
     // the plate's middle bumps both faces and tilts the lit top face's normal.
     let extra = |b: &mut SceneBuilder| {
         b.add_emitter(Emitter::Constant { radiance: Color::splat(0.1) });
-        rectangle_light(b, DVec3::new(1.6, 0.5, zc + 0.2), DVec3::new(0.5, 0.5, zc), 0.2, 30.0);
+        b.add_rectangle_light(DVec3::new(1.6, 0.5, zc + 0.2), DVec3::new(0.5, 0.5, zc), 0.2, 30.0);
     };
     let scene = single_surface_scene(g.clone(), Color::splat(0.7), (DVec3::new(0.45, 0.4, 1.4), DVec3::new(0.5, 0.5, zc), 30.0), 16, 2, &extra);
     let mut space = ParamSpace::new();

@@ -24,34 +24,22 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use glam::{DAffine3, DQuat, DVec3};
+use glam::DVec3;
 use isopath_estimators::secondary::{Guiding, SecondaryTerm};
 use isopath_estimators::validate::relative_rmse;
 use isopath_estimators::driver::derivative_image_with;
 use isopath_estimators::{Context, DerivativeTerm, ParamSpace};
 use isopath_render::bsdf::Bsdf;
 use isopath_render::film::Filter;
-use isopath_render::math::Transform;
 use isopath_render::scene::{IntegratorKind, IntegratorSettings, Scene, SceneBuilder};
 use isopath_render::shape::Geometry;
 use isopath_render::Color;
 use isopath_sdf::{ImplicitSurface, Sphere};
 
+/// A diffuse grey floor or ceiling (see [`SceneBuilder::add_horizontal_square`]).
 fn plane(b: &mut SceneBuilder, y: f64, half: f64, up: bool) {
     let white = b.add_bsdf(Bsdf::diffuse(Color::splat(0.5)));
-    let angle = if up { -std::f64::consts::FRAC_PI_2 } else { std::f64::consts::FRAC_PI_2 };
-    let t = Transform::new(DAffine3::from_scale_rotation_translation(DVec3::splat(half), DQuat::from_rotation_x(angle), DVec3::new(0.0, y, 0.0)))
-        .unwrap();
-    b.add_shape(Geometry::Rectangle(t), white);
-}
-
-fn light(b: &mut SceneBuilder, position: DVec3, target: DVec3, half: f64, radiance: f64) {
-    let black = b.add_bsdf(Bsdf::diffuse(Color::splat(0.0)));
-    let up = if (target - position).cross(DVec3::Y).length() < 1e-6 { DVec3::Z } else { DVec3::Y };
-    let t = isopath_render::scene::look_at(position, target, up).unwrap();
-    let t = t.after(&Transform::new(DAffine3::from_scale(DVec3::splat(half))).unwrap());
-    let id = b.add_shape(Geometry::Rectangle(t), black);
-    b.area_light(id, Color::splat(radiance));
+    b.add_horizontal_square(y, half, up, white);
 }
 
 /// The scenes of tests/tests/secondary.rs (shadow_scene, indirect_scene) at `res`².
@@ -69,10 +57,10 @@ fn scene(indirect: bool, res: usize) -> Scene {
     if indirect {
         plane(&mut b, 0.0, 2.0, true);
         plane(&mut b, 2.0, 2.0, false);
-        light(&mut b, DVec3::new(0.3, 1.5, 0.6), DVec3::new(0.3, 2.0, 0.6), 0.25, 60.0);
+        b.add_rectangle_light(DVec3::new(0.3, 1.5, 0.6), DVec3::new(0.3, 2.0, 0.6), 0.25, 60.0);
     } else {
         plane(&mut b, 0.0, 2.0, true);
-        light(&mut b, DVec3::new(0.0, 2.0, 0.0), DVec3::ZERO, 0.3, 20.0);
+        b.add_rectangle_light(DVec3::new(0.0, 2.0, 0.0), DVec3::ZERO, 0.3, 20.0);
     }
     b.build().unwrap()
 }

@@ -121,6 +121,25 @@ impl SceneBuilder {
         self.shapes[id as usize].emitter = Some(e);
         e
     }
+    /// Add a one-sided square area light of half-size `half` centred at `position`,
+    /// facing `target`, black on its back, emitting grey `radiance`; returns the emitter
+    /// index. The lights of the test and benchmark scenes.
+    pub fn add_rectangle_light(&mut self, position: DVec3, target: DVec3, half: f64, radiance: f64) -> u32 {
+        let black = self.add_bsdf(Bsdf::diffuse(Color::splat(0.0)));
+        let up = if (target - position).cross(DVec3::Y).length() < 1e-6 { DVec3::Z } else { DVec3::Y };
+        let t = look_at(position, target, up).expect("rectangle light placement: position equals target");
+        let t = t.after(&Transform::new(glam::DAffine3::from_scale(DVec3::splat(half))).expect("rectangle light size"));
+        let id = self.add_shape(Geometry::Rectangle(t), black);
+        self.area_light(id, Color::splat(radiance))
+    }
+    /// Add the square [−half, half]² in the plane y = `y` (y-up scenes), its normal +y
+    /// when `facing_up`, −y otherwise; returns its id. Floors and ceilings of the test
+    /// and benchmark scenes.
+    pub fn add_horizontal_square(&mut self, y: f64, half: f64, facing_up: bool, bsdf: u32) -> ShapeId {
+        let angle = if facing_up { -std::f64::consts::FRAC_PI_2 } else { std::f64::consts::FRAC_PI_2 };
+        let m = glam::DAffine3::from_scale_rotation_translation(DVec3::splat(half), glam::DQuat::from_rotation_x(angle), DVec3::new(0.0, y, 0.0));
+        self.add_shape(Geometry::Rectangle(Transform::new(m).expect("square placement")), bsdf)
+    }
     /// Add a point, constant or environment emitter (use [`SceneBuilder::area_light`]
     /// for area lights); returns its index.
     pub fn add_emitter(&mut self, emitter: Emitter) -> u32 {

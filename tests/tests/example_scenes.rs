@@ -4,20 +4,21 @@
 
 use std::path::PathBuf;
 
-use isopath_render::{render, xml, RenderOptions, Scene};
+use isopath_render::{xml, Scene};
+use isopath_tests::image_of;
 
 fn scenes_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples/scenes")
 }
 
-fn load(name: &str, res: &str) -> Scene {
-    let params = [("res".to_string(), res.to_string())];
+fn load(name: &str, res: u32, spp: u32) -> Scene {
+    let params = [("res".to_string(), res.to_string()), ("spp".to_string(), spp.to_string())];
     xml::load_file(scenes_dir().join(name), &params).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
-/// Sum of the image's channels at `spp` samples and `seed`.
-fn image_sum(scene: &Scene, spp: u32, seed: u64) -> f64 {
-    let img = render(scene, &RenderOptions { spp: Some(spp), seed: Some(seed), ..RenderOptions::default() }).image.to_f64();
+/// Sum of the image's channels at `seed`.
+fn image_sum(scene: &Scene, seed: u64) -> f64 {
+    let img = image_of(scene, seed);
     assert!(img.iter().flatten().all(|v| v.is_finite()), "non-finite pixel");
     img.iter().map(|p| p[0] + p[1] + p[2]).sum()
 }
@@ -29,8 +30,8 @@ fn every_example_scene_loads_and_renders_finite() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "xml") {
             let name = path.file_name().unwrap().to_string_lossy().into_owned();
-            let scene = load(&name, "16");
-            assert!(image_sum(&scene, 4, 1) > 0.0, "{name}: black image");
+            let scene = load(&name, 16, 4);
+            assert!(image_sum(&scene, 1) > 0.0, "{name}: black image");
             n += 1;
         }
     }
@@ -38,10 +39,8 @@ fn every_example_scene_loads_and_renders_finite() {
 }
 
 /// Per-pixel mean and variance of the mean over `seeds` renders.
-fn pixel_stats(scene: &Scene, spp: u32, seeds: u64) -> Vec<(f64, f64)> {
-    let imgs: Vec<Vec<f64>> = (0..seeds)
-        .map(|seed| render(scene, &RenderOptions { spp: Some(spp), seed: Some(seed), ..RenderOptions::default() }).image.to_f64().iter().map(|p| p[0] + p[1] + p[2]).collect())
-        .collect();
+fn pixel_stats(scene: &Scene, seeds: u64) -> Vec<(f64, f64)> {
+    let imgs: Vec<Vec<f64>> = (0..seeds).map(|seed| image_of(scene, seed).iter().map(|p| p[0] + p[1] + p[2]).collect()).collect();
     let n = seeds as f64;
     (0..imgs[0].len())
         .map(|j| {
@@ -56,8 +55,8 @@ fn pixel_stats(scene: &Scene, spp: u32, seeds: u64) -> Vec<(f64, f64)> {
 /// (0.003); the grid displaced by 0.02 (7% of the radius) gives 2.7.
 #[test]
 fn the_grid_sphere_renders_the_analytic_sphere_image() {
-    let (grid, analytic) = (load("sphere_floor_grid.xml", "32"), load("sphere_floor.xml", "32"));
-    let (g, a) = (pixel_stats(&grid, 64, 8), pixel_stats(&analytic, 64, 8));
+    let (grid, analytic) = (load("sphere_floor_grid.xml", 32, 64), load("sphere_floor.xml", 32, 64));
+    let (g, a) = (pixel_stats(&grid, 8), pixel_stats(&analytic, 8));
     let z2 = g.iter().zip(&a).map(|((mg, vg), (ma, va))| (mg - ma).powi(2) / (vg + va + 1e-12)).sum::<f64>() / g.len() as f64;
     println!("mean z² per pixel {z2:.3}");
     assert!(z2 < 1.5, "the grid scene's image differs from the analytic one's: mean z² {z2}");

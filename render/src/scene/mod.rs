@@ -168,8 +168,8 @@ impl Scene {
     /// computes) so the image stays the same one.
     pub fn set_integrator(&mut self, kind: IntegratorKind) {
         let s = &mut self.integrator;
-        if s.kind == IntegratorKind::Direct && kind != IntegratorKind::Direct {
-            s.max_depth = 2;
+        if kind != IntegratorKind::Direct {
+            s.max_depth = s.path_max_depth();
         }
         s.kind = kind;
     }

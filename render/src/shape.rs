@@ -88,6 +88,9 @@ pub struct Hit {
     pub n: DVec3,
     /// Which shape.
     pub shape: ShapeId,
+    /// Surface (texture) coordinates at the hit, Mitsuba's parameterization of the
+    /// shape ([`Shape::uv`]).
+    pub uv: DVec2,
 }
 
 /// Slab test of a ray against a box: the parameter interval inside it.
@@ -245,6 +248,35 @@ impl Shape {
         }
     }
 
+    /// Texture coordinates of the surface point `p` in Mitsuba's parameterization:
+    /// `rectangle` ((x+1)/2, (y+1)/2) of the local point; `disk` (r, φ/2π); an analytic
+    /// `sphere` (φ/2π, θ/π) of the local direction (φ = atan2(y, x) in [0, 2π), θ the polar
+    /// angle from +z); `cube` the local face coordinates ((a+1)/2, (b+1)/2) of its two
+    /// in-face axes; other implicit surfaces have no parameterization (0, 0).
+    pub fn uv(&self, p: DVec3) -> DVec2 {
+        match &self.geometry {
+            Geometry::Rectangle(t) => {
+                let l = t.inv.transform_point3(p);
+                DVec2::new(0.5 * (l.x + 1.0), 0.5 * (l.y + 1.0))
+            }
+            Geometry::Disk(t) => {
+                let l = t.inv.transform_point3(p);
+                DVec2::new(l.x.hypot(l.y), unit_turn(l.y.atan2(l.x)))
+            }
+            Geometry::Implicit { sphere: Some((c, _)), .. } => {
+                let d = (p - *c).normalize_or_zero();
+                DVec2::new(unit_turn(d.y.atan2(d.x)), d.z.clamp(-1.0, 1.0).acos() / std::f64::consts::PI)
+            }
+            Geometry::Implicit { sphere: None, .. } => DVec2::ZERO,
+            Geometry::Cube(t) => {
+                let l = t.inv.transform_point3(p);
+                let axis = l.abs().max_position();
+                let (a, b) = (l[(axis + 1) % 3], l[(axis + 2) % 3]);
+                DVec2::new(0.5 * (a + 1.0), 0.5 * (b + 1.0))
+            }
+        }
+    }
+
     /// Surface area (0 for an implicit surface other than a sphere: not sampleable).
     #[inline]
     pub fn area(&self) -> f64 {
@@ -307,6 +339,16 @@ impl Shape {
             }
         };
         (p, if self.flip_normals { -n } else { n })
+    }
+}
+
+/// An angle in (−π, π] as a fraction of a turn in [0, 1).
+fn unit_turn(angle: f64) -> f64 {
+    let f = angle / (2.0 * std::f64::consts::PI);
+    if f < 0.0 {
+        f + 1.0
+    } else {
+        f
     }
 }
 

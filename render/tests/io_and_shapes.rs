@@ -236,3 +236,24 @@ fn bdpt_record_replays_the_forward_estimate() {
     }
     assert!(n_splat > 0 && n_implicit > 0 && n_inner > 0, "splats {n_splat}, implicit {n_implicit}, inner {n_inner}");
 }
+
+#[test]
+fn hits_carry_mitsubas_uv_parameterization() {
+    let scene = load_str(
+        r#"<scene version="3.0.0">
+            <sensor type="perspective"><float name="fov" value="40"/><film type="hdrfilm"><integer name="width" value="4"/><integer name="height" value="4"/></film></sensor>
+            <shape type="rectangle"><transform name="to_world"><scale value="2"/><translate value="0, 0, -5"/></transform></shape>
+            <shape type="sphere"><point name="center" value="0, 0, 5"/><float name="radius" value="1"/></shape>
+        </scene>"#,
+        Path::new("."),
+        &[],
+    )
+    .unwrap();
+    // Rectangle [-2, 2]² at z = -5: the point (1, -1) is at local (0.5, -0.5).
+    let hit = scene.intersect(DVec3::new(1.0, -1.0, 0.0), DVec3::NEG_Z, f64::INFINITY).unwrap();
+    assert!((hit.uv - glam::DVec2::new(0.75, 0.25)).length() < 1e-12, "{:?}", hit.uv);
+    // Sphere seen from below along +z, off-axis in +y: φ = π/2, v = θ/π of the hit.
+    let hit = scene.intersect(DVec3::new(0.0, 0.6, 0.0), DVec3::Z, f64::INFINITY).unwrap();
+    let d = (hit.p - DVec3::new(0.0, 0.0, 5.0)).normalize();
+    assert!((hit.uv.x - 0.25).abs() < 1e-12 && (hit.uv.y - d.z.acos() / std::f64::consts::PI).abs() < 1e-12, "{:?}", hit.uv);
+}

@@ -197,7 +197,8 @@ impl Scene {
         }
         best.map(|(t, n, i)| {
             let n = if self.shapes[i].flip_normals { -n } else { n };
-            Hit { t, p: o + d * t, n, shape: i as ShapeId }
+            let p = o + d * t;
+            Hit { t, p, n, shape: i as ShapeId, uv: self.shapes[i].uv(p) }
         })
     }
 

@@ -18,7 +18,14 @@ impl Reader<'_> {
             let line = self.line(c);
             let op = match c.tag_name().name() {
                 "translate" => {
-                    let v = self.xyz(c, 0.0)?;
+                    let v = if self.attr(c, "value")?.is_some() {
+                        match self.numbers(c, "value")?[..] {
+                            [x, y, z] => DVec3::new(x, y, z),
+                            _ => return Err(SceneError::at(line, "<translate value> needs 3 numbers")),
+                        }
+                    } else {
+                        self.xyz(c, 0.0)?
+                    };
                     DAffine3::from_translation(v)
                 }
                 "scale" => {

@@ -161,6 +161,8 @@ fn malformed_files_are_refused_with_line_and_reason() {
         ("unknown bsdf plugin", format!("<scene>\n{sensor}\n<bsdf type=\"velvet\"/>\n</scene>"), Some(3), "unknown bsdf plugin 'velvet'"),
         ("unknown shape plugin", format!("<scene>\n{sensor}\n<shape type=\"obj\"/>\n</scene>"), Some(3), "unknown shape plugin 'obj'"),
         ("unknown integrator", format!("<scene>\n<integrator type=\"volpath\"/>\n{sensor}</scene>"), Some(2), "unknown integrator plugin 'volpath'"),
+        ("second integrator", format!("<scene>\n<integrator type=\"path\"/>\n<integrator type=\"bdpt\"/>\n{sensor}</scene>"), Some(3), "only one <integrator>"),
+        ("translate value", format!("<scene>\n{sensor}\n<shape type=\"cube\">\n<transform name=\"to_world\">\n<translate value=\"1, 2\"/>\n</transform>\n</shape>\n</scene>"), Some(5), "needs 3 numbers"),
         ("unknown element", format!("<scene>\n{sensor}\n<medium type=\"homogeneous\"/>\n</scene>"), Some(3), "unsupported element <medium>"),
         ("missing type", format!("<scene>\n{sensor}\n<shape/>\n</scene>"), Some(3), "missing the attribute 'type'"),
         ("missing file", format!("<scene>\n{sensor}\n<shape type=\"sdfgrid\">\n<string name=\"filename\" value=\"no_such.vol\"/>\n</shape>\n</scene>"), Some(4), "file not found"),

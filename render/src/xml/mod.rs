@@ -73,6 +73,7 @@ pub fn load_str(text: &str, base_dir: &Path, params: &[(String, String)]) -> Res
         bsdfs: HashMap::new(),
         builder: SceneBuilder::new(),
         have_sensor: false,
+        have_integrator: false,
     };
     r.scene(doc.root_element())?;
     if !r.have_sensor {
@@ -90,6 +91,7 @@ pub(crate) struct Reader<'a> {
     bsdfs: HashMap<String, u32>,
     builder: SceneBuilder,
     have_sensor: bool,
+    have_integrator: bool,
 }
 
 impl Reader<'_> {
@@ -170,7 +172,13 @@ impl Reader<'_> {
                     let value = self.req(c, "value")?;
                     self.params.entry(name).or_insert(value);
                 }
-                "integrator" => self.integrator(c)?,
+                "integrator" => {
+                    if self.have_integrator {
+                        return Err(SceneError::at(line, "only one <integrator> is supported"));
+                    }
+                    self.integrator(c)?;
+                    self.have_integrator = true;
+                }
                 "sensor" => {
                     if self.have_sensor {
                         return Err(SceneError::at(line, "only one <sensor> is supported"));

@@ -19,6 +19,11 @@ use crate::rng::SplitMix64;
 
 /// `n` points uniformly distributed by area on `mesh` (deterministic for a seed).
 pub fn sample_surface_points(mesh: &TriMesh, n: usize, seed: u64) -> Vec<DVec3> {
+    sample_surface_points_with_faces(mesh, n, seed).into_iter().map(|(p, _)| p).collect()
+}
+
+/// [`sample_surface_points`] with the triangle each point lies on.
+pub fn sample_surface_points_with_faces(mesh: &TriMesh, n: usize, seed: u64) -> Vec<(DVec3, u32)> {
     let mut cdf = Vec::with_capacity(mesh.triangles.len());
     let mut acc = 0.0;
     for t in 0..mesh.triangles.len() {
@@ -39,7 +44,7 @@ pub fn sample_surface_points(mesh: &TriMesh, n: usize, seed: u64) -> Vec<DVec3> 
                 s = 1.0 - s;
                 q = 1.0 - q;
             }
-            a + (b - a) * s + (c - a) * q
+            (a + (b - a) * s + (c - a) * q, t as u32)
         })
         .collect()
 }
@@ -174,15 +179,28 @@ impl<'a> TriangleGrid<'a> {
 
     /// Distance from `p` to the nearest triangle (infinity for an empty mesh).
     pub fn distance(&self, p: DVec3) -> f64 {
+        self.nearest(p).map_or(f64::INFINITY, |(d, _)| d)
+    }
+
+    /// Distance from `p` to the nearest triangle and that triangle's index (None for
+    /// an empty mesh).
+    pub fn nearest(&self, p: DVec3) -> Option<(f64, u32)> {
         if self.mesh.triangles.is_empty() {
-            return f64::INFINITY;
+            return None;
         }
-        self.grid.nearest(p, |k, best| {
+        let mut nearest_triangle = 0;
+        let d = self.grid.nearest(p, |k, best| {
             self.buckets[k].iter().fold(best, |b, &t| {
-                let tri = self.mesh.triangle(t as usize);
-                b.min((closest_point_on_triangle(p, tri) - p).length())
+                let d = (closest_point_on_triangle(p, self.mesh.triangle(t as usize)) - p).length();
+                if d < b {
+                    nearest_triangle = t;
+                    d
+                } else {
+                    b
+                }
             })
-        })
+        });
+        Some((d, nearest_triangle))
     }
 }
 

@@ -20,7 +20,8 @@
 //!   ([`SmoothCsg`]) with exact derivatives.
 //! * Meshes: OBJ loading ([`TriMesh`]), mesh → grid SDF with a robust sign
 //!   ([`mesh_to_sdf()`]), mesh extraction ([`extract_mesh`]) and Chamfer distance
-//!   ([`mesh_chamfer`], [`chamfer_distance`]).
+//!   ([`mesh_chamfer`], [`chamfer_distance`]), and the reconstruction metrics of
+//!   [`surface_metrics`] (normal consistency, F-score, components, watertightness).
 //!
 //! Ray queries ([`trace`], [`grid_trace`]) are conservative sphere tracing with
 //! first- and second-order safe steps, Newton jumps and Newton refinement; a grid
@@ -50,6 +51,7 @@ pub mod interval;
 pub mod marching;
 pub mod mesh;
 pub mod mesh_to_sdf;
+pub mod metrics;
 pub mod redistance;
 pub mod rng;
 pub mod surface;
@@ -66,6 +68,7 @@ pub use interval::Interval;
 pub use marching::extract_mesh;
 pub use mesh::{MeshError, TriMesh};
 pub use mesh_to_sdf::{mesh_to_sdf, MeshToSdfOptions};
+pub use metrics::{surface_metrics, topology, SurfaceMetrics};
 pub use redistance::{redistance, upsample};
 pub use surface::{ImplicitSurface, Ray, RayHit, Stencil, StencilEntry, MAX_STENCIL};
 pub use trace::TraceParams;

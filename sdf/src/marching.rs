@@ -2,8 +2,8 @@
 //! cube is split into 6 tetrahedra around its main diagonal (the Freudenthal/Kuhn
 //! split, consistent between neighbouring cubes), and each tetrahedron contributes
 //! 0, 1 or 2 triangles. No ambiguous cases and no case tables; vertices on shared
-//! lattice edges are merged, so the mesh is watertight wherever the surface stays
-//! inside the sampled box. Triangles are oriented with normals toward φ > 0.
+//! lattice edges are merged, so the mesh is watertight (every edge joins two
+//! triangles, [`crate::topology`]) wherever the surface stays inside the sampled box. Triangles are oriented with normals toward φ > 0.
 
 use std::collections::HashMap;
 
@@ -73,12 +73,11 @@ fn emit_tet(t: &[usize; 4], vals: &[f64], mesh: &mut TriMesh, edges: &mut HashMa
     // Direction toward φ > 0 inside this tetrahedron.
     let centroid = |cs: &[usize]| cs.iter().map(|&c| pos(t[c])).sum::<DVec3>() / cs.len() as f64;
     let out_dir = centroid(&outside) - centroid(&inside);
+    // A triangle of zero area (vertices on one lattice point or on one line) is kept:
+    // dropping it would open the surface, whose edges must each join two triangles.
     let tri = |mesh: &mut TriMesh, a: u32, b: u32, c: u32| {
         let (pa, pb, pc) = (mesh.vertices[a as usize], mesh.vertices[b as usize], mesh.vertices[c as usize]);
         let n = (pb - pa).cross(pc - pa);
-        if n.length_squared() == 0.0 {
-            return;
-        }
         mesh.triangles.push(if n.dot(out_dir) >= 0.0 { [a, b, c] } else { [a, c, b] });
     };
     match (inside.len(), outside.len()) {

@@ -13,7 +13,10 @@
 //! lines, ready for a job against images), `targets.png` and `progress.png` (targets
 //! above, current renders below), `loss.png`, `checkpoint.ckpt` every `checkpoint_every` iterations, and
 //! at the end `result.vol` (Mitsuba grid), `result.obj` (marching tetrahedra) and
-//! `summary.txt` (loss, Chamfer distance to the reference when there is one, wall time).
+//! `summary.txt` (loss, wall time and, when the job has a reference mesh, its metrics:
+//! Chamfer distance in both directions, normal consistency, F-score at 0.5% and 1% of
+//! the reference's diagonal, connected components, watertightness), with the reference
+//! as `target.obj` in the frame of `result.obj` so that anyone can recompute them.
 //! A directory with a checkpoint of the same job is resumed (`--fresh` starts over);
 //! every file is written to a temporary name and renamed; an output directory that
 //! contains one of the job's input files is refused.
@@ -40,7 +43,9 @@ use isopath_render::camera::PerspectiveCamera;
 use isopath_render::image_io::{read_exr, write_exr, write_png};
 use isopath_render::scene::look_at;
 use isopath_render::{render, xml, Color, Image, RenderOptions, Scene};
-use isopath_sdf::{extract_mesh, mesh_chamfer, mesh_to_sdf, write_vol, GridSdf, ImplicitSurface, MeshToSdfOptions, TriMesh, VolGrid};
+use isopath_sdf::{
+    extract_mesh, mesh_chamfer, mesh_to_sdf, surface_metrics, write_vol, GridSdf, ImplicitSurface, MeshToSdfOptions, TriMesh, VolGrid,
+};
 
 /// Multi-view inverse rendering of a grid SDF. With no arguments it runs the built-in job
 /// (a sphere becomes the Stanford bunny, 8 views at 64×64 in the studio: a constant
@@ -618,12 +623,17 @@ fn surface_mesh(g: &GridSdf) -> TriMesh {
     extract_mesh(g, &g.bounding_box(), [n; 3])
 }
 
+/// Points sampled on each mesh for the Chamfer distance and the other metrics.
+const METRIC_POINTS: usize = 10_000;
+/// Their seed: every run of a job measures with the same points.
+const METRIC_SEED: u64 = 7;
+
 fn chamfer(g: &GridSdf, reference: &TriMesh) -> f64 {
     let m = surface_mesh(g);
     if m.triangles.is_empty() {
         return f64::INFINITY;
     }
-    mesh_chamfer(&m, reference, 10_000, 7)
+    mesh_chamfer(&m, reference, METRIC_POINTS, METRIC_SEED)
 }
 
 fn run(job: Job) -> Result<(), String> {
@@ -742,7 +752,9 @@ fn run(job: Job) -> Result<(), String> {
         t0.elapsed().as_secs_f64()
     );
     if let (Some(r), Some(c0)) = (&problem.reference, initial_chamfer) {
-        let c1 = chamfer(grid, r);
+        atomic(&out.join("target.obj"), |p| r.write_obj(p).map_err(|e| e.to_string()))?;
+        let metrics = surface_metrics(&mesh, r, METRIC_POINTS, METRIC_SEED);
+        let c1 = metrics.chamfer();
         let side = 2.0 * job.k.grid_half;
         summary += &format!(
             "chamfer distance to the reference: initial {c0:.5} -> final {c1:.5} ({:.2}x smaller; {:.2}% -> {:.2}% of the grid side)\n",
@@ -750,10 +762,12 @@ fn run(job: Job) -> Result<(), String> {
             100.0 * c0 / side,
             100.0 * c1 / side
         );
+        summary += "result.obj against target.obj (the reference in the same frame):\n";
+        summary += &metrics.report();
     }
     atomic(&out.join("summary.txt"), |p| std::fs::write(p, &summary).map_err(|e| e.to_string()))?;
     print!("{summary}");
-    println!("wrote {}/{{result.vol, result.obj, progress.png, loss.png, summary.txt}}", out.display());
+    println!("wrote {}/{{result.vol, result.obj, target.obj, progress.png, loss.png, summary.txt}}", out.display());
     Ok(())
 }
 

@@ -179,6 +179,16 @@ pub fn replay_path<'t>(
                     let r2 = d.length_squared();
                     r2.detach() / r2
                 }
+                Emitter::Spot(spot) => {
+                    // The recorded value is I f(θ)/r² at the recorded point: scale by the
+                    // ratio of f/r² at the moving point to its detached value.
+                    let r2 = d.length_squared();
+                    let g = spot.falloff(-d) / r2;
+                    if g.value() <= 0.0 {
+                        continue;
+                    }
+                    g / g.detach()
+                }
                 _ => {
                     let area = cos_over_r2(constant(c.n), d);
                     area / area.detach()

@@ -70,7 +70,7 @@ pub struct PreparedPrimary<'a> {
 
 /// The feature size of a surface for the octree depth: the voxel of a grid, 1/32 of the
 /// box for analytic shapes.
-fn feature_size(surface: &dyn ImplicitSurface) -> (f64, f64) {
+pub(crate) fn feature_size(surface: &dyn ImplicitSurface) -> (f64, f64) {
     let b = surface.bounding_box();
     let extent = b.size().max_element();
     let n = surface.param_count();

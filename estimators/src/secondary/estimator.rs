@@ -46,6 +46,7 @@ use isopath_sdf::{Aabb, ImplicitSurface, Ray, RayHit, Stencil};
 use rayon::prelude::*;
 
 use super::bidir::{BidirDetector, BidirScratch};
+use super::delta::{CurveSample, DeltaCurves};
 use super::detect::{Detection, DetectorWalk};
 use super::env_table::EnvTable;
 use super::guide::{cell_of, point_density, Guiding, SecondaryGuide};
@@ -62,6 +63,8 @@ const BLOCK: usize = 512;
 
 /// Random-stream tag of this term.
 const STREAM_TAG: u64 = 0x5345_434f_0000_0000; // "SECO"
+/// Random-stream tag of the delta-light curves.
+const CURVE_TAG: u64 = 0x5345_434f_4445_4c54; // "SECODELT"
 /// Random-stream tag of the pilot pass (independent of the estimate's streams).
 const PILOT_TAG: u64 = 0x5345_434f_5049_4c54; // "SECOPILT"
 
@@ -82,6 +85,10 @@ pub struct SecondaryTerm {
     /// (docs/math.md (M24)). Off, V_eff = V_B: the estimator then misses the lever-arm
     /// terms, which only a test that shows the FD harness catching it should want.
     pub endpoint_velocities: bool,
+    /// Sample the boundary segments that end on point, spot and directional lights along
+    /// the occluders' terminator curves (docs/math.md (M34)); off, the estimator misses
+    /// the direct shadows of delta lights (for the tests that show it).
+    pub delta_lights: bool,
 }
 
 impl Default for SecondaryTerm {
@@ -94,6 +101,7 @@ impl Default for SecondaryTerm {
             guiding: Guiding::pilot(),
             indirect_detection: true,
             endpoint_velocities: true,
+            delta_lights: true,
         }
     }
 }
@@ -126,6 +134,8 @@ pub struct PreparedSecondary<'a> {
     pilot_lines: usize,
     /// [`SecondaryTerm::endpoint_velocities`].
     endpoint_velocities: bool,
+    /// Terminator curves from the delta lights, and how many samples they get.
+    curves: Option<(DeltaCurves, usize)>,
 }
 
 /// One boundary segment that reaches the camera, before its velocity (its detections
@@ -134,6 +144,8 @@ struct Segment {
     n: DVec3,
     det: Hit,
     source: Option<Hit>,
+    /// s = |p_S − p_B| (∞ when the source ray escapes or ends on a directional light).
+    source_dist: f64,
 }
 
 /// One detection of a segment.
@@ -217,7 +229,14 @@ impl SecondaryTerm {
             ),
             _ => (SourceTracer::Path(PathIntegrator::from_settings(&settings)), None),
         };
+        let curves = if self.delta_lights {
+            let shapes: Vec<usize> = occluders.iter().map(|o| o.shape).collect();
+            DeltaCurves::new(scene, &shapes).map(|c| (c, total))
+        } else {
+            None
+        };
         let mut prepared = PreparedSecondary {
+            curves,
             ctx,
             occluders,
             lights: RectLight::all(scene),
@@ -363,17 +382,71 @@ impl PreparedSecondary<'_> {
         if scratch.conns.is_empty() {
             return None;
         }
-        Some(Segment { n, det, source })
+        let source_dist = source.map_or(f64::INFINITY, |h| (h.p - p).length());
+        Some(Segment { n, det, source, source_dist })
+    }
+
+    /// The boundary segment from terminator point `c` toward its delta light, if the
+    /// light is unoccluded and the segment's other end is detected: its detections carry
+    /// the jump −L_y (docs/math.md (M34)), weighted per unit arc length.
+    fn curve_segment(&self, c: &CurveSample, samples: usize, stream: &mut SampleStream, scratch: &mut Scratch) -> Option<Segment> {
+        let scene = self.ctx.scene;
+        let o = c.p + c.n * scene.ray_epsilon(c.p);
+        if scene.occluded(o, c.u, if c.dist.is_finite() { c.dist * (1.0 - 1e-7) } else { f64::INFINITY }) {
+            return None;
+        }
+        let det = scene.intersect(o, -c.u, f64::INFINITY)?;
+        match &self.bidir {
+            Some(b) => b.detect(scene, &det, c.u, stream, &mut scratch.bidir, &mut scratch.detections),
+            None => self.detector.walk(scene, &det, c.u, stream, &mut scratch.detections),
+        }
+        let film = &scene.film;
+        let weight = (film.width * film.height) as f64 * c.weight / samples as f64;
+        let max_depth = scene.integrator.path_max_depth();
+        let jump = c.radiance.to_array();
+        scratch.pixels.clear();
+        scratch.conns.clear();
+        for d in &scratch.detections {
+            // The light's own segment needs one segment of room after the detector side.
+            if max_depth >= 0 && (max_depth as usize) < d.vertex + 2 {
+                continue;
+            }
+            let start = scratch.pixels.len();
+            film.footprint(d.film, |j, fw| scratch.pixels.push((j, fw * weight)));
+            if scratch.pixels.len() > start {
+                let w = d.weight.to_array();
+                scratch.conns.push(Conn {
+                    range: (start, scratch.pixels.len()),
+                    rgb: std::array::from_fn(|ch| -w[ch] * jump[ch]),
+                    indirect: d.vertex > 0,
+                    vertex: d.vertex,
+                });
+            }
+        }
+        scratch.conns.retain(|c| c.rgb != [0.0; 3]);
+        if scratch.conns.is_empty() {
+            return None;
+        }
+        Some(Segment { n: c.n, det, source: None, source_dist: c.dist })
+    }
+
+    /// Curve sample `k`: a terminator point, its segment and its scatter.
+    fn curve(&self, k: usize, tape: &mut Tape, out: &mut SampleOutput<'_, '_>, scratch: &mut Scratch) {
+        let Some((curves, samples)) = &self.curves else { return };
+        let mut stream = SampleStream::new(self.ctx.seed, CURVE_TAG, k as u64, 2);
+        let Some(c) = curves.sample(self.ctx.scene, &mut stream) else { return };
+        let Some(seg) = self.curve_segment(&c, *samples, &mut stream, scratch) else { return };
+        self.emit(c.shape, c.p, &seg, tape, out, scratch);
     }
 
     /// Scatter a segment with its velocity V_eff = V_B − (d/(s+d)) n_B·ẋ_S − (s/(s+d)) n_B·ẋ_D,
     /// ẋ_D in the camera-ray form for direct detection (p_D is the camera path's first
     /// vertex) and in material form for indirect detection (as the interior term moves it).
-    fn emit(&self, occ: &Occluder, p: DVec3, seg: &Segment, tape: &mut Tape, out: &mut SampleOutput<'_, '_>, scratch: &mut Scratch) {
+    fn emit(&self, shape: usize, p: DVec3, seg: &Segment, tape: &mut Tape, out: &mut SampleOutput<'_, '_>, scratch: &mut Scratch) {
         let pairs = &mut scratch.pairs;
         let stencils = &mut scratch.stencils;
         pairs.clear();
-        self.velocity_pairs(occ.shape, p, |g| [-1.0 / g.length(); 2], stencils, pairs);
+        self.velocity_pairs(shape, p, |g| [-1.0 / g.length(); 2], stencils, pairs);
         if self.endpoint_velocities {
             self.endpoint_velocity_pairs(p, seg, &scratch.conns, stencils, pairs);
         }
@@ -403,13 +476,8 @@ impl PreparedSecondary<'_> {
         let n = seg.n;
         let det = &seg.det;
         let d = (det.p - p).length();
-        let (coef_s, coef_d) = match &seg.source {
-            Some(src) => {
-                let s = (src.p - p).length();
-                (d / (s + d), s / (s + d))
-            }
-            None => (0.0, 1.0),
-        };
+        let s = seg.source_dist;
+        let (coef_s, coef_d) = if s.is_finite() { (d / (s + d), s / (s + d)) } else { (0.0, 1.0) };
         if let Some(src) = &seg.source {
             let Hit { shape, p: ps, .. } = *src;
             // ẋ_S = V_S n_S with V_S = −∂φ/|∇φ|: n_B·ẋ_S = −∂φ (n_S·n_B)/|∇φ|.
@@ -478,7 +546,7 @@ impl PreparedSecondary<'_> {
             }
             let Some(seg) = self.segment(occ, p, n_occ as f64 / pdf_a, &mut stream, scratch) else { continue };
             match emit.as_mut() {
-                Some((tape, out)) => self.emit(occ, p, &seg, tape, out, scratch),
+                Some((tape, out)) => self.emit(occ.shape, p, &seg, tape, out, scratch),
                 None => {
                     for c in &scratch.conns {
                         let jump: f64 = c.rgb.iter().map(|x| x.abs()).sum();
@@ -531,11 +599,20 @@ impl PreparedSecondary<'_> {
 
 impl PreparedTerm for PreparedSecondary<'_> {
     fn blocks(&self) -> usize {
-        self.samples.div_ceil(BLOCK)
+        self.samples.div_ceil(BLOCK) + self.curves.as_ref().map_or(0, |(_, n)| n.div_ceil(BLOCK))
     }
 
     fn run_block(&self, block: usize, tape: &mut Tape, out: &mut SampleOutput<'_, '_>) {
         let mut scratch = Scratch::default();
+        let line_blocks = self.samples.div_ceil(BLOCK);
+        if block >= line_blocks {
+            let n = self.curves.as_ref().map_or(0, |(_, n)| *n);
+            let first = (block - line_blocks) * BLOCK;
+            for k in first..(first + BLOCK).min(n) {
+                self.curve(k, tape, out, &mut scratch);
+            }
+            return;
+        }
         let first = block * BLOCK;
         let guided = self.guide.is_some();
         for k in first..(first + BLOCK).min(self.samples) {
@@ -551,8 +628,12 @@ impl PreparedTerm for PreparedSecondary<'_> {
             Some(g) => format!(", guided by a given guide ({}² cells per face)", g.resolution()),
             None => String::new(),
         };
+        let curves = match &self.curves {
+            Some((c, n)) => format!(", {n} samples on {} terminator curve(s) of delta lights", c.len()),
+            None => String::new(),
+        };
         format!(
-            "{} proxy lines on {} occluder(s), {} rectangle light(s) for NEE{guide}",
+            "{} proxy lines on {} occluder(s), {} rectangle light(s) for NEE{guide}{curves}",
             self.samples,
             self.occluders.len(),
             self.lights.len()

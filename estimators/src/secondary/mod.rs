@@ -2,6 +2,7 @@
 //! (shadows, indirect occlusion), sampled by grazing points and tangent directions.
 
 pub mod bidir;
+pub mod delta;
 pub mod detect;
 mod env_table;
 mod estimator;

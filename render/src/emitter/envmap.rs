@@ -121,6 +121,25 @@ impl EnvMap {
         Some((d, pdf_uv / (2.0 * PI * PI * sin)))
     }
 
+    /// Mean luminance over the sphere of directions, (1/4π) ∫ L dω, from the texels
+    /// (row i at θ = π i/(H − 1), the lookup's convention), `scale` included.
+    pub fn mean_luminance(&self) -> f64 {
+        let h1 = (self.height - 1) as f64;
+        let (mut sum, mut weight) = (0.0, 0.0);
+        for r in 0..self.height {
+            let sin = (PI * r as f64 / h1).sin();
+            for c in &self.data[r * self.width..(r + 1) * self.width] {
+                sum += sin * Color::new(c[0] as f64, c[1] as f64, c[2] as f64).luminance();
+                weight += sin;
+            }
+        }
+        if weight > 0.0 {
+            self.scale * sum / weight
+        } else {
+            0.0
+        }
+    }
+
     /// Density of [`EnvMap::sample`] for world direction `d`.
     pub fn pdf(&self, d: DVec3) -> f64 {
         let v = self.to_world.inv.transform_vector3(d).normalize();

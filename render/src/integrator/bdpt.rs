@@ -96,7 +96,6 @@ pub struct BdptIntegrator {
 
 struct Ctx<'a> {
     scene: &'a Scene,
-    pick: f64,
 }
 
 impl Ctx<'_> {
@@ -131,6 +130,7 @@ impl Ctx<'_> {
         let w = w / d2.sqrt();
         let pdf_dir = match em {
             Emitter::Point { .. } => UNIFORM_SPHERE_PDF,
+            Emitter::Spot(spot) => spot.cone_pdf(w),
             _ => {
                 let c = v.n.dot(w);
                 if c > 0.0 {
@@ -146,14 +146,17 @@ impl Ctx<'_> {
         }
         pdf
     }
-    /// Density of `v` as the origin of a light subpath (selection included).
+    /// Density of `v` as the origin of a light subpath (selection included; for an
+    /// emitter at infinity the density of its direction, 0 for a directional light's
+    /// delta direction, as pbrt-v3's `InfiniteLightDensity`).
     fn pdf_light_origin(&self, v: &BdptVertex) -> f64 {
         let Some(ei) = v.emitter() else { return 0.0 };
         let em = &self.scene.emitters[ei as usize];
+        let pick = self.scene.emitter_pick_pdf(ei);
         match em {
-            Emitter::Area { shape, .. } => self.pick / self.scene.shapes[*shape as usize].area(),
-            Emitter::Point { .. } => self.pick,
-            _ => self.pick * em.pdf_direct(&self.scene.shapes, v.p, v.p, DVec3::ZERO, v.dir_env),
+            Emitter::Area { shape, .. } => pick / self.scene.shapes[*shape as usize].area(),
+            Emitter::Point { .. } | Emitter::Spot(_) => pick,
+            _ => pick * em.pdf_direct(&self.scene.shapes, v.p, v.p, DVec3::ZERO, v.dir_env),
         }
     }
     /// Radiance emitted by camera-subpath vertex `v` toward `prev`.
@@ -284,7 +287,7 @@ impl BdptIntegrator {
                 l_mis[s - 2].rev = ctx.pdf(&qs, Some(&cv_at(t - 1)), &qm);
             }
         }
-        let origin_delta = s > 0 && lv_at(0).emitter().is_some_and(|e| ctx.scene.emitters[e as usize].is_delta_position());
+        let origin_delta = s > 0 && lv_at(0).emitter().is_some_and(|e| ctx.scene.emitters[e as usize].is_delta());
         balance_weight(&l_mis[..s], &c_mis[..t], min_t, origin_delta)
     }
 }
@@ -341,7 +344,7 @@ impl BdptIntegrator {
         rec: &mut R,
         min_t: usize,
     ) -> Color {
-        let ctx = Ctx { scene, pick: scene.emitter_pick_pdf() };
+        let ctx = Ctx { scene };
         let limit = self.max_vertices();
         let max_segments = if self.max_depth < 0 { usize::MAX } else { self.max_depth as usize };
         if limit == 0 {
@@ -367,26 +370,26 @@ impl BdptIntegrator {
         // Light subpath.
         let mut lpath = [blank; MAX_VERTICES];
         let mut nl = 0;
-        if !scene.emitters.is_empty() {
-            let k = ((stream.next_1d() * scene.emitters.len() as f64) as usize).min(scene.emitters.len() - 1);
+        if let Some(k) = scene.selection.pick(stream.next_1d()) {
+            let pick = scene.emitter_pick_pdf(k);
             let (up, ud) = (stream.next_2d(), stream.next_2d());
-            let em = &scene.emitters[k];
+            let em = &scene.emitters[k as usize];
             if let Some(es) = em.sample_emission(&scene.shapes, scene.center, scene.radius, up, ud) {
                 if es.pdf_pos > 0.0 && es.pdf_dir > 0.0 && !es.le.is_black() {
                     let mut v0 = BdptVertex::new(
-                        BdptVertexKind::Light { emitter: k as u32 },
+                        BdptVertexKind::Light { emitter: k },
                         es.p,
                         if es.infinite || es.delta_pos { DVec3::ZERO } else { es.n },
                         es.le,
-                        ctx.pick * es.pdf_pos,
+                        pick * es.pdf_pos,
                     );
                     let cos = if es.infinite || es.delta_pos { 1.0 } else { es.n.dot(es.dir).abs() };
                     if es.infinite {
                         v0.dir_env = -es.dir;
-                        v0.pdf_fwd = ctx.pick * es.pdf_dir;
+                        v0.pdf_fwd = ctx.pdf_light_origin(&v0);
                     }
                     lpath[0] = v0;
-                    let beta = es.le.scale(cos / (ctx.pick * es.pdf_pos * es.pdf_dir));
+                    let beta = es.le.scale(cos / (pick * es.pdf_pos * es.pdf_dir));
                     let o = if v0.on_surface() { ctx.scene.offset_origin(es.p, es.n, es.dir) } else { es.p };
                     nl = self.walk(&ctx, o, es.dir, f64::INFINITY, beta, es.pdf_dir, &mut lpath, 1, limit, false, stream);
                     if es.infinite && nl > 1 {
@@ -437,7 +440,7 @@ impl BdptIntegrator {
                         BdptVertexKind::Light { emitter: k },
                         if ds.dist.is_finite() { ds.p } else { pt.p + ds.wi },
                         ds.n,
-                        ds.value.scale(1.0 / (ds.pdf * ctx.pick)),
+                        ds.value.scale(1.0 / (ds.pdf * scene.emitter_pick_pdf(k))),
                         0.0,
                     );
                     if !ds.dist.is_finite() {

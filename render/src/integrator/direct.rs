@@ -51,11 +51,10 @@ impl Integrator for DirectIntegrator {
         let bsdf = &scene.bsdfs[shape.bsdf as usize];
         let frame = Frame::from_normal(hit.n);
         let wi = frame.to_local(-d);
-        let pick = scene.emitter_pick_pdf();
         let (ne, nb) = (self.emitter_samples as f64, self.bsdf_samples as f64);
         let (frac_e, frac_b) = (ne / (ne + nb), nb / (ne + nb));
         for _ in 0..self.emitter_samples {
-            let Some((_, ds)) = scene.sample_emitter_direct(hit.p, stream) else { continue };
+            let Some((k, ds)) = scene.sample_emitter_direct(hit.p, stream) else { continue };
             let wo = frame.to_local(ds.wi);
             let (f, pdf_b) = bsdf.eval_pdf(wi, wo);
             if f.is_black() {
@@ -65,7 +64,7 @@ impl Integrator for DirectIntegrator {
             if !vis {
                 continue;
             }
-            let pdf_l = ds.pdf * pick;
+            let pdf_l = ds.pdf * scene.emitter_pick_pdf(k);
             let w = if ds.delta || nb == 0.0 { 1.0 } else { mis_power(pdf_l * frac_e, pdf_b * frac_b) };
             result += f * ds.value.scale(wo.z.abs() * w / (pdf_l * ne));
         }
@@ -77,8 +76,8 @@ impl Integrator for DirectIntegrator {
             let org = scene.offset_origin(hit.p, hit.n, dir);
             let (le, pdf_l) = match scene.intersect(org, dir, f64::INFINITY) {
                 Some(h2) => match scene.shape_emitter(h2.shape) {
-                    Some((_, em @ Emitter::Area { radiance, .. })) if h2.n.dot(-dir) > 0.0 => {
-                        (*radiance, pick * em.pdf_direct(&scene.shapes, hit.p, h2.p, h2.n, dir))
+                    Some((k, em @ Emitter::Area { radiance, .. })) if h2.n.dot(-dir) > 0.0 => {
+                        (*radiance, scene.emitter_pick_pdf(k) * em.pdf_direct(&scene.shapes, hit.p, h2.p, h2.n, dir))
                     }
                     _ => continue,
                 },
@@ -87,7 +86,7 @@ impl Integrator for DirectIntegrator {
                         let em = &scene.emitters[ei as usize];
                         (
                             em.eval_environment(to_vec::<f64>(dir)).value(),
-                            pick * em.pdf_direct(&scene.shapes, hit.p, hit.p, glam::DVec3::ZERO, dir),
+                            scene.emitter_pick_pdf(ei) * em.pdf_direct(&scene.shapes, hit.p, hit.p, glam::DVec3::ZERO, dir),
                         )
                     }
                     None => continue,

@@ -259,7 +259,6 @@ impl PathIntegrator {
     #[inline]
     pub fn trace_from<R: PathRecorder>(&self, scene: &Scene, start: &PathStart, stream: &mut SampleStream, rec: &mut R) -> Color {
         let max_depth = if self.max_depth < 0 { u32::MAX } else { self.max_depth as u32 };
-        let pick = scene.emitter_pick_pdf();
         let mut result = Color::zero();
         let mut throughput = start.throughput;
         let mut o = start.origin;
@@ -280,7 +279,11 @@ impl PathIntegrator {
                     if !(self.hide_emitters && depth == 0) {
                         let em = &scene.emitters[ei as usize];
                         let le = em.eval_environment(crate::math::to_vec::<f64>(d)).value();
-                        let pdf_em = if prev_delta { 0.0 } else { pick * em.pdf_direct(&scene.shapes, prev_p, prev_p, DVec3::ZERO, d) };
+                        let pdf_em = if prev_delta {
+                            0.0
+                        } else {
+                            scene.emitter_pick_pdf(ei) * em.pdf_direct(&scene.shapes, prev_p, prev_p, DVec3::ZERO, d)
+                        };
                         let w = if prev_delta { 1.0 } else { mis_power(prev_pdf, pdf_em) };
                         let c = throughput * le.scale(w);
                         result += c;
@@ -318,7 +321,11 @@ impl PathIntegrator {
                 if !(self.hide_emitters && depth == 0) && hit.n.dot(wi_world) > 0.0 {
                     let em = &scene.emitters[ei as usize];
                     if let crate::emitter::Emitter::Area { radiance, .. } = em {
-                        let pdf_em = if prev_delta { 0.0 } else { pick * em.pdf_direct(&scene.shapes, prev_p, hit.p, hit.n, d) };
+                        let pdf_em = if prev_delta {
+                            0.0
+                        } else {
+                            scene.emitter_pick_pdf(ei) * em.pdf_direct(&scene.shapes, prev_p, hit.p, hit.n, d)
+                        };
                         let w = if prev_delta { 1.0 } else { mis_power(prev_pdf, pdf_em) };
                         let c = throughput * radiance.scale(w);
                         result += c;
@@ -348,7 +355,7 @@ impl PathIntegrator {
                     if !f.is_black() {
                         let vis = scene.light_visible(hit.p, hit.n, &ds);
                         if vis {
-                            let pdf_l = ds.pdf * pick;
+                            let pdf_l = ds.pdf * scene.emitter_pick_pdf(k);
                             let w = if ds.delta { 1.0 } else { mis_power(pdf_l, pdf_b) };
                             let c = throughput * f * ds.value.scale(wo.z.abs() * w / pdf_l);
                             result += c;

@@ -2,7 +2,7 @@
 
 use glam::DVec3;
 
-use super::{IntegratorSettings, SamplerSettings, Scene};
+use super::{EmitterSelection, IntegratorSettings, SamplerSettings, Scene};
 use crate::bsdf::Bsdf;
 use crate::camera::{FovAxis, PerspectiveCamera};
 use crate::emitter::Emitter;
@@ -144,7 +144,7 @@ impl SceneBuilder {
         );
         self.add_shape(Geometry::Rectangle(Transform::new(m).expect("square placement")), bsdf)
     }
-    /// Add a point, constant or environment emitter (use [`SceneBuilder::area_light`]
+    /// Add a point, spot, directional, constant or environment emitter (use [`SceneBuilder::area_light`]
     /// for area lights); returns its index.
     pub fn add_emitter(&mut self, emitter: Emitter) -> u32 {
         self.emitters.push(emitter);
@@ -178,7 +178,7 @@ impl SceneBuilder {
                     }
                     environment = Some(i as u32);
                 }
-                Emitter::Point { .. } => {}
+                Emitter::Point { .. } | Emitter::Spot(_) | Emitter::Directional { .. } => {}
             }
         }
         for s in &self.shapes {
@@ -198,7 +198,9 @@ impl SceneBuilder {
         }
         let center = 0.5 * (lo + hi);
         let radius = (0.5 * (hi - lo).length()).max(1e-3) * 1.01;
+        let selection = EmitterSelection::new(&self.emitters, &self.shapes, radius);
         Ok(Scene {
+            selection,
             camera,
             film: self.film.clone(),
             sampler: self.sampler,

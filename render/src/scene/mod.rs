@@ -3,10 +3,12 @@
 //! Mitsuba 3 XML ([`crate::xml`]).
 
 mod builder;
+mod selection;
 
 use glam::DVec3;
 
 pub use builder::{look_at, SceneBuilder};
+pub use selection::EmitterSelection;
 
 use crate::bsdf::Bsdf;
 use crate::camera::PerspectiveCamera;
@@ -126,6 +128,8 @@ pub struct Scene {
     pub emitters: Vec<Emitter>,
     /// The infinite emitter, if any (at most one).
     pub environment: Option<u32>,
+    /// How NEE and light subpaths pick an emitter (by power, docs/math.md (M33)).
+    pub selection: EmitterSelection,
     /// Centre of a sphere bounding all finite geometry.
     pub center: DVec3,
     /// Radius of that sphere.
@@ -237,28 +241,27 @@ impl Scene {
         !self.occluded(o, d, f64::INFINITY)
     }
 
-    /// Probability of choosing each emitter (uniform, as Mitsuba).
+    /// Probability of choosing emitter `k` for NEE or a light subpath (proportional to
+    /// its power, [`Scene::selection`]).
     #[inline]
-    pub fn emitter_pick_pdf(&self) -> f64 {
-        if self.emitters.is_empty() {
-            0.0
-        } else {
-            1.0 / self.emitters.len() as f64
-        }
+    pub fn emitter_pick_pdf(&self, k: u32) -> f64 {
+        self.selection.pdf(k)
     }
 
-    /// Pick an emitter uniformly (one number) and draw a NEE sample of it toward `p`
-    /// (two numbers): (emitter index, sample), the sample's density not yet multiplied
-    /// by the selection probability [`Scene::emitter_pick_pdf`].
+    /// Pick an emitter by [`Scene::selection`] (one number) and draw a NEE sample of it
+    /// toward `p` (two numbers): (emitter index, sample), the sample's density not yet
+    /// multiplied by the selection probability [`Scene::emitter_pick_pdf`].
     #[inline]
     pub fn sample_emitter_direct(&self, p: DVec3, stream: &mut SampleStream) -> Option<(u32, DirectSample)> {
-        if self.emitters.is_empty() {
-            return None;
-        }
-        let n = self.emitters.len();
-        let k = ((stream.next_1d() * n as f64) as usize).min(n - 1);
+        let k = self.selection.pick(stream.next_1d())?;
         let u = stream.next_2d();
-        self.emitters[k].sample_direct(&self.shapes, p, u).map(|ds| (k as u32, ds))
+        self.emitters[k as usize].sample_direct(&self.shapes, p, u).map(|ds| (k, ds))
+    }
+
+    /// Pick emitters uniformly instead of by power (Mitsuba 3's choice), e.g. to compare
+    /// noise or images with it.
+    pub fn select_emitters_uniformly(&mut self) {
+        self.selection = EmitterSelection::uniform(self.emitters.len());
     }
 
     /// Whether the light sample `ds` is unoccluded from surface point `p` (normal `n`).

@@ -12,7 +12,7 @@ use super::Reader;
 use crate::bsdf::{Bsdf, BsdfModel, Diffuse, Microfacet, MicrofacetKind, Plastic, RoughConductor, RoughPlastic};
 use crate::camera::FovAxis;
 use crate::dyn_surface::DynSurface;
-use crate::emitter::{Emitter, EnvMap};
+use crate::emitter::{Emitter, EnvMap, SpotLight};
 use crate::error::SceneError;
 use crate::film::Filter;
 use crate::math::Transform;
@@ -526,6 +526,36 @@ impl Reader<'_> {
                 let pos = if p.has("position") { DVec3::from_array(p.vec3("position", [0.0; 3])?) } else { t.point(DVec3::ZERO) };
                 Emitter::Point { position: pos, intensity: p.color("intensity", Color::splat(1.0))? }
             }
+            "spot" => {
+                let t = p.transform("to_world")?;
+                let cutoff = p.positive("cutoff_angle", 20.0)?;
+                let beam = p.positive("beam_width", cutoff * 0.75)?;
+                if cutoff > 90.0 {
+                    return Err(SceneError::at(p.line_of("cutoff_angle"), "spot cutoff_angle must be at most 90 degrees"));
+                }
+                if beam > cutoff {
+                    return Err(SceneError::at(p.line_of("beam_width"), "spot beam_width must not exceed cutoff_angle"));
+                }
+                let intensity = p.color("intensity", Color::splat(1.0))?;
+                let spot =
+                    SpotLight::new(&t, intensity, cutoff, beam).ok_or_else(|| SceneError::at(line, "spot to_world has no +z axis"))?;
+                Emitter::Spot(spot)
+            }
+            "directional" => {
+                let d = if p.has("direction") {
+                    if p.has("to_world") {
+                        return Err(SceneError::at(p.line_of("direction"), "directional takes 'direction' or 'to_world', not both"));
+                    }
+                    DVec3::from_array(p.vec3("direction", [0.0, 0.0, 1.0])?)
+                } else {
+                    p.transform("to_world")?.vector(DVec3::Z)
+                };
+                let direction = d.normalize();
+                if !direction.is_finite() {
+                    return Err(SceneError::at(p.line_of("direction"), "directional direction must be a non-zero vector"));
+                }
+                Emitter::Directional { direction, irradiance: p.color("irradiance", Color::splat(1.0))? }
+            }
             "constant" => Emitter::Constant { radiance: p.color("radiance", Color::splat(1.0))? },
             "envmap" => {
                 let (f, l) = p.string("filename")?.ok_or_else(|| SceneError::at(line, "envmap needs 'filename'"))?;
@@ -538,7 +568,7 @@ impl Reader<'_> {
                 let scale = p.float("scale", 1.0)?;
                 Emitter::EnvMap(Box::new(EnvMap::new(img.width, img.height, img.data, t, scale)))
             }
-            _ => return Err(plugin_error(line, "emitter", &ty, "area (in a shape), point, constant, envmap")),
+            _ => return Err(plugin_error(line, "emitter", &ty, "area (in a shape), point, spot, directional, constant, envmap")),
         };
         p.finish()?;
         if e.is_infinite() && self.builder.has_infinite_emitter() {

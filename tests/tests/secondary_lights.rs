@@ -84,3 +84,69 @@ fn a_secondary_term_without_delta_light_curves_fails() {
     let r = measure_fd("point light, no curves", &lit_by(point()), ball(), ParamKind::Translate(DVec3::X), &s);
     assert!(!r.passes(&s), "dropping the delta-light curves must fail the harness: {r:?}");
 }
+
+/// A one-sided disk light (radius 0.3) above the sphere, facing down, or an analytic
+/// sphere light (radius 0.15): area lights that the tangent plane cuts in a chord or a
+/// disk (NEE of docs/math.md (M27), (M35)).
+fn disk_light(b: &mut SceneBuilder) {
+    let black = b.add_bsdf(Bsdf::diffuse(Color::splat(0.0)));
+    let t = look_at(DVec3::new(0.0, 2.0, 0.0), DVec3::ZERO, DVec3::Z).unwrap();
+    let t = t.after(&Transform::new(DAffine3::from_scale(DVec3::splat(0.3))).unwrap());
+    let id = b.add_shape(Geometry::Disk(t), black);
+    b.area_light(id, Color::splat(20.0));
+}
+
+fn sphere_light(b: &mut SceneBuilder) {
+    let black = b.add_bsdf(Bsdf::diffuse(Color::splat(0.0)));
+    let (c, r) = (DVec3::new(0.1, 2.0, 0.1), 0.15);
+    let id = b.add_shape(Geometry::Implicit { surface: Arc::new(Sphere::new(c, r)), sphere: Some((c, r)) }, black);
+    b.area_light(id, Color::splat(25.0));
+}
+
+fn area_lit(light: fn(&mut SceneBuilder)) -> impl Fn(Arc<dyn ImplicitSurface>) -> Scene {
+    move |surface| {
+        let extra = move |b: &mut SceneBuilder| {
+            let floor = b.add_bsdf(Bsdf::diffuse(Color::splat(0.5)));
+            b.add_horizontal_square(0.0, 2.0, true, floor);
+            light(b);
+        };
+        single_surface_scene(surface, Color::splat(0.5), (DVec3::new(0.0, 0.6, -1.6), DVec3::new(0.0, 0.0, 0.1), 40.0), 24, 2, &extra)
+    }
+}
+
+#[test]
+fn disk_and_sphere_light_shadows_translation() {
+    let s = secondary(5e-3);
+    check_fd("disk light: translation x", &area_lit(disk_light), ball(), ParamKind::Translate(DVec3::X), &s);
+    check_fd("sphere light: translation x", &area_lit(sphere_light), ball(), ParamKind::Translate(DVec3::X), &s);
+}
+
+/// NEE to a disk or sphere light only changes the variance: with and without it the
+/// secondary term's image sums agree within their errors, and NEE's error is smaller.
+#[test]
+fn area_light_nee_lowers_the_variance() {
+    use isopath_estimators::validate::fd::scalar_space;
+    use isopath_estimators::{derivative_image, Budget, Context};
+    for light in [disk_light as fn(&mut SceneBuilder), sphere_light] {
+        let scene = area_lit(light)(ball());
+        let space = scalar_space(ParamKind::Translate(DVec3::X));
+        let stats = |nee_fraction: f64| {
+            let terms: isopath_estimators::TermList =
+                vec![Arc::new(SecondaryTerm { budget: Budget::PerPixel(16.0), nee_fraction, ..SecondaryTerm::default() })];
+            let v: Vec<f64> = (0..8)
+                .map(|seed| {
+                    let ctx = Context { scene: &scene, space: &space, spp: 16, seed, forward: None };
+                    derivative_image(&ctx, &terms, &|_| 1.0).pixels.iter().map(|p| p[0] + p[1] + p[2]).sum()
+                })
+                .collect();
+            let m = v.iter().sum::<f64>() / v.len() as f64;
+            let se = (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() * (v.len() - 1)) as f64).sqrt();
+            (m, se)
+        };
+        let (m_nee, se_nee) = stats(0.5);
+        let (m_uni, se_uni) = stats(0.0);
+        println!("image sums: NEE {m_nee} ± {se_nee}, uniform {m_uni} ± {se_uni}");
+        assert!((m_nee - m_uni).abs() < 4.0 * se_nee.hypot(se_uni), "NEE {m_nee} ± {se_nee} vs uniform {m_uni} ± {se_uni}");
+        assert!(se_nee < 0.7 * se_uni, "NEE should lower the error: {se_nee} vs {se_uni}");
+    }
+}

@@ -24,7 +24,7 @@
 //!
 //! Sampling: p_B by the proxy surface (a face of the shape's box, all crossings of the
 //! line through it, three axes combined by MIS: pdf_A = Σ_a ⅓ |n_a| / |F_a|); ω by
-//! [`TangentSampler`] (uniform and NEE to rectangle lights, MIS); optionally the face
+//! [`TangentSampler`] (uniform and NEE to area lights, MIS); optionally the face
 //! points by a guide built from a pilot pass ([`super::guide`]), the density of every
 //! axis then evaluated at p's projections. Detection: the subpath from p_D by light
 //! tracing, every vertex connected to the camera ([`super::detect`]); the radiance
@@ -50,8 +50,9 @@ use super::delta::{CurveSample, DeltaCurves};
 use super::detect::{Detection, DetectorWalk};
 use super::env_table::EnvTable;
 use super::guide::{cell_of, point_density, Guiding, SecondaryGuide};
+use super::light_cut::CutLight;
 use super::source::{DepthRadiance, SourceTracer};
-use super::tangent::{RectLight, TangentSampler};
+use super::tangent::TangentSampler;
 use crate::output::SampleOutput;
 use crate::term::{Budget, Context, DerivativeTerm, PreparedTerm};
 
@@ -74,7 +75,7 @@ pub struct SecondaryTerm {
     /// Proxy lines per image pixel (each line yields every crossing of the surface). A
     /// pilot pass takes its share out of this budget.
     pub budget: Budget,
-    /// Fraction of tangent directions drawn by NEE toward rectangle lights (0: uniform θ).
+    /// Fraction of tangent directions drawn by NEE toward area lights (0: uniform θ).
     pub nee_fraction: f64,
     /// Guiding of the grazing points (see [`super::guide`]).
     pub guiding: Guiding,
@@ -117,7 +118,7 @@ struct Occluder {
 pub struct PreparedSecondary<'a> {
     ctx: &'a Context<'a>,
     occluders: Vec<Occluder>,
-    lights: Vec<RectLight>,
+    lights: Vec<CutLight>,
     /// Plane–sphere table of the environment map, if the scene has one.
     env: Option<EnvTable>,
     /// Proxy lines of the estimate (the pilot's are extra, counted in `pilot_lines`).
@@ -239,7 +240,7 @@ impl SecondaryTerm {
             curves,
             ctx,
             occluders,
-            lights: RectLight::all(scene),
+            lights: CutLight::all(scene),
             env: EnvTable::for_scene(scene),
             samples: total,
             nee_fraction: self.nee_fraction,
@@ -633,7 +634,7 @@ impl PreparedTerm for PreparedSecondary<'_> {
             None => String::new(),
         };
         format!(
-            "{} proxy lines on {} occluder(s), {} rectangle light(s) for NEE{guide}{curves}",
+            "{} proxy lines on {} occluder(s), {} area light piece(s) for NEE{guide}{curves}",
             self.samples,
             self.occluders.len(),
             self.lights.len()

@@ -7,6 +7,7 @@ pub mod detect;
 mod env_table;
 mod estimator;
 pub mod guide;
+pub mod light_cut;
 pub mod source;
 pub mod tangent;
 

@@ -5,9 +5,11 @@
 //! Three strategies, combined by one-sample MIS (balance heuristic):
 //! - **uniform** θ on the tangent circle, pdf 1/2π: reaches every boundary, indirect
 //!   ones (p_S not on a light) included;
-//! - **NEE**: the tangent plane cuts each rectangle light in a segment of length ℓ; a
-//!   point y uniform on it gives ω = (y − p_B)/|y − p_B| with pdf_θ = |y − p_B| / (ℓ sin β),
-//!   β the angle between the segment and ω;
+//! - **NEE**: the tangent plane cuts each area light ([`CutLight`]: rectangles, disks,
+//!   cubes, spheres, triangles) in a chord of length ℓ — a point y uniform on it gives
+//!   ω = (y − p_B)/|y − p_B| with pdf_θ = |y − p_B| / (ℓ sin β), β the angle between the
+//!   chord and ω (M27) — or, for a sphere, in a disk seen under an angle 2α, sampled
+//!   uniformly (M35);
 //! - **environment NEE**: θ from the plane–sphere table of the scene's environment map
 //!   ([`EnvTable`]), the map's luminance along the circle.
 //!
@@ -15,111 +17,22 @@
 //! light is cut and there is a map), uniform keeps the rest.
 
 use glam::DVec3;
-use isopath_render::emitter::Emitter;
 use isopath_render::math::Frame;
-use isopath_render::shape::Geometry;
-use isopath_render::Scene;
 use smallvec::SmallVec;
 
 use super::env_table::EnvTable;
+use super::light_cut::{CutLight, CutPiece};
 
 const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
-
-/// A rectangle light: centre, half-axis vectors and unit emitting normal.
-#[derive(Clone, Copy, Debug)]
-pub struct RectLight {
-    centre: DVec3,
-    u: DVec3,
-    v: DVec3,
-    normal: DVec3,
-}
-
-impl RectLight {
-    /// The rectangle area lights of a scene (other emitters are reached by the uniform
-    /// strategy only).
-    pub fn all(scene: &Scene) -> Vec<RectLight> {
-        scene
-            .emitters
-            .iter()
-            .filter_map(|e| match e {
-                Emitter::Area { shape, .. } => {
-                    let s = &scene.shapes[*shape as usize];
-                    match &s.geometry {
-                        Geometry::Rectangle(t) => {
-                            let n = t.normal(DVec3::Z).normalize();
-                            Some(RectLight {
-                                centre: t.point(DVec3::ZERO),
-                                u: t.vector(DVec3::X),
-                                v: t.vector(DVec3::Y),
-                                normal: if s.flip_normals { -n } else { n },
-                            })
-                        }
-                        _ => None,
-                    }
-                }
-                _ => None,
-            })
-            .collect()
-    }
-
-    /// The segment where the plane through `p` with normal `n` cuts the rectangle.
-    fn cut(&self, p: DVec3, n: DVec3) -> Option<(DVec3, DVec3)> {
-        // Points y = c + a u + b v, a, b ∈ [−1, 1], with n·(y − p) = 0.
-        let (k0, ka, kb) = (n.dot(self.centre - p), n.dot(self.u), n.dot(self.v));
-        let (swap, ka, kb) = if kb.abs() >= ka.abs() { (false, ka, kb) } else { (true, kb, ka) };
-        if kb.abs() < 1e-12 {
-            return None;
-        }
-        // b(a) = −(k0 + ka·a)/kb; keep the a ∈ [−1, 1] where |b(a)| ≤ 1.
-        let (mut lo, mut hi) = (-1.0f64, 1.0f64);
-        if ka == 0.0 {
-            if (k0 / kb).abs() > 1.0 {
-                return None;
-            }
-        } else {
-            let (a1, a2) = ((-kb - k0) / ka, (kb - k0) / ka);
-            lo = lo.max(a1.min(a2));
-            hi = hi.min(a1.max(a2));
-        }
-        if lo >= hi {
-            return None;
-        }
-        let point = |a: f64| {
-            let b = -(k0 + ka * a) / kb;
-            let (aa, bb) = if swap { (b, a) } else { (a, b) };
-            self.centre + self.u * aa + self.v * bb
-        };
-        Some((point(lo), point(hi)))
-    }
-
-    /// Where the ray p + t ω (t > 0) meets the rectangle, if it does.
-    fn hit(&self, p: DVec3, w: DVec3) -> Option<DVec3> {
-        let denom = self.normal.dot(w);
-        if denom.abs() < 1e-15 {
-            return None;
-        }
-        let t = self.normal.dot(self.centre - p) / denom;
-        if t <= 0.0 {
-            return None;
-        }
-        let y = p + w * t;
-        let d = y - self.centre;
-        let (a, b) = (d.dot(self.u) / self.u.length_squared(), d.dot(self.v) / self.v.length_squared());
-        (a.abs() <= 1.0 && b.abs() <= 1.0).then_some(y)
-    }
-}
 
 /// One light's cut through the tangent plane of a grazing point.
 #[derive(Clone, Copy, Debug)]
 struct Cut {
-    light: usize,
-    a: DVec3,
-    b: DVec3,
+    piece: CutPiece,
 }
 
 /// The direction sampler at one grazing point.
 pub struct TangentSampler<'a> {
-    lights: &'a [RectLight],
     env: Option<&'a EnvTable>,
     p: DVec3,
     frame: Frame,
@@ -134,10 +47,9 @@ impl<'a> TangentSampler<'a> {
     /// The sampler at `p` with unit normal `n`; `nee_fraction` of the samples use a light
     /// strategy when some light is cut by the tangent plane or there is an environment
     /// table.
-    pub fn new(lights: &'a [RectLight], env: Option<&'a EnvTable>, p: DVec3, n: DVec3, nee_fraction: f64) -> Self {
+    pub fn new(lights: &[CutLight], env: Option<&'a EnvTable>, p: DVec3, n: DVec3, nee_fraction: f64) -> Self {
         let frame = Frame::from_normal(n);
-        let cuts: SmallVec<[Cut; 4]> =
-            lights.iter().enumerate().filter_map(|(i, l)| l.cut(p, n).map(|(a, b)| Cut { light: i, a, b })).collect();
+        let cuts: SmallVec<[Cut; 4]> = lights.iter().filter_map(|l| l.cut(p, n).map(|piece| Cut { piece })).collect();
         let f = nee_fraction.clamp(0.0, 1.0);
         let (c_nee, c_env) = match (cuts.is_empty(), env.is_some()) {
             (false, true) => (0.5 * f, 0.5 * f),
@@ -145,22 +57,12 @@ impl<'a> TangentSampler<'a> {
             (true, true) => (0.0, f),
             (true, false) => (0.0, 0.0),
         };
-        TangentSampler { lights, env, p, frame, cuts, c_nee, c_env }
+        TangentSampler { env, p, frame, cuts, c_nee, c_env }
     }
 
     /// Density of the NEE strategy for `w` (already the mixture over cut lights).
     fn pdf_nee(&self, w: DVec3) -> f64 {
-        let mut sum = 0.0;
-        for c in &self.cuts {
-            if let Some(y) = self.lights[c.light].hit(self.p, w) {
-                let seg = c.b - c.a;
-                let len = seg.length();
-                let sin_beta = w.cross(seg / len).length();
-                if sin_beta > 1e-9 {
-                    sum += (y - self.p).length() / (len * sin_beta);
-                }
-            }
-        }
+        let sum: f64 = self.cuts.iter().map(|c| c.piece.pdf(self.p, self.frame.n, w)).sum();
         sum / self.cuts.len().max(1) as f64
     }
 
@@ -178,17 +80,7 @@ impl<'a> TangentSampler<'a> {
     pub fn sample(&self, u: [f64; 3]) -> Option<(DVec3, f64)> {
         let w = if u[0] < self.c_nee {
             let k = ((u[1] * self.cuts.len() as f64) as usize).min(self.cuts.len() - 1);
-            let c = &self.cuts[k];
-            let y = c.a + (c.b - c.a) * u[2];
-            let d = y - self.p;
-            let l = d.length();
-            if l <= 0.0 {
-                return None;
-            }
-            // Re-project onto the tangent plane (the cut is in it up to rounding).
-            let w = d / l;
-            let n = self.frame.n;
-            (w - n * n.dot(w)).normalize()
+            self.cuts[k].piece.sample(self.p, &self.frame, u[2])?
         } else if u[0] < self.c_nee + self.c_env {
             let table = self.env?;
             table.sample(&self.frame, [(u[0] - self.c_nee) / self.c_env, u[2]])
@@ -205,8 +97,15 @@ impl<'a> TangentSampler<'a> {
 mod tests {
     use super::*;
 
-    fn light() -> RectLight {
-        RectLight { centre: DVec3::new(0.0, 0.0, 2.0), u: DVec3::X * 0.5, v: DVec3::Y * 0.3, normal: -DVec3::Z }
+    fn light() -> CutLight {
+        CutLight::Rect { centre: DVec3::new(0.0, 0.0, 2.0), u: DVec3::X * 0.5, v: DVec3::Y * 0.3 }
+    }
+
+    /// Where the ray p + t ω (t > 0) meets the rectangle of [`light`], if it does.
+    fn hits_light(p: DVec3, w: DVec3) -> bool {
+        let t = (2.0 - p.z) / w.z;
+        let y = p + w * t;
+        t > 0.0 && y.x.abs() <= 0.5 && y.y.abs() <= 0.3
     }
 
     #[test]
@@ -234,7 +133,7 @@ mod tests {
         for i in 0..100 {
             let (w, pdf) = s.sample([0.0, 0.0, (i as f64 + 0.5) / 100.0]).unwrap();
             assert!(w.dot(n).abs() < 1e-12 && pdf > 0.0);
-            assert!(lights[0].hit(p, w).is_some());
+            assert!(hits_light(p, w));
         }
     }
 

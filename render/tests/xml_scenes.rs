@@ -187,6 +187,11 @@ fn malformed_files_are_refused_with_line_and_reason() {
         ("csg arity", format!("<scene>\n{sensor}\n<shape type=\"implicit\">\n<surface type=\"csg\"><string name=\"op\" value=\"union\"/>\n<surface type=\"sphere\"/>\n</surface>\n</shape>\n</scene>"), Some(4), "exactly two nested <surface>"),
         ("bad fov axis", "<scene>\n<sensor type=\"perspective\"><float name=\"fov\" value=\"30\"/>\n<string name=\"fov_axis\" value=\"z\"/>\n</sensor>\n</scene>".into(), Some(3), "unknown fov_axis 'z'"),
         ("no fov", "<scene>\n<sensor type=\"perspective\">\n</sensor>\n</scene>".into(), Some(2), "needs 'fov'"),
+        ("spot beam wider than cutoff", format!("<scene>\n{sensor}\n<emitter type=\"spot\">\n<float name=\"cutoff_angle\" value=\"20\"/>\n<float name=\"beam_width\" value=\"30\"/>\n</emitter>\n</scene>"), Some(5), "beam_width must not exceed cutoff_angle"),
+        ("spot cutoff over 90", format!("<scene>\n{sensor}\n<emitter type=\"spot\">\n<float name=\"cutoff_angle\" value=\"120\"/>\n</emitter>\n</scene>"), Some(4), "at most 90 degrees"),
+        ("spot texture", format!("<scene>\n{sensor}\n<emitter type=\"spot\">\n<texture type=\"bitmap\" name=\"texture\"/>\n</emitter>\n</scene>"), Some(4), "textures are not supported"),
+        ("directional two placements", format!("<scene>\n{sensor}\n<emitter type=\"directional\">\n<vector name=\"direction\" value=\"0,0,-1\"/>\n<transform name=\"to_world\"><rotate x=\"1\" angle=\"10\"/></transform>\n</emitter>\n</scene>"), Some(4), "'direction' or 'to_world', not both"),
+        ("directional zero direction", format!("<scene>\n{sensor}\n<emitter type=\"directional\">\n<vector name=\"direction\" value=\"0,0,0\"/>\n</emitter>\n</scene>"), Some(4), "non-zero vector"),
     ];
     let mut failures = Vec::new();
     for (what, text, line, msg) in &cases {

@@ -236,6 +236,13 @@ impl SecondaryTerm {
         } else {
             None
         };
+        // With delta lights only and two segments, the source side has room for the
+        // boundary segment alone, which no path can close on a delta light: the proxy
+        // lines can contribute nothing, only the terminator curves can.
+        let lines_contribute = max_depth != 2 || scene.emitters.iter().any(|e| !e.is_delta());
+        if !lines_contribute && curves.is_none() {
+            return None;
+        }
         let mut prepared = PreparedSecondary {
             curves,
             ctx,
@@ -251,6 +258,10 @@ impl SecondaryTerm {
             pilot_lines: 0,
             endpoint_velocities: self.endpoint_velocities,
         };
+        if !lines_contribute {
+            prepared.samples = 0;
+            return Some(prepared);
+        }
         match &self.guiding {
             Guiding::Off => {}
             Guiding::Fixed(g) => prepared.guide = (g.occluders() == n_occ && g.resolution() > 0).then(|| g.clone()),

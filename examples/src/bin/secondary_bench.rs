@@ -19,7 +19,11 @@
 //! source radiance, light tracing from p_D) and once with `bdpt` (bidirectional source
 //! and detector sides), errors against one reference (`bdpt` at the reference budget).
 //!
-//! `secondary_bench [--quick] [--res N] [--bidir-only]`
+//! Last, a delta light: the shadow scene under a point light instead of the rectangle,
+//! whose hard shadow only the terminator-curve segments (docs/math.md (M34)) reach, at
+//! the same budgets (the curves get as many samples as the proxy lines).
+//!
+//! `secondary_bench [--quick] [--res N] [--bidir-only] [--delta-only]`
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -46,6 +50,12 @@ fn plane(b: &mut SceneBuilder, y: f64, half: f64, up: bool) {
 
 /// The scenes of tests/tests/secondary.rs (shadow_scene, indirect_scene) at `res`².
 fn scene(indirect: bool, res: usize) -> Scene {
+    scene_lit(indirect, res, false)
+}
+
+/// [`scene`], the shadow scene lit by a point light in the rectangle's place when
+/// `point_light`.
+fn scene_lit(indirect: bool, res: usize, point_light: bool) -> Scene {
     let mut b = SceneBuilder::new();
     let target = if indirect { DVec3::new(0.0, 0.0, -0.4) } else { DVec3::new(0.0, 0.0, 0.1) };
     b.look_at(DVec3::new(0.0, 0.6, -1.6), target, DVec3::Y, 40.0)
@@ -60,6 +70,9 @@ fn scene(indirect: bool, res: usize) -> Scene {
         plane(&mut b, 0.0, 2.0, true);
         plane(&mut b, 2.0, 2.0, false);
         b.add_rectangle_light(DVec3::new(0.3, 1.5, 0.6), DVec3::new(0.3, 2.0, 0.6), 0.25, 60.0);
+    } else if point_light {
+        plane(&mut b, 0.0, 2.0, true);
+        b.add_emitter(isopath_render::emitter::Emitter::Point { position: DVec3::new(0.0, 2.0, 0.0), intensity: Color::splat(7.2) });
     } else {
         plane(&mut b, 0.0, 2.0, true);
         b.add_rectangle_light(DVec3::new(0.0, 2.0, 0.0), DVec3::ZERO, 0.3, 20.0);
@@ -95,6 +108,9 @@ struct Args {
     /// Only the unidirectional against bidirectional comparison.
     #[arg(long)]
     bidir_only: bool,
+    /// Only the point-light rows.
+    #[arg(long)]
+    delta_only: bool,
 }
 
 fn main() {
@@ -108,7 +124,11 @@ fn main() {
         "secondary_bench: {res}² images, {} threads; reference: NEE at {ref_lines} lines/pixel × {ref_seeds} seeds",
         rayon::current_num_threads()
     );
-    let bidir_only = args.bidir_only;
+    let (bidir_only, delta_only) = (args.bidir_only, args.delta_only);
+    if delta_only {
+        delta_light_rows(res, budgets, ref_lines, ref_seeds, seeds);
+        return;
+    }
     for indirect in [false, true].into_iter().filter(|_| !bidir_only) {
         let scene = scene(indirect, res);
         let mut space = ParamSpace::new();
@@ -122,15 +142,7 @@ fn main() {
         };
         // Reference.
         let t = Instant::now();
-        let mut reference = vec![[0.0; 3]; res * res];
-        for seed in 0..ref_seeds {
-            let (img, _, _) = eval(&term(0.5, Guiding::Off, ref_lines), 1_000_000 + seed);
-            for (r, p) in reference.iter_mut().zip(&img) {
-                for c in 0..3 {
-                    r[c] += p[c] / ref_seeds as f64;
-                }
-            }
-        }
+        let reference = average_images(res, ref_seeds, |seed| eval(&term(0.5, Guiding::Off, ref_lines), seed).0);
         let name = if indirect { "indirect" } else { "shadow" };
         println!("\n{name} scene (reference in {:.1} s)", t.elapsed().as_secs_f64());
         // A guide built once (64 lines/pixel, not timed) and reused, as across optimisation
@@ -169,6 +181,63 @@ fn main() {
         }
     }
     bidirectional_rows(res, budgets, ref_lines / 4.0, ref_seeds, seeds);
+    if !bidir_only {
+        delta_light_rows(res, budgets, ref_lines, ref_seeds, seeds);
+    }
+}
+
+/// The mean of `seeds` images `image(1_000_000 + seed)` (a reference).
+fn average_images(res: usize, seeds: u64, image: impl Fn(u64) -> Vec<[f64; 3]>) -> Vec<[f64; 3]> {
+    let mut reference = vec![[0.0; 3]; res * res];
+    for seed in 0..seeds {
+        let img = image(1_000_000 + seed);
+        for (r, p) in reference.iter_mut().zip(&img) {
+            for c in 0..3 {
+                r[c] += p[c] / seeds as f64;
+            }
+        }
+    }
+    reference
+}
+
+/// Time against error of the default term on the point-light shadow scene (module doc).
+fn delta_light_rows(res: usize, budgets: &[f64], ref_lines: f64, ref_seeds: u64, seeds: u64) {
+    let scene = scene_lit(false, res, true);
+    let mut space = ParamSpace::new();
+    space.add_translation(0, DVec3::X);
+    let eval = |lines: f64, seed: u64| {
+        let ctx = Context { scene: &scene, space: &space, spp: 1, seed, forward: None };
+        let (t, c) = (Instant::now(), cpu_seconds());
+        let img = derivative_image(&ctx, &term(0.5, Guiding::pilot(), lines), &|_| 1.0);
+        (img.pixels, t.elapsed().as_secs_f64(), cpu_seconds() - c)
+    };
+    let t = Instant::now();
+    let reference = average_images(res, ref_seeds, |seed| eval(ref_lines, seed).0);
+    println!(
+        "
+point-light shadow scene: terminator curves (reference: {ref_lines} lines/pixel × {ref_seeds} seeds, {:.1} s)",
+        t.elapsed().as_secs_f64()
+    );
+    println!(
+        "{:<18} {:>8} {:>9} {:>9} {:>10} {:>12} {:>12}",
+        "strategy", "lines/px", "wall s", "CPU s", "rel. RMSE", "1/(e²·wall)", "1/(e²·CPU)"
+    );
+    for &lines in budgets {
+        let (mut e2, mut time, mut cpu) = (0.0, 0.0, 0.0);
+        for seed in 0..seeds {
+            let (img, t, c) = eval(lines, seed);
+            e2 += relative_rmse(&img, &reference).powi(2) / seeds as f64;
+            time += t / seeds as f64;
+            cpu += c / seeds as f64;
+        }
+        println!(
+            "{:<18} {lines:>8} {time:>9.3} {cpu:>9.2} {:>10.4} {:>12.1} {:>12.1}",
+            "curves",
+            e2.sqrt(),
+            1.0 / (e2 * time),
+            1.0 / (e2 * cpu)
+        );
+    }
 }
 
 /// Run time against error of the default term under `path` and `bdpt` (see the module doc).
@@ -189,15 +258,7 @@ fn bidirectional_rows(res: usize, budgets: &[f64], ref_lines: f64, ref_seeds: u6
             (img.pixels, t.elapsed().as_secs_f64(), cpu_seconds() - c)
         };
         let t = Instant::now();
-        let mut reference = vec![[0.0; 3]; res * res];
-        for seed in 0..ref_seeds {
-            let (img, _, _) = eval(&bi, ref_lines, 1_000_000 + seed);
-            for (r, p) in reference.iter_mut().zip(&img) {
-                for c in 0..3 {
-                    r[c] += p[c] / ref_seeds as f64;
-                }
-            }
-        }
+        let reference = average_images(res, ref_seeds, |seed| eval(&bi, ref_lines, seed).0);
         println!(
             "\n{file}: path vs bdpt (reference: bdpt at {ref_lines} lines/pixel × {ref_seeds} seeds, {:.1} s)",
             t.elapsed().as_secs_f64()

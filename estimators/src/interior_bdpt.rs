@@ -16,7 +16,7 @@
 //! its fixed camera ray, so neither W_e nor G(c₀, c₁) enters f; every later surface vertex
 //! is in material form with its area factor J; f collects the BSDFs, the geometry terms
 //! G = |cos||cos|/r² (|cos| alone toward an environment direction, |cos|/r² toward a point
-//! light). Factors that do not depend on π (W_e, the emitted radiance of static
+//! light), and a spot light's falloff f(θ) toward the vertex it lights. Factors that do not depend on π (W_e, the emitted radiance of static
 //! emitters) cancel in the ratio and are left out. Strategies through delta lobes (f = 0
 //! without them) keep their recorded value and carry no derivative.
 
@@ -151,6 +151,12 @@ fn replay_strategy<'t>(
     }
     for v in verts.iter().skip(2) {
         f = f * v.jacobian;
+    }
+    // A spot's falloff (docs/math.md (M32)) toward the first vertex lit by it.
+    if let BdptVertexKind::Light { emitter } = path[m].v.kind {
+        if let isopath_render::emitter::Emitter::Spot(spot) = &scene.emitters[emitter as usize] {
+            f = f * spot.falloff(verts[m - 1].position - constant(spot.position));
+        }
     }
     let fv = f.value();
     let c = e.contribution;

@@ -7,10 +7,10 @@ use std::sync::Arc;
 use glam::DVec3;
 use isopath_estimators::{ParamKind, ParamSpace};
 use isopath_render::bsdf::Bsdf;
-use isopath_render::emitter::Emitter;
+use isopath_render::emitter::{Emitter, SpotLight};
 use isopath_render::film::Filter;
 use isopath_render::integrator::{PathIntegrator, PathRecord};
-use isopath_render::scene::{IntegratorSettings, Scene, SceneBuilder};
+use isopath_render::scene::{look_at, IntegratorKind, IntegratorSettings, Scene, SceneBuilder};
 use isopath_render::shape::Geometry;
 use isopath_render::Color;
 use isopath_sdf::{Aabb, ImplicitSurface, Plane, Sphere};
@@ -41,6 +41,29 @@ fn plane_moving_under_a_point_light() {
     check_fd("plane offset", &plane_under_point_light, plane(), ParamKind::Offset, &s);
     check_fd("plane translation", &plane_under_point_light, plane(), ParamKind::Translate(DVec3::new(0.3, 1.0, -0.2).normalize()), &s);
     check_fd("plane rotation", &plane_under_point_light, plane(), ParamKind::Rotate { axis: DVec3::X, centre: DVec3::ZERO }, &s);
+}
+
+/// A spot above the plane whose falloff (10° beam, 30° cutoff) spans the view: the
+/// shading changes with distance, angle and the falloff f(θ) of the moving points.
+fn plane_under_spot_light(kind: IntegratorKind) -> impl Fn(Arc<dyn ImplicitSurface>) -> Scene {
+    move |surface| {
+        let light = |b: &mut SceneBuilder| {
+            let t = look_at(DVec3::new(0.1, 1.0, 0.0), DVec3::new(0.1, 0.0, 0.0), DVec3::Z).unwrap();
+            b.add_emitter(Emitter::Spot(SpotLight::new(&t, Color::splat(2.0), 30.0, 10.0).unwrap()));
+        };
+        let mut scene = single_surface_scene(surface, ALBEDO, (DVec3::new(0.0, 2.0, 0.05), DVec3::ZERO, 30.0), 24, 2, &light);
+        scene.set_integrator(kind);
+        scene
+    }
+}
+
+#[test]
+fn plane_moving_under_a_spot_light_path_and_bdpt() {
+    let s = interior_only(1e-3);
+    for kind in [IntegratorKind::Path, IntegratorKind::Bdpt] {
+        let name = format!("plane under a spot ({}): offset", kind.name());
+        check_fd(&name, &plane_under_spot_light(kind), plane(), ParamKind::Offset, &s);
+    }
 }
 
 fn sphere_filling_the_view(surface: Arc<dyn ImplicitSurface>) -> Scene {

@@ -2,10 +2,12 @@
 //! (shadows, indirect occlusion), sampled by grazing points and tangent directions.
 
 pub mod bidir;
+pub mod delta;
 pub mod detect;
 mod env_table;
 mod estimator;
 pub mod guide;
+pub mod light_cut;
 pub mod source;
 pub mod tangent;
 

@@ -126,5 +126,6 @@ pub fn with_geometry_of(scene: &Scene, shape: usize, built: &Shape) -> Scene {
     s.flip_normals = old.flip_normals;
     s.name = old.name.clone();
     out.shapes[shape] = s;
+    out.rebuild_accel();
     out
 }

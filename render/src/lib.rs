@@ -7,7 +7,8 @@
 //!   from a subset of Mitsuba 3's XML with [`xml::load_file`] / [`xml::load_str`]
 //!   (line-numbered errors). Plugins follow Mitsuba's documented conventions.
 //! * Camera ([`camera`]), film and pixel filters ([`film`]), shapes ([`shape`]: implicit
-//!   surfaces from `isopath-sdf` plus the analytic `rectangle`, `disk`, `cube`), BSDFs
+//!   surfaces from `isopath-sdf` plus the analytic `rectangle`, `disk`, `cube` and
+//!   triangle meshes `obj`, `ply` ([`mesh`])), BSDFs
 //!   ([`bsdf`]), emitters ([`emitter`]). BSDF, emitter and camera evaluation is generic
 //!   over [`isopath_autodiff::Real`], so the estimators replay the same code on the tape.
 //! * Integrators ([`integrator`]): `path` (NEE + MIS + Russian roulette), `direct`,
@@ -18,13 +19,16 @@
 //!   subpaths and strategies into a [`integrator::BdptRecord`] for the estimators;
 //!   [`integrator::PathIntegrator::trace_from`] traces from any ray and
 //!   [`integrator::connect_to_camera`] is the light-tracing connection.
-//! * Implicit shapes are culled by an [`occupancy::Occupancy`] grid before sphere tracing.
+//! * Implicit shapes are culled by an [`occupancy::Occupancy`] grid before sphere tracing;
+//!   one top-level [`bvh::Bvh`] over all shapes (and one per mesh over its triangles)
+//!   answers the scene's ray queries.
 //! * Mitsuba agreement: `scripts/compare_mitsuba.py` renders `scenes/*.xml` in both.
 //! * Output: [`image_io`] (EXR f32 RGB, PNG sRGB).
 
 #![deny(missing_docs)]
 
 pub mod bsdf;
+pub mod bvh;
 pub mod camera;
 pub mod dyn_surface;
 pub mod emitter;
@@ -33,6 +37,7 @@ pub mod film;
 pub mod image_io;
 pub mod integrator;
 pub mod math;
+pub mod mesh;
 pub mod occupancy;
 pub mod sampler;
 pub mod scene;

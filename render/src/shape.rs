@@ -1,6 +1,7 @@
-//! Shapes: implicit surfaces (from `isopath-sdf`, differentiable) and Mitsuba's
-//! analytic primitives (`rectangle`, `disk`, `cube`: not differentiable), with ray
-//! intersection and uniform area sampling (for area emitters).
+//! Shapes: implicit surfaces (from `isopath-sdf`, differentiable), Mitsuba's
+//! analytic primitives (`rectangle`, `disk`, `cube`) and triangle meshes (`obj`, `ply`:
+//! [`crate::mesh`]), the last two not differentiable, with ray intersection and uniform
+//! area sampling (for area emitters).
 //!
 //! Mitsuba conventions: `rectangle` is \[−1,1\]² in the z = 0 plane with normal +z,
 //! `disk` the unit disk in z = 0 with normal +z, `cube` \[−1,1\]³ with outward normals,
@@ -14,6 +15,7 @@ use glam::{DVec2, DVec3};
 use isopath_sdf::{Aabb, ImplicitSurface, Ray};
 
 use crate::math::{square_to_uniform_disk_concentric, square_to_uniform_sphere, Transform};
+use crate::mesh::Mesh;
 use crate::occupancy::Occupancy;
 
 /// Index of a shape in [`crate::scene::Scene::shapes`].
@@ -37,6 +39,8 @@ pub enum Geometry {
     Disk(Transform),
     /// `cube`: \[−1,1\]³.
     Cube(Transform),
+    /// `obj` / `ply`: a world-space triangle mesh (shared between clones of a scene).
+    Mesh(Arc<Mesh>),
 }
 
 impl std::fmt::Debug for Geometry {
@@ -46,6 +50,7 @@ impl std::fmt::Debug for Geometry {
             Geometry::Rectangle(t) => write!(f, "Rectangle({:?})", t.m),
             Geometry::Disk(t) => write!(f, "Disk({:?})", t.m),
             Geometry::Cube(t) => write!(f, "Cube({:?})", t.m),
+            Geometry::Mesh(m) => write!(f, "Mesh({} triangles)", m.triangle_count()),
         }
     }
 }
@@ -121,6 +126,7 @@ impl Shape {
                 Aabb::from_points(pts)
             }
             Geometry::Cube(t) => Aabb::from_points(Aabb::new(DVec3::NEG_ONE, DVec3::ONE).corners().map(|c| t.point(c))),
+            Geometry::Mesh(m) => m.bbox(),
         };
         let pad = 1e-7 * (1.0 + bbox.max.abs().max(bbox.min.abs()).max_element());
         let plane_normal = match &geometry {
@@ -157,9 +163,11 @@ impl Shape {
     }
 
     /// First intersection with t ∈ (tmin, tmax] of the ray o + t d (d unit).
-    /// `inv_d` = 1/d component-wise. Returns (t, unit normal before `flip_normals`).
+    /// `inv_d` = 1/d component-wise. Returns (t, unit normal before `flip_normals`, and
+    /// for a mesh the texture coordinates of the hit; other shapes' come from
+    /// [`Shape::uv`] of the hit point).
     #[inline]
-    pub fn intersect(&self, o: DVec3, d: DVec3, inv_d: DVec3, tmin: f64, tmax: f64) -> Option<(f64, DVec3)> {
+    pub fn intersect(&self, o: DVec3, d: DVec3, inv_d: DVec3, tmin: f64, tmax: f64) -> Option<(f64, DVec3, Option<DVec2>)> {
         let (lo, hi) = ray_box(&self.bbox, o, inv_d, tmax)?;
         if hi < tmin {
             return None;
@@ -177,7 +185,7 @@ impl Shape {
                 let (_, g) = surface.value_grad(ray.at(h.t));
                 let l = g.length();
                 let n = if l > 0.0 && l.is_finite() { g / l } else { -d };
-                Some((h.t, n))
+                Some((h.t, n, None))
             }
             Geometry::Rectangle(t) | Geometry::Disk(t) => {
                 let lo_ = t.inv.transform_point3(o);
@@ -198,7 +206,7 @@ impl Shape {
                 if !inside {
                     return None;
                 }
-                Some((tt, self.plane_normal))
+                Some((tt, self.plane_normal, None))
             }
             Geometry::Cube(t) => {
                 let lo_ = t.inv.transform_point3(o);
@@ -227,7 +235,11 @@ impl Shape {
                 let pl = lo_ + tt * ld;
                 let mut nl = DVec3::ZERO;
                 nl[axis] = pl[axis].signum();
-                Some((tt, t.normal(nl).normalize()))
+                Some((tt, t.normal(nl).normalize(), None))
+            }
+            Geometry::Mesh(m) => {
+                let h = m.intersect(o, d, inv_d, tmin, tmax)?;
+                Some((h.t, m.face_normal(h.tri), Some(m.uv(h.tri, h.bary))))
             }
         }
     }
@@ -244,7 +256,8 @@ impl Shape {
                 }
                 surface.first_hit(&Ray::new(o, d), tmin.max(lo * 0.999_999), hi.min(tmax)).is_some_and(|h| h.t > tmin && h.t < tmax)
             }
-            _ => self.intersect(o, d, inv_d, tmin, tmax).is_some_and(|(t, _)| t < tmax),
+            Geometry::Mesh(m) => ray_box(&self.bbox, o, inv_d, tmax).is_some() && m.occludes(o, d, inv_d, tmin, tmax),
+            _ => self.intersect(o, d, inv_d, tmin, tmax).is_some_and(|(t, _, _)| t < tmax),
         }
     }
 
@@ -252,7 +265,8 @@ impl Shape {
     /// `rectangle` ((x+1)/2, (y+1)/2) of the local point; `disk` (r, φ/2π); an analytic
     /// `sphere` (φ/2π, θ/π) of the local direction (φ = atan2(y, x) in [0, 2π), θ the polar
     /// angle from +z); `cube` the local face coordinates ((a+1)/2, (b+1)/2) of its two
-    /// in-face axes; other implicit surfaces have no parameterization (0, 0).
+    /// in-face axes; other implicit surfaces have no parameterization (0, 0), nor has a
+    /// point of a mesh (its coordinates come with the hit, [`Shape::intersect`]).
     pub fn uv(&self, p: DVec3) -> DVec2 {
         match &self.geometry {
             Geometry::Rectangle(t) => {
@@ -267,7 +281,7 @@ impl Shape {
                 let d = (p - *c).normalize_or_zero();
                 DVec2::new(unit_turn(d.y.atan2(d.x)), d.z.clamp(-1.0, 1.0).acos() / std::f64::consts::PI)
             }
-            Geometry::Implicit { sphere: None, .. } => DVec2::ZERO,
+            Geometry::Implicit { sphere: None, .. } | Geometry::Mesh(_) => DVec2::ZERO,
             Geometry::Cube(t) => {
                 let l = t.inv.transform_point3(p);
                 let axis = l.abs().max_position();
@@ -289,6 +303,7 @@ impl Shape {
             Geometry::Rectangle(t) => 4.0 * t.vector(DVec3::X).cross(t.vector(DVec3::Y)).length(),
             Geometry::Disk(t) => std::f64::consts::PI * t.vector(DVec3::X).cross(t.vector(DVec3::Y)).length(),
             Geometry::Cube(t) => (0..3).map(|a| 2.0 * cube_face_area(t, a)).sum(),
+            Geometry::Mesh(m) => m.area(),
         }
     }
 
@@ -337,6 +352,7 @@ impl Shape {
                 nl[axis] = sign;
                 (t.point(q), t.normal(nl).normalize())
             }
+            Geometry::Mesh(m) => m.sample_area(u),
         };
         (p, if self.flip_normals { -n } else { n })
     }

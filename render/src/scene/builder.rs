@@ -169,7 +169,7 @@ impl SceneBuilder {
                 Emitter::Area { shape, .. } => {
                     let s = self.shapes.get(*shape as usize).ok_or_else(|| SceneError::new("area emitter without shape"))?;
                     if !s.can_sample() {
-                        return Err(SceneError::new("an area emitter can only be attached to a rectangle, disk, cube or sphere"));
+                        return Err(SceneError::new("an area emitter can only be attached to a rectangle, disk, cube, sphere or mesh"));
                     }
                 }
                 Emitter::Constant { .. } | Emitter::EnvMap(_) => {
@@ -209,6 +209,7 @@ impl SceneBuilder {
             environment,
             center,
             radius,
+            accel: super::ShapeAccel::build(&self.shapes),
         })
     }
 }

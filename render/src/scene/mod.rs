@@ -2,10 +2,12 @@
 //! emitters; ray queries against all shapes. Built by [`SceneBuilder`] or loaded from
 //! Mitsuba 3 XML ([`crate::xml`]).
 
+mod accel;
 mod builder;
 
 use glam::DVec3;
 
+pub use accel::ShapeAccel;
 pub use builder::{look_at, SceneBuilder};
 
 use crate::bsdf::Bsdf;
@@ -130,6 +132,10 @@ pub struct Scene {
     pub center: DVec3,
     /// Radius of that sphere.
     pub radius: f64,
+    /// The hierarchy over [`Scene::shapes`] that [`Scene::intersect`] and
+    /// [`Scene::occluded`] descend: after replacing a shape's geometry call
+    /// [`Scene::rebuild_accel`] (shapes pushed later are found without it, one by one).
+    pub accel: ShapeAccel,
 }
 
 /// Relative offset of spawned rays from a surface (in units of the scene's size, see
@@ -174,41 +180,27 @@ impl Scene {
         s.kind = kind;
     }
 
+    /// Rebuild [`Scene::accel`] over the current shapes (after a shape's geometry, and
+    /// so its bounding box, changed).
+    pub fn rebuild_accel(&mut self) {
+        self.accel = ShapeAccel::build(&self.shapes);
+    }
+
     /// Nearest intersection along o + t d, t ∈ (0, tmax], d unit.
     #[inline]
     pub fn intersect(&self, o: DVec3, d: DVec3, tmax: f64) -> Option<Hit> {
-        let inv_d = d.recip();
-        let mut best: Option<(f64, DVec3, usize)> = None;
-        let mut tbest = tmax;
-        // Analytic shapes first: their hits shorten the interval the (much costlier)
-        // sphere tracing of implicit surfaces has to search, often to nothing.
-        for pass_implicit in [false, true] {
-            for (i, s) in self.shapes.iter().enumerate() {
-                if s.is_implicit() != pass_implicit {
-                    continue;
-                }
-                if let Some((t, n)) = s.intersect(o, d, inv_d, 0.0, tbest) {
-                    if t < tbest {
-                        tbest = t;
-                        best = Some((t, n, i));
-                    }
-                }
-            }
-        }
-        best.map(|(t, n, i)| {
-            let n = if self.shapes[i].flip_normals { -n } else { n };
+        self.accel.nearest(&self.shapes, o, d, tmax).map(|(t, n, uv, i)| {
+            let s = &self.shapes[i];
+            let n = if s.flip_normals { -n } else { n };
             let p = o + d * t;
-            Hit { t, p, n, shape: i as ShapeId, uv: self.shapes[i].uv(p) }
+            Hit { t, p, n, shape: i as ShapeId, uv: uv.unwrap_or_else(|| s.uv(p)) }
         })
     }
 
     /// Whether anything blocks o + t d for t ∈ (0, tmax).
     #[inline]
     pub fn occluded(&self, o: DVec3, d: DVec3, tmax: f64) -> bool {
-        let inv_d = d.recip();
-        // Cheap analytic shapes first, implicit surfaces (sphere tracing) last.
-        self.shapes.iter().filter(|s| !s.is_implicit()).any(|s| s.occludes(o, d, inv_d, 0.0, tmax))
-            || self.shapes.iter().filter(|s| s.is_implicit()).any(|s| s.occludes(o, d, inv_d, 0.0, tmax))
+        self.accel.any(&self.shapes, o, d, tmax)
     }
 
     /// Mutual visibility of two surface points (normals `na`, `nb`; zero normal for a

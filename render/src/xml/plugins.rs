@@ -16,6 +16,7 @@ use crate::emitter::{Emitter, EnvMap};
 use crate::error::SceneError;
 use crate::film::Filter;
 use crate::math::Transform;
+use crate::mesh::{read_obj, read_ply, Mesh};
 use crate::scene::{IntegratorKind, IntegratorSettings};
 use crate::shape::Geometry;
 use crate::spectrum::Color;
@@ -385,7 +386,8 @@ impl Reader<'_> {
                 };
                 Geometry::Implicit { surface: s.into_arc(), sphere }
             }
-            _ => return Err(plugin_error(line, "shape", &ty, "sdfgrid, sphere, rectangle, cube, disk, implicit")),
+            "obj" | "ply" => Geometry::Mesh(Arc::new(self.mesh(&ty, &p, &to_world)?)),
+            _ => return Err(plugin_error(line, "shape", &ty, "sdfgrid, sphere, rectangle, cube, disk, implicit, obj, ply")),
         };
         p.finish()?;
         // Mitsuba's default BSDF: diffuse 0.5, but black on an area emitter (`Shape`'s
@@ -406,12 +408,26 @@ impl Reader<'_> {
             if !self.builder.shape(id).can_sample() {
                 return Err(SceneError::at(
                     line,
-                    format!("an area emitter cannot be attached to a '{ty}' shape (only rectangle, disk, cube, sphere)"),
+                    format!("an area emitter cannot be attached to a '{ty}' shape (only rectangle, disk, cube, sphere, obj, ply)"),
                 ));
             }
             self.builder.area_light(id, radiance);
         }
         Ok(())
+    }
+
+    /// An `obj` or `ply` mesh: `filename`, `face_normals` (false), and for `obj`
+    /// `flip_tex_coords` (true: v ↦ 1 − v, as Mitsuba).
+    fn mesh(&self, ty: &str, p: &Props, to_world: &Transform) -> Result<Mesh, SceneError> {
+        let (f, l) = p.string("filename")?.ok_or_else(|| SceneError::at(p.line, format!("a '{ty}' shape needs 'filename'")))?;
+        let path = self.file(&f, l)?;
+        let face_normals = p.bool("face_normals", false)?;
+        let read = if ty == "obj" { read_obj(&path) } else { read_ply(&path) };
+        let mut data = read.map_err(|e| SceneError::at(l, format!("{}: {e}", path.display())))?;
+        if ty == "obj" && p.bool("flip_tex_coords", true)? {
+            data.uvs.iter_mut().for_each(|uv| uv.y = 1.0 - uv.y);
+        }
+        Mesh::new(data, to_world, face_normals).map_err(|e| SceneError::at(l, format!("{}: {e}", path.display())))
     }
 
     fn sdfgrid(&self, p: &Props, to_world: Transform) -> Result<GridSdf, SceneError> {

@@ -1,0 +1,266 @@
+//! A bounding volume hierarchy over boxed primitives: binned SAH build, flattened
+//! depth-first binary layout, ordered (near child first) traversal in f64. The same
+//! structure indexes the triangles of a mesh ([`crate::mesh::Mesh`]) and the shapes of a
+//! scene (the top-level structure of [`crate::scene::Scene`]).
+//!
+//! The primitive test is a closure: the hierarchy knows boxes only.
+
+use glam::DVec3;
+use isopath_sdf::Aabb;
+
+/// Number of SAH bins per axis.
+const BINS: usize = 16;
+/// Ranges at least this large build their two halves in parallel.
+const PARALLEL_MIN: usize = 16 * 1024;
+/// Depth below which splits fall back to the object median (so that the depth, and the
+/// traversal stack, stay below MEDIAN_DEPTH + 32 for up to 2³² primitives).
+const MEDIAN_DEPTH: usize = 48;
+/// Traversal stack size.
+const STACK: usize = MEDIAN_DEPTH + 40;
+
+/// One node: its box, and either a leaf's primitive range or an interior node's
+/// second child (the first child is the next node).
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    min: DVec3,
+    max: DVec3,
+    /// Leaf: first index into [`Bvh::order`]; interior: index of the second child.
+    offset: u32,
+    /// Primitives in the leaf (0 for an interior node).
+    count: u32,
+}
+
+/// A BVH over primitives given by their boxes.
+#[derive(Clone, Debug, Default)]
+pub struct Bvh {
+    nodes: Vec<Node>,
+    /// Primitive indices in leaf order.
+    order: Vec<u32>,
+}
+
+/// A primitive's box and centroid during the build.
+#[derive(Clone, Copy)]
+struct Item {
+    min: DVec3,
+    max: DVec3,
+    c: DVec3,
+    id: u32,
+}
+
+impl Bvh {
+    /// Build over `boxes` (primitive i has box `boxes[i]`), leaves holding at most
+    /// `max_leaf` primitives (a leaf also stops splitting where the SAH finds no gain).
+    pub fn build(boxes: &[Aabb], max_leaf: usize) -> Bvh {
+        let mut items: Vec<Item> =
+            boxes.iter().enumerate().map(|(i, b)| Item { min: b.min, max: b.max, c: 0.5 * (b.min + b.max), id: i as u32 }).collect();
+        if items.is_empty() {
+            return Bvh::default();
+        }
+        let nodes = build_range(&mut items, 0, max_leaf.max(1), 0);
+        Bvh { nodes, order: items.iter().map(|it| it.id).collect() }
+    }
+
+    /// Number of nodes (0 for an empty hierarchy).
+    pub fn node_count(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Bounds of everything (None when empty).
+    pub fn bounds(&self) -> Option<Aabb> {
+        self.nodes.first().map(|n| Aabb::new(n.min, n.max))
+    }
+
+    /// Visit the primitives whose leaves the ray o + t d (`inv_d` = 1/d) enters before
+    /// `tmax`, near leaves first. `hit(prim, tmax)` tests one primitive against the
+    /// current interval and returns a closer hit parameter, which shrinks it; with
+    /// `any`, the first hit ends the traversal. Returns the closest parameter found.
+    #[inline]
+    pub fn traverse(&self, o: DVec3, inv_d: DVec3, mut tmax: f64, any: bool, mut hit: impl FnMut(u32, f64) -> Option<f64>) -> Option<f64> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let mut found = None;
+        let mut stack = [0u32; STACK];
+        let mut sp = 0usize;
+        let mut idx = 0u32;
+        if slab(&self.nodes[0], o, inv_d, tmax).is_none() {
+            return None;
+        }
+        loop {
+            let node = &self.nodes[idx as usize];
+            if node.count > 0 {
+                for k in node.offset..node.offset + node.count {
+                    if let Some(t) = hit(self.order[k as usize], tmax) {
+                        if t <= tmax {
+                            tmax = t;
+                            found = Some(t);
+                            if any {
+                                return found;
+                            }
+                        }
+                    }
+                }
+            } else {
+                let (a, b) = (idx + 1, node.offset);
+                let ta = slab(&self.nodes[a as usize], o, inv_d, tmax);
+                let tb = slab(&self.nodes[b as usize], o, inv_d, tmax);
+                match (ta, tb) {
+                    (Some(ta), Some(tb)) => {
+                        let (near, far) = if ta <= tb { (a, b) } else { (b, a) };
+                        // The build bounds the depth below STACK.
+                        stack[sp] = far;
+                        sp += 1;
+                        idx = near;
+                        continue;
+                    }
+                    (Some(_), None) => {
+                        idx = a;
+                        continue;
+                    }
+                    (None, Some(_)) => {
+                        idx = b;
+                        continue;
+                    }
+                    (None, None) => {}
+                }
+            }
+            // Pop the next subtree still in range.
+            loop {
+                if sp == 0 {
+                    return found;
+                }
+                sp -= 1;
+                let n = stack[sp];
+                if slab(&self.nodes[n as usize], o, inv_d, tmax).is_some() {
+                    idx = n;
+                    break;
+                }
+            }
+        }
+    }
+}
+
+/// Entry parameter of the ray into a node's box within [0, tmax], if it enters.
+#[inline(always)]
+fn slab(n: &Node, o: DVec3, inv_d: DVec3, tmax: f64) -> Option<f64> {
+    let t0 = (n.min - o) * inv_d;
+    let t1 = (n.max - o) * inv_d;
+    // NaN (0·∞ on a box face) compares false: min/max of glam pick the other operand.
+    let lo = t0.min(t1).max_element().max(0.0);
+    let hi = t0.max(t1).min_element().min(tmax);
+    (lo <= hi).then_some(lo)
+}
+
+fn half_area(min: DVec3, max: DVec3) -> f64 {
+    let e = (max - min).max(DVec3::ZERO);
+    e.x * e.y + e.y * e.z + e.z * e.x
+}
+
+/// Build the subtree of `items` with node indices starting at `base`; returns its
+/// nodes (depth-first, first child next to its parent).
+fn build_range(items: &mut [Item], base: u32, max_leaf: usize, depth: usize) -> Vec<Node> {
+    let (mut min, mut max) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    let (mut cmin, mut cmax) = (min, max);
+    for it in items.iter() {
+        min = min.min(it.min);
+        max = max.max(it.max);
+        cmin = cmin.min(it.c);
+        cmax = cmax.max(it.c);
+    }
+    let n = items.len();
+    let leaf = || vec![Node { min, max, offset: 0, count: n as u32 }];
+    let extent = cmax - cmin;
+    let axis = extent.max_position();
+    if n <= 1 || (extent[axis] <= 0.0 && n <= max_leaf) {
+        return leaf();
+    }
+    let mid = if extent[axis] <= 0.0 {
+        // All centroids equal: split by count.
+        n / 2
+    } else if depth >= MEDIAN_DEPTH {
+        // Deep in a degenerate distribution: object median bounds the depth.
+        items.select_nth_unstable_by(n / 2, |a, b| a.c[axis].total_cmp(&b.c[axis]));
+        n / 2
+    } else {
+        match sah_split(items, axis, cmin[axis], extent[axis], min, max, max_leaf) {
+            Some(mid) => mid,
+            None => return leaf(),
+        }
+    };
+    let (l, r) = items.split_at_mut(mid);
+    let (left, right) = if n >= PARALLEL_MIN {
+        rayon::join(|| build_range(l, base + 1, max_leaf, depth + 1), || build_range(r, 0, max_leaf, depth + 1))
+    } else {
+        (build_range(l, base + 1, max_leaf, depth + 1), build_range(r, 0, max_leaf, depth + 1))
+    };
+    let second = base + 1 + left.len() as u32;
+    let mut nodes = Vec::with_capacity(1 + left.len() + right.len());
+    nodes.push(Node { min, max, offset: second, count: 0 });
+    // Leaf offsets are relative to the range's first item and interior offsets of the
+    // right half to its own base 0: shift both into this range's frame.
+    nodes.extend(left);
+    nodes.extend(right.into_iter().map(|mut nd| {
+        nd.offset += if nd.count == 0 { second } else { mid as u32 };
+        nd
+    }));
+    nodes
+}
+
+/// The binned-SAH split of `items` along `axis` (centroids in [c0, c0 + extent]):
+/// reorders them and returns the size of the left part, or None where a leaf is
+/// cheaper (and allowed: at most `max_leaf` primitives).
+fn sah_split(items: &mut [Item], axis: usize, c0: f64, extent: f64, min: DVec3, max: DVec3, max_leaf: usize) -> Option<usize> {
+    let n = items.len();
+    let scale = BINS as f64 / extent;
+    let bin_of = |c: f64| (((c - c0) * scale) as usize).min(BINS - 1);
+    let mut bmin = [DVec3::splat(f64::INFINITY); BINS];
+    let mut bmax = [DVec3::splat(f64::NEG_INFINITY); BINS];
+    let mut bcount = [0usize; BINS];
+    for it in items.iter() {
+        let b = bin_of(it.c[axis]);
+        bcount[b] += 1;
+        bmin[b] = bmin[b].min(it.min);
+        bmax[b] = bmax[b].max(it.max);
+    }
+    let mut right_cost = [0.0; BINS];
+    let (mut rmin, mut rmax, mut rc) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY), 0usize);
+    for b in (1..BINS).rev() {
+        rmin = rmin.min(bmin[b]);
+        rmax = rmax.max(bmax[b]);
+        rc += bcount[b];
+        right_cost[b] = if rc > 0 { half_area(rmin, rmax) * rc as f64 } else { 0.0 };
+    }
+    let (mut lmin, mut lmax, mut lc) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY), 0usize);
+    let (mut best, mut best_cost) = (0usize, f64::INFINITY);
+    for b in 0..BINS - 1 {
+        lmin = lmin.min(bmin[b]);
+        lmax = lmax.max(bmax[b]);
+        lc += bcount[b];
+        if lc == 0 || lc == n {
+            continue;
+        }
+        let cost = half_area(lmin, lmax) * lc as f64 + right_cost[b + 1];
+        if cost < best_cost {
+            best_cost = cost;
+            best = b;
+        }
+    }
+    // A leaf costs n intersections, a split one traversal step plus its two sides
+    // (relative to the box's area).
+    let area = half_area(min, max);
+    if n <= max_leaf && best_cost >= (n as f64 - 1.0) * area {
+        return None;
+    }
+    if !best_cost.is_finite() {
+        items.select_nth_unstable_by(n / 2, |a, b| a.c[axis].total_cmp(&b.c[axis]));
+        return Some(n / 2);
+    }
+    let mut i = 0;
+    for j in 0..n {
+        if bin_of(items[j].c[axis]) <= best {
+            items.swap(i, j);
+            i += 1;
+        }
+    }
+    Some(i.clamp(1, n - 1))
+}

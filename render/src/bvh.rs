@@ -18,12 +18,13 @@ const MEDIAN_DEPTH: usize = 48;
 /// Traversal stack size.
 const STACK: usize = MEDIAN_DEPTH + 40;
 
-/// One node: its box, and either a leaf's primitive range or an interior node's
-/// second child (the first child is the next node).
+/// One node (32 bytes, two per cache line): its box, rounded outward to f32, and
+/// either a leaf's primitive range or an interior node's second child (the first child
+/// is the next node).
 #[derive(Clone, Copy, Debug)]
 struct Node {
-    min: DVec3,
-    max: DVec3,
+    min: [f32; 3],
+    max: [f32; 3],
     /// Leaf: first index into [`Bvh::order`]; interior: index of the second child.
     offset: u32,
     /// Primitives in the leaf (0 for an interior node).
@@ -56,7 +57,9 @@ impl Bvh {
         if items.is_empty() {
             return Bvh::default();
         }
-        let nodes = build_range(&mut items, 0, max_leaf.max(1), 0);
+        let tree = build_range(&mut items, max_leaf.max(1), 0);
+        let mut nodes = Vec::with_capacity(tree.node_count());
+        tree.flatten(&mut nodes, 0);
         Bvh { nodes, order: items.iter().map(|it| it.id).collect() }
     }
 
@@ -65,9 +68,15 @@ impl Bvh {
         self.nodes.len()
     }
 
-    /// Bounds of everything (None when empty).
-    pub fn bounds(&self) -> Option<Aabb> {
-        self.nodes.first().map(|n| Aabb::new(n.min, n.max))
+    /// Primitive indices in leaf order: the primitives of a leaf are consecutive here.
+    pub fn order(&self) -> &[u32] {
+        &self.order
+    }
+
+    /// Declare that the caller stored its primitives in [`Bvh::order`]: primitive
+    /// `order[k]` is now primitive k (contiguous leaves, no indirection in memory).
+    pub fn renumber_in_leaf_order(&mut self) {
+        self.order.iter_mut().enumerate().for_each(|(k, o)| *o = k as u32);
     }
 
     /// Visit the primitives whose leaves the ray o + t d (`inv_d` = 1/d) enters before
@@ -143,8 +152,9 @@ impl Bvh {
 /// Entry parameter of the ray into a node's box within [0, tmax], if it enters.
 #[inline(always)]
 fn slab(n: &Node, o: DVec3, inv_d: DVec3, tmax: f64) -> Option<f64> {
-    let t0 = (n.min - o) * inv_d;
-    let t1 = (n.max - o) * inv_d;
+    let v = |a: [f32; 3]| DVec3::new(a[0] as f64, a[1] as f64, a[2] as f64);
+    let t0 = (v(n.min) - o) * inv_d;
+    let t1 = (v(n.max) - o) * inv_d;
     // NaN (0·∞ on a box face) compares false: min/max of glam pick the other operand.
     let lo = t0.min(t1).max_element().max(0.0);
     let hi = t0.max(t1).min_element().min(tmax);
@@ -156,54 +166,135 @@ fn half_area(min: DVec3, max: DVec3) -> f64 {
     e.x * e.y + e.y * e.z + e.z * e.x
 }
 
-/// Build the subtree of `items` with node indices starting at `base`; returns its
-/// nodes (depth-first, first child next to its parent).
-fn build_range(items: &mut [Item], base: u32, max_leaf: usize, depth: usize) -> Vec<Node> {
+/// A built subtree before flattening: subtrees built in parallel are joined here so
+/// that every node is copied once, into the final array.
+enum Built {
+    /// A sequentially built subtree: nodes with interior offsets from its first node
+    /// and leaf offsets from its first item.
+    Flat(Vec<Node>),
+    /// A node whose two halves were built in parallel; `mid` items go to the left.
+    Split { node: Node, left: Box<Built>, right: Box<Built>, mid: u32 },
+}
+
+impl Built {
+    fn node_count(&self) -> usize {
+        match self {
+            Built::Flat(v) => v.len(),
+            Built::Split { left, right, .. } => 1 + left.node_count() + right.node_count(),
+        }
+    }
+
+    /// Append to `out`, shifting leaf offsets by `first_item`.
+    fn flatten(self, out: &mut Vec<Node>, first_item: u32) {
+        match self {
+            Built::Flat(v) => {
+                let base = out.len() as u32;
+                out.extend(v.into_iter().map(|mut nd| {
+                    nd.offset += if nd.count == 0 { base } else { first_item };
+                    nd
+                }));
+            }
+            Built::Split { mut node, left, right, mid } => {
+                let at = out.len();
+                out.push(node);
+                left.flatten(out, first_item);
+                node.offset = out.len() as u32;
+                out[at] = node;
+                right.flatten(out, first_item + mid);
+            }
+        }
+    }
+}
+
+/// Outward-rounded f32 box of [min, max].
+fn node_box(min: DVec3, max: DVec3) -> ([f32; 3], [f32; 3]) {
+    let down = |x: f64| {
+        let f = x as f32;
+        if f as f64 > x {
+            f.next_down()
+        } else {
+            f
+        }
+    };
+    let up = |x: f64| {
+        let f = x as f32;
+        if (f as f64) < x {
+            f.next_up()
+        } else {
+            f
+        }
+    };
+    (min.to_array().map(down), max.to_array().map(up))
+}
+
+/// Bounds of `items` and of their centroids.
+fn bounds(items: &[Item]) -> (DVec3, DVec3, DVec3, DVec3) {
     let (mut min, mut max) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
     let (mut cmin, mut cmax) = (min, max);
-    for it in items.iter() {
+    for it in items {
         min = min.min(it.min);
         max = max.max(it.max);
         cmin = cmin.min(it.c);
         cmax = cmax.max(it.c);
     }
+    (min, max, cmin, cmax)
+}
+
+/// Where to split `items` (reordering them), or None for a leaf.
+fn split_of(items: &mut [Item], max_leaf: usize, depth: usize, bounds: (DVec3, DVec3, DVec3, DVec3)) -> Option<usize> {
+    let (min, max, cmin, cmax) = bounds;
     let n = items.len();
-    let leaf = || vec![Node { min, max, offset: 0, count: n as u32 }];
     let extent = cmax - cmin;
     let axis = extent.max_position();
     if n <= 1 || (extent[axis] <= 0.0 && n <= max_leaf) {
-        return leaf();
+        return None;
     }
-    let mid = if extent[axis] <= 0.0 {
+    if extent[axis] <= 0.0 {
         // All centroids equal: split by count.
-        n / 2
-    } else if depth >= MEDIAN_DEPTH {
-        // Deep in a degenerate distribution: object median bounds the depth.
+        return Some(n / 2);
+    }
+    if depth >= MEDIAN_DEPTH {
+        // Deep in a degenerate distribution: the object median bounds the depth.
         items.select_nth_unstable_by(n / 2, |a, b| a.c[axis].total_cmp(&b.c[axis]));
-        n / 2
-    } else {
-        match sah_split(items, axis, cmin[axis], extent[axis], min, max, max_leaf) {
-            Some(mid) => mid,
-            None => return leaf(),
-        }
+        return Some(n / 2);
+    }
+    sah_split(items, axis, cmin[axis], extent[axis], min, max, max_leaf)
+}
+
+/// Build the subtree of `items`: in parallel halves while large, then sequentially.
+fn build_range(items: &mut [Item], max_leaf: usize, depth: usize) -> Built {
+    if items.len() < PARALLEL_MIN {
+        let mut nodes = Vec::with_capacity(2 * items.len() / max_leaf + 1);
+        build_seq(items, 0, max_leaf, depth, &mut nodes);
+        return Built::Flat(nodes);
+    }
+    let b = bounds(items);
+    let (bmin, bmax) = node_box(b.0, b.1);
+    let n = items.len() as u32;
+    let Some(mid) = split_of(items, max_leaf, depth, b) else {
+        return Built::Flat(vec![Node { min: bmin, max: bmax, offset: 0, count: n }]);
     };
     let (l, r) = items.split_at_mut(mid);
-    let (left, right) = if n >= PARALLEL_MIN {
-        rayon::join(|| build_range(l, base + 1, max_leaf, depth + 1), || build_range(r, 0, max_leaf, depth + 1))
-    } else {
-        (build_range(l, base + 1, max_leaf, depth + 1), build_range(r, 0, max_leaf, depth + 1))
+    let (left, right) = rayon::join(|| build_range(l, max_leaf, depth + 1), || build_range(r, max_leaf, depth + 1));
+    Built::Split { node: Node { min: bmin, max: bmax, offset: 0, count: 0 }, left: Box::new(left), right: Box::new(right), mid: mid as u32 }
+}
+
+/// Append the subtree of `items` (its first item at `first` of the sequential range) to
+/// `nodes`, depth first.
+fn build_seq(items: &mut [Item], first: u32, max_leaf: usize, depth: usize, nodes: &mut Vec<Node>) {
+    let b = bounds(items);
+    let (bmin, bmax) = node_box(b.0, b.1);
+    let n = items.len();
+    let Some(mid) = split_of(items, max_leaf, depth, b) else {
+        nodes.push(Node { min: bmin, max: bmax, offset: first, count: n as u32 });
+        return;
     };
-    let second = base + 1 + left.len() as u32;
-    let mut nodes = Vec::with_capacity(1 + left.len() + right.len());
-    nodes.push(Node { min, max, offset: second, count: 0 });
-    // Leaf offsets are relative to the range's first item and interior offsets of the
-    // right half to its own base 0: shift both into this range's frame.
-    nodes.extend(left);
-    nodes.extend(right.into_iter().map(|mut nd| {
-        nd.offset += if nd.count == 0 { second } else { mid as u32 };
-        nd
-    }));
-    nodes
+    let at = nodes.len();
+    nodes.push(Node { min: bmin, max: bmax, offset: 0, count: 0 });
+    let (l, r) = items.split_at_mut(mid);
+    build_seq(l, first, max_leaf, depth + 1, nodes);
+    nodes[at].offset = nodes.len() as u32;
+    build_seq(r, first + mid as u32, max_leaf, depth + 1, nodes);
 }
 
 /// The binned-SAH split of `items` along `axis` (centroids in [c0, c0 + extent]):

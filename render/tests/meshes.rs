@@ -200,10 +200,19 @@ fn normals_flip_and_uvs_follow_mitsuba() {
     assert!((h.uv - want).length() < 1e-6, "uv {:?} vs {want:?}", h.uv);
     let flipped = load_mesh(r#"<boolean name="flip_normals" value="true"/>"#, &dir);
     assert!((ray(&flipped).n + h.n).length() < 1e-12);
-    let top = mesh_of(&plain).shading_normal(0, DVec2::new(0.0, 1.0));
-    assert!((top - DVec3::Z).length() < 1e-9, "vertex normal {top:?}");
+    // Just beside the top vertex the interpolated normal is the vertex normal, +z (the
+    // mean of the four top faces' normals); with face_normals, the face normal.
+    let (o, d) = (DVec3::new(1e-4, 2e-4, 2.0), DVec3::NEG_Z);
+    let near_top = |s: &Scene| {
+        let m = mesh_of(s);
+        let mh = m.intersect(o, d, d.recip(), 0.0, f64::INFINITY).unwrap();
+        (m.shading_normal(mh.tri, mh.bary), m.face_normal(mh.tri))
+    };
+    let (smooth, face) = near_top(&plain);
+    assert!((smooth - DVec3::Z).length() < 1e-3 && (face - DVec3::Z).length() > 0.5, "vertex normal {smooth:?}, face {face:?}");
     let faceted = load_mesh(r#"<boolean name="face_normals" value="true"/>"#, &dir);
-    assert!((mesh_of(&faceted).shading_normal(0, DVec2::new(0.0, 1.0)) - h.n).length() < 1e-9);
+    let (smooth, face) = near_top(&faceted);
+    assert_eq!(smooth, face);
     assert_eq!(ray(&faceted), h);
 }
 

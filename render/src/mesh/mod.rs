@@ -97,6 +97,14 @@ impl Mesh {
                 Tri { p0: a, e1: b - a, e2: c - a }
             })
             .collect();
+        let boxes: Vec<Aabb> = tris.iter().map(|t| Aabb::from_points([t.p0, t.p0 + t.e1, t.p0 + t.e2])).collect();
+        let bbox = boxes.iter().fold(boxes[0], |a, b| a.union(b));
+        let mut bvh = Bvh::build(&boxes, LEAF_SIZE);
+        drop(boxes);
+        // Store triangles in leaf order: a leaf's triangles are adjacent in memory.
+        let tris: Vec<Tri> = bvh.order().iter().map(|&i| tris[i as usize]).collect();
+        let triangles: Vec<[u32; 3]> = bvh.order().iter().map(|&i| data.triangles[i as usize]).collect();
+        bvh.renumber_in_leaf_order();
         let areas: Vec<f64> = tris.iter().map(|t| 0.5 * t.e1.cross(t.e2).length()).collect();
         let area: f64 = areas.iter().sum();
         let normals = if face_normals {
@@ -105,7 +113,7 @@ impl Mesh {
             data.normals.iter().map(|&n| to_world.normal(n).normalize_or_zero()).collect()
         } else {
             let mut acc = vec![DVec3::ZERO; nv];
-            for (t, idx) in tris.iter().zip(&data.triangles) {
+            for (t, idx) in tris.iter().zip(&triangles) {
                 // |e1 × e2| = 2·area: the cross product weights by area.
                 let n = t.e1.cross(t.e2);
                 for &i in idx {
@@ -115,10 +123,7 @@ impl Mesh {
             acc.into_iter().map(|n| n.normalize_or_zero()).collect()
         };
         let uvs = if data.uvs.len() == nv { data.uvs } else { Vec::new() };
-        let boxes: Vec<Aabb> = tris.iter().map(|t| Aabb::from_points([t.p0, t.p0 + t.e1, t.p0 + t.e2])).collect();
-        let bbox = boxes.iter().fold(boxes[0], |a, b| a.union(b));
-        let bvh = Bvh::build(&boxes, LEAF_SIZE);
-        Ok(Mesh { tris, indices: data.triangles, normals, uvs, bvh, area_cdf: Distribution1D::new(&areas), area, bbox })
+        Ok(Mesh { tris, indices: triangles, normals, uvs, bvh, area_cdf: Distribution1D::new(&areas), area, bbox })
     }
 
     /// Number of triangles.

@@ -1,8 +1,8 @@
 //! Mitsuba 3 scene XML (the subset isopath renders): `scene`, `default` and `$name`
 //! substitution, `ref`/`id`, `integrator` (`path`, `bdpt`, `direct`), `sensor`
 //! `perspective` with `film` `hdrfilm` (`rfilter` `box`/`tent`/`gaussian`) and
-//! `sampler` `independent`, shapes `sdfgrid`, `sphere`, `rectangle`, `cube`, `disk`
-//! and isopath's `implicit` (an analytic implicit surface or smooth CSG tree, below),
+//! `sampler` `independent`, shapes `sdfgrid`, `sphere`, `rectangle`, `cube`, `disk`,
+//! `obj`, `ply` and isopath's `implicit` (an analytic implicit surface or smooth CSG tree, below),
 //! BSDFs `diffuse`, `roughconductor`, `plastic`, `roughplastic`,
 //! `twosided`, emitters `area`, `point`, `constant`, `envmap`.
 //!
@@ -16,6 +16,12 @@
 //! (default: the C² B-spline of `isopath-sdf`, differentiable, with the values as
 //! coefficients at the sample positions) or `linear` (trilinear, Mitsuba's surface).
 //! `sphere` is an implicit analytic sphere (differentiable later).
+//!
+//! `obj` and `ply` are triangle meshes ([`crate::mesh`]): `filename`, `to_world`,
+//! `face_normals` (default false), `flip_normals`, for `obj` `flip_tex_coords` (default
+//! true, v ↦ 1 − v); the file's texture coordinates reach the hits' `uv`, a nested
+//! `area` emitter samples the surface uniformly. Hits carry the geometric normal (smooth
+//! shading normals are read and kept but not used by the BSDFs yet).
 //!
 //! isopath extension: `<shape type="implicit">` holds one `<surface>` element, a tree
 //! of analytic implicit surfaces, e.g.

@@ -92,9 +92,7 @@ impl Bvh {
         let mut stack = [0u32; STACK];
         let mut sp = 0usize;
         let mut idx = 0u32;
-        if slab(&self.nodes[0], o, inv_d, tmax).is_none() {
-            return None;
-        }
+        slab(&self.nodes[0], o, inv_d, tmax)?;
         loop {
             let node = &self.nodes[idx as usize];
             if node.count > 0 {

@@ -12,8 +12,7 @@ use super::MeshData;
 /// `flip_tex_coords` is applied by the caller.
 pub fn read_obj(path: &Path) -> Result<MeshData, String> {
     let file = std::fs::File::open(path).map_err(|e| format!("cannot open: {e}"))?;
-    let options =
-        tobj::LoadOptions { single_index: true, triangulate: true, ignore_points: true, ignore_lines: true, ..Default::default() };
+    let options = tobj::LoadOptions { single_index: true, triangulate: true, ignore_points: true, ignore_lines: true };
     // Materials are the scene's business: a missing or broken .mtl is not an error.
     let (models, _) = tobj::load_obj_buf(&mut BufReader::new(file), &options, |_| Err(tobj::LoadError::OpenFileFailed))
         .map_err(|e| format!("not a valid OBJ file: {e}"))?;

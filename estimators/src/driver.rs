@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 use isopath_autodiff::{GradBuffer, Tape};
 use rayon::prelude::*;
 
+use crate::coefficients;
 use crate::forward::ForwardPaths;
 use crate::output::SampleOutput;
 use crate::term::{Context, DerivativeTerm, PreparedTerm};
@@ -82,7 +83,18 @@ pub struct DerivativeImage {
 /// Evaluate the derivative image of `ctx.scene` along the direction `direction` in
 /// `ctx.space` with the terms `terms`, in order (docs/architecture.md, "One gradient end
 /// to end": the same samples, contracted with a direction).
+/// Directions over the samples of interpolating grids are mapped onto their coefficients
+/// first ([`crate::coefficients`], docs/math.md (M5a)).
 pub fn derivative_image(ctx: &Context<'_>, terms: &[Arc<dyn DerivativeTerm>], direction: &(dyn Fn(u32) -> f64 + Sync)) -> DerivativeImage {
+    let blocks = coefficients::prefiltered_blocks(ctx);
+    if !blocks.is_empty() {
+        let d = coefficients::coefficient_direction(ctx.space.len(), &blocks, direction);
+        return derivative_image_of(ctx, terms, &|j| d[j as usize]);
+    }
+    derivative_image_of(ctx, terms, direction)
+}
+
+fn derivative_image_of(ctx: &Context<'_>, terms: &[Arc<dyn DerivativeTerm>], direction: &(dyn Fn(u32) -> f64 + Sync)) -> DerivativeImage {
     let (w, h) = (ctx.scene.film.width, ctx.scene.film.height);
     let mut total = vec![[0.0f64; 3]; w * h];
     let mut per_term = Vec::new();
@@ -123,9 +135,28 @@ fn run_image(term: &dyn PreparedTerm, pixels: usize, direction: &(dyn Fn(u32) ->
 
 /// Accumulate ∂Loss/∂π into `grad` (which must have `ctx.space.len()` entries) with the
 /// terms `terms`, given the per-pixel adjoints ∂Loss/∂I. Returns what each term did.
+/// The gradient of an interpolating grid's samples is its coefficient gradient pulled
+/// back by Pᵀ ([`crate::coefficients`], docs/math.md (M5b)).
 pub fn gradient(ctx: &Context<'_>, terms: &[Arc<dyn DerivativeTerm>], adjoint: &[[f32; 3]], grad: &mut GradBuffer<f32>) -> Vec<TermReport> {
     assert_eq!(grad.len(), ctx.space.len(), "gradient buffer does not match the parameter space");
     assert_eq!(adjoint.len(), ctx.scene.film.width * ctx.scene.film.height, "adjoint image has the wrong size");
+    let blocks = coefficients::prefiltered_blocks(ctx);
+    if blocks.is_empty() {
+        return coefficient_gradient(ctx, terms, adjoint, grad);
+    }
+    // Pᵀ acts on this call's gradient only: `grad` may hold earlier accumulations.
+    let mut coef = GradBuffer::new(grad.len(), grad.shard_count());
+    let reports = coefficient_gradient(ctx, terms, adjoint, &mut coef);
+    coefficients::add_pulled_back(&coef, &blocks, grad);
+    reports
+}
+
+fn coefficient_gradient(
+    ctx: &Context<'_>,
+    terms: &[Arc<dyn DerivativeTerm>],
+    adjoint: &[[f32; 3]],
+    grad: &mut GradBuffer<f32>,
+) -> Vec<TermReport> {
     run_terms(ctx, terms, |_, prepared| {
         let rejected = AtomicU64::new(0);
         grad.run_blocks(prepared.blocks(), |b, shard| {

@@ -53,6 +53,7 @@
 #![deny(missing_docs)]
 
 pub mod attach;
+pub mod coefficients;
 pub mod colormap;
 pub mod driver;
 pub mod forward;

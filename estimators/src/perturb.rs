@@ -13,7 +13,7 @@ use std::sync::Arc;
 
 use glam::{DMat3, DQuat, DVec3};
 use isopath_sdf::trace::{generic_first_hit, generic_line_crossings, TraceParams};
-use isopath_sdf::{Aabb, ImplicitSurface, Interval, Ray, RayHit, Stencil};
+use isopath_sdf::{Aabb, ImplicitSurface, Interval, Prefilter, Ray, RayHit, Stencil};
 
 use crate::params::ParamKind;
 
@@ -136,6 +136,14 @@ impl ImplicitSurface for Perturbed {
         for e in out.as_mut_slice() {
             e.grad = self.rotation * e.grad;
         }
+    }
+
+    fn param_prefilter(&self) -> Option<Prefilter> {
+        self.inner.param_prefilter()
+    }
+
+    fn derivative_limitation(&self) -> Option<&'static str> {
+        self.inner.derivative_limitation()
     }
 
     fn bounding_box(&self) -> Aabb {

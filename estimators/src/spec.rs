@@ -49,8 +49,11 @@ impl ParamSpec {
                 let ids: Vec<&str> = scene.shapes.iter().map(|s| s.name.as_str()).filter(|n| !n.is_empty()).collect();
                 format!("no shape with id '{id}' (ids in the scene: {})", if ids.is_empty() { "none".to_string() } else { ids.join(", ") })
             })?;
-            if s.implicit().is_none() {
+            let Some(surface) = s.implicit() else {
                 return Err(format!("shape '{id}' is not an implicit surface; only implicit surfaces are differentiable"));
+            };
+            if let Some(why) = surface.derivative_limitation() {
+                return Err(format!("shape '{id}' cannot be differentiated: {why}"));
             }
             Ok((i, s))
         };

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use glam::{DMat3, DVec3};
 use isopath_sdf::trace::TraceParams;
-use isopath_sdf::{Aabb, ImplicitSurface, Interval, Ray, RayHit, Stencil};
+use isopath_sdf::{Aabb, ImplicitSurface, Interval, Prefilter, Ray, RayHit, Stencil};
 
 /// A shared implicit surface behind a pointer; every method forwards.
 #[derive(Clone)]
@@ -33,6 +33,12 @@ impl ImplicitSurface for DynSurface {
     }
     fn param_stencil(&self, x: DVec3, out: &mut Stencil) {
         self.0.param_stencil(x, out)
+    }
+    fn param_prefilter(&self) -> Option<Prefilter> {
+        self.0.param_prefilter()
+    }
+    fn derivative_limitation(&self) -> Option<&'static str> {
+        self.0.derivative_limitation()
     }
     fn bounding_box(&self) -> Aabb {
         self.0.bounding_box()

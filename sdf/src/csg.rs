@@ -100,6 +100,9 @@ impl<A: ImplicitSurface, B: ImplicitSurface> ImplicitSurface for SmoothCsg<A, B>
     fn max_stencil_len(&self) -> usize {
         self.a.max_stencil_len() + self.b.max_stencil_len()
     }
+    fn derivative_limitation(&self) -> Option<&'static str> {
+        self.a.derivative_limitation().or(self.b.derivative_limitation())
+    }
     /// ∂r/∂θ_j = r_a w_j, ∂∇r/∂θ_j = r_a ∇w_j + (r_aa ∇a + r_ab ∇b) w_j for a
     /// parameter of `a` (symmetrically for `b`).
     fn param_stencil(&self, x: DVec3, out: &mut Stencil) {

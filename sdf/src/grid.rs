@@ -2,6 +2,12 @@
 //! (docs/math.md (M5)) or as Mitsuba's trilinear `sdfgrid` (docs/math.md#tricubic-b-spline-grid),
 //! placed in the world by an affine map.
 //!
+//! A cubic grid holds either its B-spline coefficients as parameters ([`GridSdf::new`],
+//! the diffsdf convention: the spline smooths the values) or samples that the spline
+//! interpolates ([`GridSdf::interpolating`]: coefficients c = P s, the prefilter of
+//! docs/math.md (M5a); the parameters are the samples, and the estimators pull
+//! coefficient gradients back with Pᵀ, (M5b)).
+//!
 //! Coordinates: world x, local u ∈ [0, 1]³ (x = to_world·u), index space s:
 //! * [`Interp::Cubic`]: coefficient i sits at u = (i + 0.5)/N, s = u·N − 0.5; a point
 //!   with i = ⌊s⌋, a = s − i uses taps i−1 … i+2, indices clamped to [0, N−1];
@@ -25,8 +31,14 @@ use crate::bricks::Bricks;
 use crate::bspline;
 use crate::grid_bounds::BoundMethod;
 use crate::interval::Interval;
+use crate::prefilter::Prefilter;
 use crate::surface::{ImplicitSurface, Ray, RayHit, Stencil, StencilEntry};
 use crate::trace::TraceParams;
+
+/// Why derivatives of trilinear grids are refused ([`ImplicitSurface::derivative_limitation`]).
+pub const TRILINEAR_LIMITATION: &str = "a trilinear grid (interpolation=\"linear\") is only C⁰: most of its silhouette and \
+shadow boundaries lie on the creases between cells, which the boundary terms do not sample, so its derivatives would miss them; \
+use interpolation=\"cubic_interpolating\" (a C² spline through the same samples) or \"cubic\" for derivatives";
 
 /// How grid values are interpolated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -108,6 +120,9 @@ pub struct GridSdf {
     pub(crate) skip_empty: bool,
     pub(crate) bound_method: BoundMethod,
     trace: Option<TraceParams>,
+    /// The samples an interpolating grid's coefficients `data` are the prefilter of
+    /// (its parameters); `None` when the coefficients are the parameters.
+    samples: Option<Vec<f32>>,
     /// Cubic grid on a CPU with AVX2 and FMA: the `avx` kernels are used.
     fast: bool,
 }
@@ -149,8 +164,53 @@ impl GridSdf {
             skip_empty: true,
             bound_method: BoundMethod::default(),
             trace: None,
+            samples: None,
             fast: interp == Interp::Cubic && simd_available(),
         }
+    }
+
+    /// A cubic grid whose C² spline passes through `samples` at the nodes (x fastest,
+    /// node (i, j, k) at the coefficient position of [`GridSdf::new`]'s cubic mode):
+    /// the coefficients are the prefilter c = P s (docs/math.md (M5a), in f64, stored
+    /// as f32), and the parameters ([`GridSdf::params`], [`ImplicitSurface::param_prefilter`])
+    /// are the samples. Panics as [`GridSdf::new`].
+    pub fn interpolating(res: [usize; 3], samples: Vec<f32>, to_world: DAffine3) -> Self {
+        assert!(res.iter().all(|&n| n >= 2), "GridSdf: every resolution must be ≥ 2, got {res:?}");
+        assert_eq!(samples.len(), res[0] * res[1] * res[2], "GridSdf: data length does not match {res:?}");
+        assert!(samples.iter().all(|v| v.is_finite()), "GridSdf: non-finite value");
+        let mut g = Self::new(res, Self::coefficients_of(res, &samples), Interp::Cubic, to_world);
+        g.samples = Some(samples);
+        g
+    }
+
+    /// This cubic grid's values read as samples to interpolate instead of coefficients
+    /// (the same nodes, placement and query settings); a trilinear or already
+    /// interpolating grid is returned unchanged.
+    pub fn to_interpolating(&self) -> Self {
+        if self.interp != Interp::Cubic || self.samples.is_some() {
+            return self.clone();
+        }
+        let mut g = Self::interpolating(self.res, self.data.clone(), self.to_world);
+        g.copy_settings_from(self);
+        g
+    }
+
+    /// The prefiltered coefficients of `samples` (bounded by 3·max|s|: finite).
+    fn coefficients_of(res: [usize; 3], samples: &[f32]) -> Vec<f32> {
+        let mut c: Vec<f64> = samples.iter().map(|&v| v as f64).collect();
+        Prefilter { res }.apply(&mut c);
+        c.into_iter().map(|v| v as f32).collect()
+    }
+
+    /// Whether the spline interpolates samples ([`GridSdf::interpolating`]).
+    pub fn is_interpolating(&self) -> bool {
+        self.samples.is_some()
+    }
+
+    /// The parameters: the samples of an interpolating grid, else the values of
+    /// [`GridSdf::data`].
+    pub fn params(&self) -> &[f32] {
+        self.samples.as_deref().unwrap_or(&self.data)
     }
 
     fn index_scale(res: [usize; 3], interp: Interp) -> DVec3 {
@@ -199,7 +259,8 @@ impl GridSdf {
         self.res
     }
 
-    /// The values, x fastest.
+    /// The values the grid is evaluated with, x fastest: B-spline coefficients (cubic;
+    /// for an interpolating grid the prefilter of its samples) or trilinear samples.
     pub fn data(&self) -> &[f32] {
         &self.data
     }
@@ -230,25 +291,38 @@ impl GridSdf {
         (k * self.res[1] + j) * self.res[0] + i
     }
 
-    /// Replace all values (same resolution; brick bounds are rebuilt).
+    /// Replace all parameters ([`GridSdf::params`]; same resolution; an interpolating
+    /// grid is prefiltered again and brick bounds are rebuilt).
     pub fn set_data(&mut self, data: Vec<f32>) {
         assert_eq!(data.len(), self.data.len(), "GridSdf::set_data: wrong length");
         assert!(data.iter().all(|v| v.is_finite()), "GridSdf::set_data: non-finite value");
-        self.data = data;
+        match &mut self.samples {
+            Some(s) => {
+                self.data = Self::coefficients_of(self.res, &data);
+                *s = data;
+            }
+            None => self.data = data,
+        }
         self.bricks = Bricks::build(self.res, &self.data, self.interp);
     }
 
-    /// Edit the values in place (e.g. an optimizer step); brick bounds are rebuilt
-    /// afterwards. Panics if the edit leaves a non-finite value.
+    /// Edit the parameters ([`GridSdf::params`]) in place (e.g. an optimizer step); an
+    /// interpolating grid is prefiltered again and brick bounds are rebuilt afterwards.
+    /// Panics if the edit leaves a non-finite value.
     pub fn modify(&mut self, f: impl FnOnce(&mut [f32])) {
-        f(&mut self.data);
-        assert!(self.data.iter().all(|v| v.is_finite()), "GridSdf::modify: non-finite value");
+        let p = self.samples.as_mut().unwrap_or(&mut self.data);
+        f(p);
+        assert!(p.iter().all(|v| v.is_finite()), "GridSdf::modify: non-finite value");
+        if let Some(s) = &self.samples {
+            self.data = Self::coefficients_of(self.res, s);
+        }
         self.bricks = Bricks::build(self.res, &self.data, self.interp);
     }
 
-    /// The same values read with another interpolation mode (node positions change).
+    /// The same parameters ([`GridSdf::params`]) read with another interpolation mode
+    /// as plain values (node positions change).
     pub fn with_interp(&self, interp: Interp) -> Self {
-        let mut g = Self::new(self.res, self.data.clone(), interp, self.to_world);
+        let mut g = Self::new(self.res, self.params().to_vec(), interp, self.to_world);
         g.copy_settings_from(self);
         g
     }
@@ -724,6 +798,14 @@ impl ImplicitSurface for GridSdf {
     }
     fn param_count(&self) -> usize {
         self.data.len()
+    }
+    fn param_prefilter(&self) -> Option<Prefilter> {
+        self.samples.as_ref().map(|_| Prefilter { res: self.res })
+    }
+    /// A trilinear grid's silhouettes lie mostly on the creases between cells, where ψ
+    /// jumps sign without vanishing (docs/math.md#trilinear-grids-and-derivatives).
+    fn derivative_limitation(&self) -> Option<&'static str> {
+        (self.interp == Interp::Linear).then_some(TRILINEAR_LIMITATION)
     }
 
     fn grid_resolution(&self) -> Option<[usize; 3]> {

@@ -7,7 +7,7 @@
 //! set, and freeze them; (2) solve |∇d| = 1 elsewhere by fast sweeping (Zhao 2005:
 //! Gauss–Seidel with the Godunov upwind update, 8 sweep orders, repeated until no
 //! change); (3) for a cubic grid, turn the node values into B-spline coefficients
-//! that interpolate them ([`prefilter`]), so that the new zero set is the zero set
+//! that interpolate them ([`crate::Prefilter`]), so that the new zero set is the zero set
 //! of an interpolant of distances, not shifted by the smoothing of the spline.
 //!
 //! Spacing: the world length of one index step per axis (assumes the placement's
@@ -16,6 +16,7 @@
 use rayon::prelude::*;
 
 use crate::grid::{GridSdf, Interp};
+use crate::prefilter::Prefilter;
 use crate::surface::ImplicitSurface;
 
 /// Solve |∇d| = 1 for unsigned distances `d` (x fastest, resolution `res`, world
@@ -109,41 +110,6 @@ fn godunov(a: [f64; 3], h: [f64; 3]) -> f64 {
     u
 }
 
-/// Solve, per axis, for B-spline coefficients whose spline takes the given values
-/// at the nodes: (c_{i−1} + 4c_i + c_{i+1})/6 = v_i with clamped ends
-/// (c_{−1} = c_0, c_N = c_{N−1}), by the Thomas algorithm on every grid line.
-pub fn prefilter(res: [usize; 3], v: &mut [f64]) {
-    let [nx, ny, nz] = res;
-    let strides = [1, nx, nx * ny];
-    for axis in 0..3 {
-        let n = res[axis];
-        let st = strides[axis];
-        let lines: Vec<usize> = match axis {
-            0 => (0..ny * nz).map(|l| l * nx).collect(),
-            1 => (0..nx * nz).map(|l| (l / nx) * nx * ny + l % nx).collect(),
-            _ => (0..nx * ny).collect(),
-        };
-        let mut cp = vec![0.0; n];
-        let mut dp = vec![0.0; n];
-        for start in lines {
-            // Rows: diag b_i, off-diagonals 1/6.
-            let (a, c) = (1.0 / 6.0, 1.0 / 6.0);
-            let b = |i: usize| if i == 0 || i == n - 1 { 5.0 / 6.0 } else { 4.0 / 6.0 };
-            cp[0] = c / b(0);
-            dp[0] = v[start] / b(0);
-            for i in 1..n {
-                let m = b(i) - a * cp[i - 1];
-                cp[i] = if i + 1 < n { c / m } else { 0.0 };
-                dp[i] = (v[start + i * st] - a * dp[i - 1]) / m;
-            }
-            v[start + (n - 1) * st] = dp[n - 1];
-            for i in (0..n - 1).rev() {
-                v[start + i * st] = dp[i] - cp[i] * v[start + (i + 1) * st];
-            }
-        }
-    }
-}
-
 /// World spacing of one index step per axis, from the world-to-index map.
 pub(crate) fn spacing(to_index: &glam::DAffine3) -> [f64; 3] {
     let m = to_index.inverse().matrix3;
@@ -201,7 +167,7 @@ pub fn redistance(g: &GridSdf) -> GridSdf {
         })
         .collect();
     if g.interp() == Interp::Cubic {
-        prefilter(res, &mut out);
+        Prefilter { res }.apply(&mut out);
     }
     let mut r = g.clone();
     r.set_data(out.into_iter().map(|v| v as f32).collect());
@@ -223,7 +189,7 @@ pub fn upsample(g: &GridSdf, res: [usize; 3]) -> GridSdf {
         })
         .collect();
     if g.interp() == Interp::Cubic {
-        prefilter(res, &mut v);
+        Prefilter { res }.apply(&mut v);
     }
     let mut out = GridSdf::new(res, v.into_iter().map(|x| x as f32).collect(), g.interp(), g.to_world());
     out.copy_settings_from(g);
@@ -246,7 +212,7 @@ mod tests {
         let res = [5, 4, 3];
         let v0: Vec<f64> = (0..60).map(|i| ((i * 37) % 11) as f64 - 5.0).collect();
         let mut c = v0.clone();
-        prefilter(res, &mut c);
+        Prefilter { res }.apply(&mut c);
         let g = GridSdf::new(res, c.iter().map(|&x| x as f32).collect(), Interp::Cubic, glam::DAffine3::IDENTITY);
         for k in 0..3 {
             for j in 0..4 {

@@ -5,6 +5,7 @@ use glam::{DMat3, DVec3};
 
 use crate::aabb::Aabb;
 use crate::interval::Interval;
+use crate::prefilter::Prefilter;
 use crate::trace::{self, TraceParams};
 
 /// A ray (or a whole line) `origin + t·dir`. `dir` need not be unit length: every
@@ -161,6 +162,24 @@ pub trait ImplicitSurface: Send + Sync {
         out.clear();
     }
 
+    /// The linear map c = P θ from the parameters θ to the coefficients c that
+    /// [`ImplicitSurface::param_stencil`] indexes, where they differ: an interpolating
+    /// cubic grid, whose parameters are the samples and whose coefficients are their
+    /// prefilter (docs/math.md (M5a)). `None` (the default): the stencil's indices are
+    /// the parameters. The estimators map directions through P and gradients through Pᵀ
+    /// (docs/math.md (M5b)).
+    fn param_prefilter(&self) -> Option<Prefilter> {
+        None
+    }
+
+    /// Why derivatives with respect to this surface's motion or parameters cannot be
+    /// estimated, if they cannot (a trilinear grid: most of its silhouette lies on the
+    /// creases between cells, which the boundary terms do not sample); `None` (the
+    /// default) when they can. Forward rendering is unaffected.
+    fn derivative_limitation(&self) -> Option<&'static str> {
+        None
+    }
+
     /// A box containing the whole surface φ = 0 (and where ray queries search).
     fn bounding_box(&self) -> Aabb;
 
@@ -243,6 +262,8 @@ macro_rules! forward_surface {
             fn grid_resolution(&self) -> Option<[usize; 3]> { (**self).grid_resolution() }
             fn max_stencil_len(&self) -> usize { (**self).max_stencil_len() }
             fn param_stencil(&self, x: DVec3, out: &mut Stencil) { (**self).param_stencil(x, out) }
+            fn param_prefilter(&self) -> Option<Prefilter> { (**self).param_prefilter() }
+            fn derivative_limitation(&self) -> Option<&'static str> { (**self).derivative_limitation() }
             fn bounding_box(&self) -> Aabb { (**self).bounding_box() }
             fn lipschitz_bound(&self, b: &Aabb) -> f64 { (**self).lipschitz_bound(b) }
             fn hessian_bound(&self, b: &Aabb) -> f64 { (**self).hessian_bound(b) }

@@ -1,6 +1,8 @@
 //! Derivatives with respect to grid SDFs: rigid motions of tricubic grids (a sphere and
-//! the bunny) against finite differences, single voxels against finite differences, and
-//! the gradient contraction against the derivative-image contraction.
+//! the bunny) against finite differences, single voxels (coefficients, and samples of an
+//! interpolating grid) against finite differences, the gradient contraction against the
+//! derivative-image contraction (which for an interpolating grid checks Pᵀ against P),
+//! and the refusal of trilinear grids for derivatives.
 
 use std::sync::Arc;
 
@@ -21,8 +23,8 @@ fn against_constant_background(surface: Arc<dyn ImplicitSurface>) -> Scene {
     single_surface_scene(surface, Color::new(0.2, 0.5, 0.8), (DVec3::new(0.5, 0.8, 3.0), DVec3::splat(0.5), 28.0), 24, 2, &env)
 }
 
-fn grid_sphere(n: usize) -> Arc<GridSdf> {
-    Arc::new(GridSdf::from_fn([n, n, n], Interp::Cubic, DAffine3::IDENTITY, |x| (x - DVec3::new(0.52, 0.5, 0.48)).length() - 0.3))
+fn grid_sphere(n: usize) -> GridSdf {
+    GridSdf::from_fn([n, n, n], Interp::Cubic, DAffine3::IDENTITY, |x| (x - DVec3::new(0.52, 0.5, 0.48)).length() - 0.3)
 }
 
 fn visible_terms(h: f64) -> FdSettings {
@@ -31,7 +33,7 @@ fn visible_terms(h: f64) -> FdSettings {
 
 #[test]
 fn grid_sphere_rigid_motions_and_dilation() {
-    let g: Arc<dyn ImplicitSurface> = grid_sphere(24);
+    let g: Arc<dyn ImplicitSurface> = Arc::new(grid_sphere(24));
     let s = visible_terms(4e-3);
     check_fd("grid sphere: translation x", &against_constant_background, g.clone(), ParamKind::Translate(DVec3::X), &s);
     check_fd("grid sphere: offset", &against_constant_background, g.clone(), ParamKind::Offset, &s);
@@ -79,7 +81,7 @@ fn silhouette_voxel(g: &GridSdf, scene: &Scene) -> usize {
 
 #[test]
 fn single_voxels_against_finite_differences() {
-    let g = grid_sphere(16);
+    let g = Arc::new(grid_sphere(16));
     let scene = against_constant_background(g.clone());
     let j = silhouette_voxel(&g, &scene);
     // Grid values are distances (±0.3 here): a step of 0.02 moves the surface by about
@@ -89,10 +91,45 @@ fn single_voxels_against_finite_differences() {
 }
 
 #[test]
-fn gradient_contraction_equals_derivative_image_contraction() {
-    // Σ_pixels A · (∂I/∂θ_j) from a derivative image along e_j must equal the gradient's
-    // entry j for adjoint image A: the same samples, contracted the other way.
-    let g = grid_sphere(16);
+fn single_samples_of_an_interpolating_grid_against_finite_differences() {
+    // The parameter is a sample: moving it moves every coefficient (c = P s), and the FD
+    // renders re-prefilter the perturbed samples.
+    let g = Arc::new(grid_sphere(16).to_interpolating());
+    let scene = against_constant_background(g.clone());
+    let j = silhouette_voxel(&g, &scene);
+    // A sample moves the surface 3–5 times more than a coefficient (its cardinal function
+    // peaks at 1, a B-spline weight at 0.3): half the step of the coefficient test.
+    let h = 1e-2;
+    check_voxel_fd("interpolating silhouette sample", &scene, g, j, &FdSettings { h, ..visible_terms(h) });
+}
+
+#[test]
+fn interpolating_grid_translation() {
+    let g: Arc<dyn ImplicitSurface> = Arc::new(grid_sphere(24).to_interpolating());
+    check_fd(
+        "interpolating grid sphere: translation x",
+        &against_constant_background,
+        g,
+        ParamKind::Translate(DVec3::X),
+        &visible_terms(4e-3),
+    );
+}
+
+#[test]
+fn trilinear_grids_are_refused_for_derivatives_and_still_render() {
+    let g: Arc<dyn ImplicitSurface> = Arc::new(grid_sphere(12).with_interp(Interp::Linear));
+    let mut scene = against_constant_background(g);
+    scene.shapes[0].name = "ball".into();
+    let err = isopath_estimators::spec::ParamSpec::parse("translate:ball:x", &scene).unwrap_err();
+    assert!(err.contains("'ball'") && err.contains("cubic_interpolating") && err.contains("linear"), "{err}");
+    let img = isopath_tests::image_of(&scene, 1);
+    assert!(img.iter().all(|p| p.iter().all(|v| v.is_finite())));
+    assert!(img.iter().any(|p| p[2] < 0.9), "the trilinear sphere must be visible");
+}
+
+/// Σ_pixels A · (∂I/∂θ_k) from derivative images along e_k against the gradient's entry k
+/// for adjoint image A, for a few voxels next to the silhouette voxel.
+fn contraction_check(g: Arc<GridSdf>) {
     let scene = against_constant_background(g.clone());
     let mut space = ParamSpace::new();
     space.add_grid_values(0, g.as_ref());
@@ -114,4 +151,17 @@ fn gradient_contraction_equals_derivative_image_contraction() {
     }
     assert!(checked >= 2, "the chosen voxels must influence the image");
     assert!(grad.iter().all(|g| g.is_finite()));
+}
+
+#[test]
+fn gradient_contraction_equals_derivative_image_contraction() {
+    // The same samples, contracted the other way.
+    contraction_check(Arc::new(grid_sphere(16)));
+}
+
+#[test]
+fn interpolating_gradient_is_the_transpose_of_its_directions() {
+    // Directions go through P (δc = P δs), gradients through Pᵀ: the contractions agree
+    // only if the pull-back is the adjoint of the push-forward (docs/math.md (M5b)).
+    contraction_check(Arc::new(grid_sphere(16).to_interpolating()));
 }

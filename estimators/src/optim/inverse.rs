@@ -261,6 +261,11 @@ impl Optimizer {
     /// views are inconsistent.
     pub fn new(views: Vec<View>, shape: usize, initial: GridSdf, settings: Settings) -> Result<Optimizer, String> {
         Self::check(&views, shape, &settings)?;
+        if initial.interp() != Interp::Cubic || initial.is_interpolating() {
+            return Err(
+                "the optimizer updates B-spline coefficients: the initial grid must be a cubic grid (interpolation=\"cubic\")".into()
+            );
+        }
         let n = settings.resolution_at(0);
         let grid = if initial.res() == [n; 3] { initial } else { initial.upsampled([n; 3]).redistanced() };
         let adam = Self::fresh_adam(&settings, grid.data().len());

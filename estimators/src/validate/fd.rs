@@ -221,16 +221,28 @@ pub fn compare(
     }
 }
 
-/// Compare the derivative along one grid value `j` of shape 0 (a grid `g`) with finite
-/// differences of the grid perturbed by ±`settings.h` at that value, and assert that the
+/// Compare the derivative along one grid value `j` of shape 0 (a grid `g`; for an
+/// interpolating grid, sample `j`) with finite differences of the grid perturbed by
+/// ±`settings.h` at that value, and assert that the
 /// voxel changes the image measurably (FD image sum beyond 5σ) and that the comparison
 /// passes as in [`check_fd`].
 pub fn check_voxel_fd(label: &str, scene: &Scene, g: Arc<GridSdf>, j: usize, settings: &FdSettings) -> FdReport {
     let mut space = ParamSpace::new();
     space.add_grid_values(0, g.as_ref());
     let dir = move |k: u32| if k as usize == j { 1.0 } else { 0.0 };
-    let plus = replace_surface(scene, 0, Arc::new(Perturbed::param(g.clone(), j, settings.h)));
-    let minus = replace_surface(scene, 0, Arc::new(Perturbed::param(g, j, -settings.h)));
+    // An interpolating grid's parameter is a sample: the perturbed grids are prefiltered
+    // again (every coefficient moves), not perturbed in one coefficient.
+    let moved = |d: f64| -> Arc<dyn ImplicitSurface> {
+        if g.is_interpolating() {
+            let mut p = (*g).clone();
+            p.modify(|v| v[j] += d as f32);
+            Arc::new(p)
+        } else {
+            Arc::new(Perturbed::param(g.clone(), j, d))
+        }
+    };
+    let plus = replace_surface(scene, 0, moved(settings.h));
+    let minus = replace_surface(scene, 0, moved(-settings.h));
     let r = compare(scene, &space, &dir, &plus, &minus, settings);
     println!(
         "{label} (voxel {j}): z² mean {:.2} median {:.2}, sums {:.4} vs FD {:.4} (± {:.4})",

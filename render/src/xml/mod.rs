@@ -14,7 +14,12 @@
 //! with `res_x`, `res_y`, `res_z`, x fastest — whose sample (i, j, k) sits at
 //! (i, j, k)/(N − 1) of \[0,1\]³, placed by `to_world`. `interpolation` is `cubic`
 //! (default: the C² B-spline of `isopath-sdf`, differentiable, with the values as
-//! coefficients at the sample positions) or `linear` (trilinear, Mitsuba's surface).
+//! coefficients at the sample positions: the spline smooths them, thin parts shrink),
+//! `cubic_interpolating` (the C² spline through the samples: their prefilter is the
+//! coefficients, docs/math.md (M5a); differentiable with respect to the samples; the
+//! closest differentiable match of Mitsuba's surface) or `linear` (trilinear, Mitsuba's
+//! surface; forward rendering only: derivatives of it are refused, see
+//! `isopath_sdf::grid::TRILINEAR_LIMITATION`).
 //! `sphere` is an implicit analytic sphere (differentiable later).
 //!
 //! isopath extension: `<shape type="implicit">` holds one `<surface>` element, a tree

@@ -415,7 +415,10 @@ impl Reader<'_> {
     }
 
     fn sdfgrid(&self, p: &Props, to_world: Transform) -> Result<GridSdf, SceneError> {
-        let interp = p.choice("interpolation", &[("cubic", Interp::Cubic), ("linear", Interp::Linear)])?.unwrap_or(Interp::Cubic);
+        // (mode, whether the spline interpolates the samples: docs/math.md (M5a)).
+        let modes =
+            [("cubic", (Interp::Cubic, false)), ("cubic_interpolating", (Interp::Cubic, true)), ("linear", (Interp::Linear, false))];
+        let (interp, interpolating) = p.choice("interpolation", &modes)?.unwrap_or((Interp::Cubic, false));
         let (res, data) = if let Some((f, l)) = p.string("filename")? {
             let path = self.file(&f, l)?;
             let v = isopath_sdf::read_vol(&path).map_err(|e| SceneError::at(l, format!("cannot read grid {}: {e}", path.display())))?;
@@ -463,7 +466,7 @@ impl Reader<'_> {
                 to_world.m * glam::DAffine3::from_scale_rotation_translation(scale, glam::DQuat::IDENTITY, shift)
             }
         };
-        Ok(GridSdf::new(res, data, interp, m))
+        Ok(if interpolating { GridSdf::interpolating(res, data, m) } else { GridSdf::new(res, data, interp, m) })
     }
 
     fn surface(&self, n: Node) -> Result<Built, SceneError> {

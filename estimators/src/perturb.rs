@@ -17,6 +17,13 @@ use isopath_sdf::{Aabb, ImplicitSurface, Interval, Prefilter, Ray, RayHit, Stenc
 
 use crate::params::ParamKind;
 
+/// The coefficients a parameter step changes: one (the parameter is a coefficient), or
+/// all of them (a sample of an interpolating grid: δc = P δs, docs/math.md (M5a)).
+enum CoefficientStep {
+    One(usize, f64),
+    Dense(Vec<f64>),
+}
+
 /// A surface moved, offset and/or with one parameter changed.
 pub struct Perturbed {
     inner: Arc<dyn ImplicitSurface>,
@@ -24,7 +31,8 @@ pub struct Perturbed {
     pivot: DVec3,
     translation: DVec3,
     offset: f64,
-    param: Option<(usize, f64)>,
+    /// The coefficient step of a parameter change, and its largest magnitude.
+    param: Option<(CoefficientStep, f64)>,
     /// max |∇w_j| over space, bounding the Lipschitz change of a parameter step.
     param_lipschitz: f64,
 }
@@ -54,21 +62,35 @@ impl Perturbed {
         p
     }
 
-    /// The surface with its own parameter `index` changed by `delta`.
+    /// The surface with its own parameter `index` changed by `delta` (for an
+    /// interpolating grid a sample: every coefficient changes, by P e_index·delta).
     pub fn param(inner: Arc<dyn ImplicitSurface>, index: usize, delta: f64) -> Self {
         // A cubic B-spline weight has |dw/da| ≤ 1/2 per index unit along each axis (and the
-        // other two factors ≤ 1), so |∇w_j| ≤ √3/(2h) with h the voxel size: √3/h is safe.
+        // other two factors ≤ 1), so |∇w_j| ≤ √3/(2h) with h the voxel size: √3/h is safe;
+        // for a dense step the weights' derivatives sum to at most 1 per axis, so
+        // |∇δφ| ≤ √3/h·max|δc| (and |δφ| ≤ max|δc|: the weights are convex).
         let b = inner.bounding_box();
         let n = (inner.param_count() as f64).cbrt().max(2.0);
         let h = b.size().min_element() / n;
+        let step = match inner.param_prefilter() {
+            None => (CoefficientStep::One(index, delta), delta.abs()),
+            Some(p) => {
+                let mut dc = vec![0.0; inner.param_count()];
+                dc[index] = delta;
+                p.apply(&mut dc);
+                let max = dc.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                (CoefficientStep::Dense(dc), max)
+            }
+        };
+        let size = step.1;
         Perturbed {
             inner,
             rotation: DQuat::IDENTITY,
             pivot: DVec3::ZERO,
             translation: DVec3::ZERO,
             offset: 0.0,
-            param: Some((index, delta)),
-            param_lipschitz: 3f64.sqrt() / h.max(1e-12) * delta.abs(),
+            param: Some(step),
+            param_lipschitz: 3f64.sqrt() / h.max(1e-12) * size,
         }
     }
 
@@ -86,15 +108,19 @@ impl Perturbed {
     }
 
     fn param_terms(&self, y: DVec3) -> (f64, DVec3) {
-        let Some((j, delta)) = self.param else { return (0.0, DVec3::ZERO) };
+        let Some((step, _)) = &self.param else { return (0.0, DVec3::ZERO) };
         let mut s = Stencil::new();
         self.inner.param_stencil(y, &mut s);
         let (mut v, mut g) = (0.0, DVec3::ZERO);
-        for e in s.as_slice().iter().filter(|e| e.index == j) {
-            v += e.weight;
-            g += e.grad;
+        for e in s.as_slice() {
+            let d = match step {
+                CoefficientStep::One(j, delta) => (e.index == *j) as u8 as f64 * delta,
+                CoefficientStep::Dense(dc) => dc[e.index],
+            };
+            v += d * e.weight;
+            g += d * e.grad;
         }
-        (delta * v, delta * g)
+        (v, g)
     }
 }
 
@@ -149,7 +175,7 @@ impl ImplicitSurface for Perturbed {
     fn bounding_box(&self) -> Aabb {
         let b = self.inner.bounding_box();
         let moved = Aabb::from_points(b.corners().map(|c| self.rotation * (c - self.pivot) + self.pivot + self.translation));
-        moved.grown(2.0 * self.offset.abs() + self.param.map_or(0.0, |(_, d)| 2.0 * d.abs()))
+        moved.grown(2.0 * self.offset.abs() + self.param.as_ref().map_or(0.0, |(_, d)| 2.0 * d))
     }
 
     fn lipschitz_bound(&self, b: &Aabb) -> f64 {
@@ -166,7 +192,7 @@ impl ImplicitSurface for Perturbed {
 
     fn value_bounds(&self, b: &Aabb) -> Interval {
         let i = self.inner.value_bounds(&self.inner_box(b));
-        let d = self.param.map_or(0.0, |(_, d)| d.abs());
+        let d = self.param.as_ref().map_or(0.0, |(_, d)| *d);
         Interval::new(i.lo - self.offset - d, i.hi - self.offset + d)
     }
 

@@ -49,11 +49,8 @@ impl ParamSpec {
                 let ids: Vec<&str> = scene.shapes.iter().map(|s| s.name.as_str()).filter(|n| !n.is_empty()).collect();
                 format!("no shape with id '{id}' (ids in the scene: {})", if ids.is_empty() { "none".to_string() } else { ids.join(", ") })
             })?;
-            let Some(surface) = s.implicit() else {
+            if s.implicit().is_none() {
                 return Err(format!("shape '{id}' is not an implicit surface; only implicit surfaces are differentiable"));
-            };
-            if let Some(why) = surface.derivative_limitation() {
-                return Err(format!("shape '{id}' cannot be differentiated: {why}"));
             }
             Ok((i, s))
         };
@@ -80,6 +77,21 @@ impl ParamSpec {
                 Ok(ParamSpec { shape: i, target: SpecTarget::Voxel((c[2] * res[1] + c[1]) * res[0] + c[0]) })
             }
             _ => Err(bad()),
+        }
+    }
+
+    /// Whether the estimators can differentiate with respect to this parameter: an error
+    /// naming the shape and the reason where its surface refuses derivatives
+    /// ([`ImplicitSurface::derivative_limitation`]: trilinear grids). Finite differences
+    /// ([`ParamSpec::perturbed_scene`]) need only forward renders and work regardless.
+    pub fn check_differentiable(&self, scene: &Scene) -> Result<(), String> {
+        let s = &scene.shapes[self.shape];
+        match s.implicit().and_then(|surface| surface.derivative_limitation()) {
+            None => Ok(()),
+            Some(why) => {
+                let name = if s.name.is_empty() { format!("#{}", self.shape) } else { format!("'{}'", s.name) };
+                Err(format!("shape {name} cannot be differentiated: {why}"))
+            }
         }
     }
 

@@ -8,6 +8,7 @@ use isopath_render::scene::IntegratorKind;
 use isopath_render::shape::Geometry;
 use isopath_render::xml::load_str;
 use isopath_render::{render, RenderOptions};
+use isopath_sdf::ImplicitSurface;
 
 const GOOD: &str = r#"<?xml version="1.0"?>
 <scene version="3.0.0">
@@ -172,6 +173,7 @@ fn malformed_files_are_refused_with_line_and_reason() {
         ("unknown reference", format!("<scene>\n{sensor}\n<shape type=\"cube\">\n<ref id=\"gold\"/>\n</shape>\n</scene>"), Some(4), "unknown reference id 'gold'"),
         ("top-level area emitter", format!("<scene>\n{sensor}\n<emitter type=\"area\"/>\n</scene>"), Some(3), "must be nested inside a <shape>"),
         ("area emitter on a grid", format!("<scene>\n{sensor}\n<shape type=\"sdfgrid\">\n<integer name=\"res_x\" value=\"2\"/><integer name=\"res_y\" value=\"2\"/><integer name=\"res_z\" value=\"2\"/>\n<string name=\"data\" value=\"1 1 1 1 -1 -1 -1 -1\"/>\n<emitter type=\"area\"/>\n</shape>\n</scene>"), Some(3), "cannot be attached to a 'sdfgrid'"),
+        ("unknown grid interpolation", format!("<scene>\n{sensor}\n<shape type=\"sdfgrid\">\n<integer name=\"res_x\" value=\"2\"/><integer name=\"res_y\" value=\"2\"/><integer name=\"res_z\" value=\"2\"/>\n<string name=\"data\" value=\"1 1 1 1 -1 -1 -1 -1\"/>\n<string name=\"interpolation\" value=\"bicubic\"/>\n</shape>\n</scene>"), Some(6), "unknown interpolation 'bicubic' (cubic, cubic_interpolating, linear)"),
         ("inline grid size", format!("<scene>\n{sensor}\n<shape type=\"sdfgrid\">\n<integer name=\"res_x\" value=\"2\"/><integer name=\"res_y\" value=\"2\"/><integer name=\"res_z\" value=\"2\"/>\n<string name=\"data\" value=\"1 2 3\"/>\n</shape>\n</scene>"), Some(5), "sdfgrid data has 3 values"),
         ("bad rfilter", "<scene>\n<sensor type=\"perspective\"><float name=\"fov\" value=\"30\"/>\n<film type=\"hdrfilm\">\n<rfilter type=\"lanczos\"/>\n</film></sensor>\n</scene>".into(), Some(4), "unknown rfilter plugin 'lanczos'"),
         ("unsupported sampler", "<scene>\n<sensor type=\"perspective\"><float name=\"fov\" value=\"30\"/>\n<sampler type=\"stratified\"/>\n</sensor>\n</scene>".into(), Some(3), "unknown sampler plugin 'stratified'"),
@@ -218,4 +220,38 @@ fn transform_matrix_and_order() {
     // (1,0,0) → scale (2,0,0) → translate (3,2,3) → rotate z 90° (−2,3,3).
     let p = t.point(DVec3::new(1.0, 0.0, 0.0));
     assert!((p - DVec3::new(-2.0, 3.0, 3.0)).length() < 1e-12, "{p:?}");
+}
+
+#[test]
+fn sdfgrid_interpolation_modes_put_the_samples_at_the_same_nodes() {
+    // A 3³ inline grid: the interpolating cubic spline and the trilinear grid both take the
+    // sample values at (i, j, k)/(N − 1) of the placed unit cube; the plain cubic spline
+    // smooths them; only the trilinear grid refuses derivatives.
+    let data: Vec<f64> = (0..27).map(|i| ((i * 7) % 5) as f64 * 0.1 - 0.2).collect();
+    let text = |mode: &str| {
+        let values: Vec<String> = data.iter().map(|v| v.to_string()).collect();
+        format!(
+            r#"<scene version="3.0.0"><sensor type="perspective"><float name="fov" value="40"/><film type="hdrfilm"><integer name="width" value="4"/><integer name="height" value="4"/></film></sensor>
+            <shape type="sdfgrid"><integer name="res_x" value="3"/><integer name="res_y" value="3"/><integer name="res_z" value="3"/>
+            <string name="data" value="{}"/><string name="interpolation" value="{mode}"/>
+            <transform name="to_world"><scale value="2"/><translate x="1"/></transform></shape></scene>"#,
+            values.join(" ")
+        )
+    };
+    let node_error = |mode: &str| {
+        let scene = load_str(&text(mode), Path::new("."), &[]).unwrap();
+        let s = scene.shapes[0].implicit().unwrap().clone();
+        let mut worst: f64 = 0.0;
+        for (id, v) in data.iter().enumerate() {
+            let u = DVec3::new((id % 3) as f64, ((id / 3) % 3) as f64, (id / 9) as f64) * 0.5;
+            worst = worst.max((s.value(u * 2.0 + DVec3::X) - v).abs());
+        }
+        (worst, s.param_prefilter().is_some(), s.derivative_limitation().is_some())
+    };
+    let (e, prefiltered, refused) = node_error("cubic_interpolating");
+    assert!(e < 1e-6 && prefiltered && !refused, "cubic_interpolating: node error {e}");
+    let (e, prefiltered, refused) = node_error("linear");
+    assert!(e < 1e-6 && !prefiltered && refused, "linear: node error {e}");
+    let (e, prefiltered, refused) = node_error("cubic");
+    assert!(e > 1e-2 && !prefiltered && !refused, "cubic: node error {e}");
 }

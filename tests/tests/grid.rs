@@ -120,9 +120,13 @@ fn trilinear_grids_are_refused_for_derivatives_and_still_render() {
     let g: Arc<dyn ImplicitSurface> = Arc::new(grid_sphere(12).with_interp(Interp::Linear));
     let mut scene = against_constant_background(g);
     scene.shapes[0].name = "ball".into();
-    let err = isopath_estimators::spec::ParamSpec::parse("translate:ball:x", &scene).unwrap_err();
+    let spec = isopath_estimators::spec::ParamSpec::parse("translate:ball:x", &scene).unwrap();
+    let err = spec.check_differentiable(&scene).unwrap_err();
     assert!(err.contains("'ball'") && err.contains("cubic_interpolating") && err.contains("linear"), "{err}");
+    // Finite differences need only forward renders of the trilinear grid.
+    let moved = isopath_tests::image_of(&spec.perturbed_scene(&scene, 0.01), 1);
     let img = isopath_tests::image_of(&scene, 1);
+    assert!(moved != img);
     assert!(img.iter().all(|p| p.iter().all(|v| v.is_finite())));
     assert!(img.iter().any(|p| p[2] < 0.9), "the trilinear sphere must be visible");
 }
@@ -164,4 +168,21 @@ fn interpolating_gradient_is_the_transpose_of_its_directions() {
     // Directions go through P (δc = P δs), gradients through Pᵀ: the contractions agree
     // only if the pull-back is the adjoint of the push-forward (docs/math.md (M5b)).
     contraction_check(Arc::new(grid_sphere(16).to_interpolating()));
+}
+
+#[test]
+fn a_perturbed_sample_moves_every_coefficient() {
+    // Perturbed::param on an interpolating grid (the FD of `derivative --fd` for
+    // voxel:ID:i,j,k) against the grid re-prefiltered with the changed sample.
+    let g = grid_sphere(10).to_interpolating();
+    let j = g.flat_index(4, 5, 3);
+    let p = isopath_estimators::perturb::Perturbed::param(Arc::new(g.clone()), j, 0.05);
+    let mut moved = g.clone();
+    moved.modify(|v| v[j] += 0.05);
+    let mut r = isopath_sdf::rng::SplitMix64::new(9);
+    for _ in 0..500 {
+        let x = DVec3::new(r.range(0.0, 1.0), r.range(0.0, 1.0), r.range(0.0, 1.0));
+        let (a, b) = (p.value_grad(x), moved.value_grad(x));
+        assert!((a.0 - b.0).abs() < 1e-6 && (a.1 - b.1).length() < 1e-4, "{x}: {a:?} vs {b:?}");
+    }
 }

@@ -262,9 +262,11 @@ impl Optimizer {
     pub fn new(views: Vec<View>, shape: usize, initial: GridSdf, settings: Settings) -> Result<Optimizer, String> {
         Self::check(&views, shape, &settings)?;
         if initial.interp() != Interp::Cubic || initial.is_interpolating() {
-            return Err(
-                "the optimizer updates B-spline coefficients: the initial grid must be a cubic grid (interpolation=\"cubic\")".into()
-            );
+            let name = views.first().map_or("", |v| v.scene.shapes[shape].name.as_str());
+            let why = initial.derivative_limitation().unwrap_or("its parameters are samples, not B-spline coefficients");
+            return Err(format!(
+                "shape '{name}' cannot be optimized: {why}; the optimizer updates B-spline coefficients and needs interpolation=\"cubic\""
+            ));
         }
         let n = settings.resolution_at(0);
         let grid = if initial.res() == [n; 3] { initial } else { initial.upsampled([n; 3]).redistanced() };

@@ -88,6 +88,9 @@ fn run(a: Args) -> Result<(), String> {
         scene.set_integrator(kind.into());
     }
     let spec = ParamSpec::parse(&a.param, &scene)?;
+    if a.fd.is_none() {
+        spec.check_differentiable(&scene)?;
+    }
     let spp = a.spp.unwrap_or(scene.sampler.spp).max(1);
     let seed = a.seed.unwrap_or(scene.sampler.seed);
     let (w, h) = (scene.film.width, scene.film.height);

@@ -80,6 +80,21 @@ impl ParamSpec {
         }
     }
 
+    /// Whether the estimators can differentiate with respect to this parameter: an error
+    /// naming the shape and the reason where its surface refuses derivatives
+    /// ([`ImplicitSurface::derivative_limitation`]: trilinear grids). Finite differences
+    /// ([`ParamSpec::perturbed_scene`]) need only forward renders and work regardless.
+    pub fn check_differentiable(&self, scene: &Scene) -> Result<(), String> {
+        let s = &scene.shapes[self.shape];
+        match s.implicit().and_then(|surface| surface.derivative_limitation()) {
+            None => Ok(()),
+            Some(why) => {
+                let name = if s.name.is_empty() { format!("#{}", self.shape) } else { format!("'{}'", s.name) };
+                Err(format!("shape {name} cannot be differentiated: {why}"))
+            }
+        }
+    }
+
     /// The parameter space of this one parameter and the direction selecting it.
     pub fn space(&self, scene: &Scene) -> (ParamSpace, u32) {
         let mut space = ParamSpace::new();

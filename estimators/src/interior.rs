@@ -19,8 +19,11 @@
 //! The replayed value equals the forward estimate (checked by the tests), so the
 //! derivative is that of the very image the render produces.
 //!
-//! Limitations, by design of the material form: delta (specular) lobes keep their
-//! recorded weight (the reflected direction is not re-derived), and emitters are static.
+//! Delta (specular) lobes keep their recorded weight; a moving vertex reached through
+//! one from a static vertex with a fixed incoming direction slides along the specular
+//! ray (exact). Limitations, by design of the material form: a delta lobe whose
+//! direction itself moves (at a moving vertex, or after one) is not re-derived, and
+//! emitters are static.
 
 use glam::DVec3;
 use isopath_autodiff::{Real, Tape, Var, Vector3};
@@ -52,15 +55,35 @@ pub fn touches_moving_surface(rec: &PathRecord, space: &ParamSpace) -> bool {
     rec.vertices.iter().any(|v| v.implicit && space.moves(v.shape as usize))
 }
 
+/// Whether the vertex is static in the replay (not on a surface the parameters move).
+fn is_static(scene: &Scene, space: &ParamSpace, v: &PathVertex) -> bool {
+    !(scene.shapes[v.shape as usize].is_implicit() && space.moves(v.shape as usize))
+}
+
+/// The fixed ray a vertex lies on, if any: the camera ray for the first vertex; for a
+/// vertex reached through a delta lobe of a static vertex whose own incoming
+/// direction is fixed (its predecessor static too, or the camera), the specular ray
+/// leaving it — the vertex then slides along that ray, as the first one does along
+/// the camera ray (docs/math.md "Textured BSDFs and new materials in the estimators").
+fn fixed_ray(scene: &Scene, space: &ParamSpace, vertices: &[PathVertex], index: usize, camera: (DVec3, DVec3)) -> Option<(DVec3, DVec3)> {
+    if index == 0 {
+        return Some(camera);
+    }
+    let (v, prev) = (&vertices[index], &vertices[index - 1]);
+    let chain_fixed = is_static(scene, space, prev) && (index == 1 || is_static(scene, space, &vertices[index - 2]));
+    (v.delta_in && chain_fixed).then_some((prev.p, -v.wi))
+}
+
 fn attach_vertex<'t>(
     tape: &'t Tape,
     scene: &Scene,
     space: &ParamSpace,
     index: usize,
-    v: &PathVertex,
+    vertices: &[PathVertex],
     camera: (DVec3, DVec3),
     scratch: &mut InteriorScratch,
 ) -> AttachedVertex<'t> {
+    let v = &vertices[index];
     let shape = &scene.shapes[v.shape as usize];
     let surface = match shape.implicit() {
         Some(s) if space.moves(v.shape as usize) => s,
@@ -68,11 +91,9 @@ fn attach_vertex<'t>(
     };
     let (_, grad, hess) = surface.value_grad_hess(v.p);
     space.partials_at(v.shape as usize, surface.as_ref(), v.p, grad, hess, &mut scratch.stencil, &mut scratch.partials);
-    let mut a = if index == 0 {
-        let (o, d) = camera;
-        attach_ray_point(tape, o, d, (v.p - o).dot(d), grad, hess, &scratch.partials)
-    } else {
-        attach_material_point(tape, v.p, grad, hess, &scratch.partials)
+    let mut a = match fixed_ray(scene, space, vertices, index, camera) {
+        Some((o, d)) => attach_ray_point(tape, o, d, (v.p - o).dot(d), grad, hess, &scratch.partials),
+        None => attach_material_point(tape, v.p, grad, hess, &scratch.partials),
     };
     if shape.flip_normals {
         a.normal = -a.normal;
@@ -101,7 +122,7 @@ pub fn replay_path<'t>(
     let cam = rec.camera.as_ref()?;
     let camera = (cam.origin, cam.dir);
     let verts: SmallVec<[AttachedVertex<'t>; 8]> =
-        rec.vertices.iter().enumerate().map(|(i, v)| attach_vertex(tape, scene, space, i, v, camera, scratch)).collect();
+        (0..rec.vertices.len()).map(|i| attach_vertex(tape, scene, space, i, &rec.vertices, camera, scratch)).collect();
     let pos = |i: isize| if i < 0 { constant(cam.origin) } else { verts[i as usize].position };
 
     // Throughput arriving at each vertex, on the tape.
@@ -125,7 +146,7 @@ pub fn replay_path<'t>(
                 let wo = d.normalize();
                 let wi = (pos(i as isize - 2) - xa).normalize();
                 let na = verts[i - 1].normal;
-                let bsdf = &scene.bsdfs[prev.bsdf as usize];
+                let bsdf = scene.bsdf(prev.bsdf, prev.uv);
                 let f = bsdf.eval(to_local(na, wi), to_local(na, wo));
                 let cos_a = na.dot(wo).abs();
                 let area = cos_over_r2(verts[i].normal, d);
@@ -153,7 +174,7 @@ pub fn replay_path<'t>(
                 let wi = (pos(m as isize - 1) - pos(m as isize)).normalize();
                 let n = verts[m].normal;
                 let wo = constant(e.dir);
-                let bsdf = &scene.bsdfs[last.bsdf as usize];
+                let bsdf = scene.bsdf(last.bsdf, last.uv);
                 let n0 = Vector3::<f64>::from_f64(last.n.to_array());
                 let pdf = bsdf.pdf(to_local(n0, Vector3::from_f64(last.wi.to_array())), to_local(n0, Vector3::from_f64(e.dir.to_array())));
                 if pdf <= 0.0 {
@@ -170,7 +191,7 @@ pub fn replay_path<'t>(
         let x = pos(k as isize);
         let n = verts[k].normal;
         let wi = (pos(k as isize - 1) - x).normalize();
-        let bsdf = &scene.bsdfs[rec.vertices[k].bsdf as usize];
+        let bsdf = scene.bsdf(rec.vertices[k].bsdf, rec.vertices[k].uv);
         let (wo, geometric) = if c.dist.is_finite() {
             let d = constant(c.p) - x;
             let wo = d.normalize();

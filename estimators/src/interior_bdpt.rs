@@ -132,7 +132,7 @@ fn replay_strategy<'t>(
             }
         };
         let (wi, wo) = (toward(k - 1), toward(k + 1));
-        f = f * scene.bsdfs[bsdf as usize].eval(to_local_frame(n, wi), to_local_frame(n, wo));
+        f = f * scene.bsdf(bsdf, path[k].v.uv).eval_mode(to_local_frame(n, wi), to_local_frame(n, wo), path[k].v.mode);
     }
     // Geometry terms between consecutive vertices after the first surface vertex, and
     // area factors of the material-form vertices.

@@ -39,6 +39,25 @@ fn axis(name: &str) -> Result<DVec3, String> {
     }
 }
 
+/// Refuse a differentiated shape whose BSDF the estimators cannot follow when the
+/// surface moves: a transmissive one (`dielectric`, `roughdielectric`: the refracted
+/// paths through a moving interface are not replayed) or a purely specular one
+/// (`conductor`: its reflected direction would move with the normal). Such materials
+/// are fine on shapes that do not move.
+pub fn check_differentiable_material(scene: &Scene, shape: usize) -> Result<(), String> {
+    let s = &scene.shapes[shape];
+    let bsdf = &scene.materials[s.bsdf as usize].bsdf;
+    if bsdf.is_transmissive() || bsdf.is_pure_delta() {
+        return Err(format!(
+            "shape '{}' has a {} BSDF: differentiating a {} surface is not supported (use it on shapes that do not move)",
+            s.name,
+            bsdf.plugin_name(),
+            if bsdf.is_transmissive() { "transmissive" } else { "purely specular" }
+        ));
+    }
+    Ok(())
+}
+
 impl ParamSpec {
     /// Parse `spec` against `scene`'s shape ids.
     pub fn parse(spec: &str, scene: &Scene) -> Result<ParamSpec, String> {
@@ -52,6 +71,7 @@ impl ParamSpec {
             if s.implicit().is_none() {
                 return Err(format!("shape '{id}' is not an implicit surface; only implicit surfaces are differentiable"));
             }
+            check_differentiable_material(scene, i)?;
             Ok((i, s))
         };
         let bad = || format!("bad parameter '{spec}': expected translate:ID:x|y|z, rotate:ID:x|y|z, offset:ID or voxel:ID:i,j,k");

@@ -8,7 +8,7 @@
 //!   (line-numbered errors). Plugins follow Mitsuba's documented conventions.
 //! * Camera ([`camera`]), film and pixel filters ([`film`]), shapes ([`shape`]: implicit
 //!   surfaces from `isopath-sdf` plus the analytic `rectangle`, `disk`, `cube`), BSDFs
-//!   ([`bsdf`]), emitters ([`emitter`]). BSDF, emitter and camera evaluation is generic
+//!   ([`bsdf`], textured through [`texture`]), emitters ([`emitter`]). BSDF, emitter and camera evaluation is generic
 //!   over [`isopath_autodiff::Real`], so the estimators replay the same code on the tape.
 //! * Integrators ([`integrator`]): `path` (NEE + MIS + Russian roulette), `direct`,
 //!   `bdpt` (all strategies, MIS, light-tracing splats); tiled over rayon with
@@ -38,6 +38,7 @@ pub mod sampler;
 pub mod scene;
 pub mod shape;
 pub mod spectrum;
+pub mod texture;
 pub mod xml;
 
 pub use error::SceneError;

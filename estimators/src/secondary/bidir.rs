@@ -20,6 +20,7 @@
 //! (`isopath_render::integrator`), shared with its `bdpt`.
 
 use glam::DVec3;
+use isopath_render::bsdf::TransportMode;
 use isopath_render::integrator::{
     balance_weight, connect_to_camera, connect_vertices, convert_density, scatter, BdptVertex, BdptVertexKind, MisVertex, MAX_VERTICES,
 };
@@ -48,13 +49,15 @@ pub struct BidirDetector {
 
 impl BidirDetector {
     /// Random walk extending `path` (its last vertex set) by up to `extra` vertices.
-    fn walk(&self, scene: &Scene, path: &mut Vec<BdptVertex>, extra: usize, stream: &mut SampleStream) {
+    /// Light-side vertices carry importance (`mode`).
+    fn walk(&self, scene: &Scene, path: &mut Vec<BdptVertex>, extra: usize, mode: TransportMode, stream: &mut SampleStream) {
         for bounces in 1..=extra {
             let Some(next) = scatter(scene, path, bounces as i32, self.rr_depth, stream) else { break };
             let v = path[path.len() - 1];
             let Some(hit) = scene.intersect(scene.offset_origin(v.p, v.n, next.dir), next.dir, f64::INFINITY) else { break };
             let mut w = BdptVertex::surface(scene, &hit, -next.dir, next.beta);
             w.pdf_fwd = convert_density(next.pdf_fwd, &v, &w);
+            w.mode = mode;
             path.push(w);
         }
     }
@@ -66,8 +69,10 @@ impl BidirDetector {
         let m_max = self.max_intermediate.min(MAX_VERTICES - 2);
         let cam = &scene.camera;
         s.det.clear();
-        s.det.push(BdptVertex::surface(scene, det, wi, Color::splat(1.0)));
-        self.walk(scene, &mut s.det, m_max, stream);
+        let mut d0 = BdptVertex::surface(scene, det, wi, Color::splat(1.0));
+        d0.mode = TransportMode::Importance;
+        s.det.push(d0);
+        self.walk(scene, &mut s.det, m_max, TransportMode::Importance, stream);
         // Camera subpath through a uniform point of the film padded by the filter radius
         // (light-tracing splats reach border pixels from outside [0,1]² too; vertex 0:
         // the pinhole). Density: 1/area of the padded film in film units.
@@ -84,7 +89,7 @@ impl BidirDetector {
                 let mut v = BdptVertex::surface(scene, &hit, -dir, Color::splat(padded));
                 v.pdf_fwd = convert_density(cam.pdf_direction(dir) / padded, &pinhole, &v);
                 s.cam.push(v);
-                self.walk(scene, &mut s.cam, m_max - 1, stream);
+                self.walk(scene, &mut s.cam, m_max - 1, TransportMode::Radiance, stream);
             }
         }
         for i in 0..s.det.len() {
@@ -107,7 +112,7 @@ impl BidirDetector {
         let d = &s.det[i];
         if j == 0 {
             let BdptVertexKind::Surface { bsdf, .. } = d.kind else { return None };
-            let c = connect_to_camera(scene, d.p, d.n, bsdf, d.wi)?;
+            let c = connect_to_camera(scene, d.p, d.n, bsdf, d.uv, d.wi)?;
             return Some((d.beta * c.weight, Some(c.film)));
         }
         Some((connect_vertices(scene, d, &s.cam[j])?, None))

@@ -11,6 +11,7 @@
 //! is direct detection, x_{i ≥ 1} indirect detection (boundaries seen through a bounce).
 
 use glam::DVec3;
+use isopath_render::bsdf::TransportMode;
 use isopath_render::integrator::{connect_to_camera, russian_roulette};
 use isopath_render::math::Frame;
 use isopath_render::sampler::SampleStream;
@@ -58,7 +59,7 @@ impl DetectorWalk {
         let mut beta = Color::splat(1.0);
         for i in 0..self.max_vertices {
             let bsdf_index = scene.shapes[v.shape as usize].bsdf;
-            if let Some(c) = connect_to_camera(scene, v.p, v.n, bsdf_index, wi) {
+            if let Some(c) = connect_to_camera(scene, v.p, v.n, bsdf_index, v.uv, wi) {
                 let weight = beta * c.weight;
                 if weight.is_finite() && !weight.is_black() {
                     out.push(Detection { film: c.film, weight, vertex: i });
@@ -69,7 +70,8 @@ impl DetectorWalk {
             }
             let frame = Frame::from_normal(v.n);
             let (u1, u2) = (stream.next_1d(), stream.next_2d());
-            let Some(bs) = scene.bsdfs[bsdf_index as usize].sample(frame.to_local(wi), u1, u2) else { break };
+            let bsdf = scene.bsdf(bsdf_index, v.uv);
+            let Some(bs) = bsdf.sample_mode(frame.to_local(wi), u1, u2, TransportMode::Importance) else { break };
             let Some((b, _)) = russian_roulette(beta * bs.weight, (i + 1) as i32, self.rr_depth, stream) else { break };
             let d = frame.to_world(bs.wo);
             let Some(next) = scene.intersect(scene.offset_origin(v.p, v.n, d), d, f64::INFINITY) else { break };

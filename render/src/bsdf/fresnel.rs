@@ -62,3 +62,17 @@ pub fn fresnel_diffuse_reflectance(eta: f64) -> f64 {
         0.919317 - 3.4793 * i + 6.75335 * i2 - 7.80989 * i3 + 4.98554 * i4 - 1.36881 * i5
     }
 }
+
+/// The dielectric Fresnel term with the refraction it implies (Mitsuba `fresnel`):
+/// (F, cos θ_t, η_it, η_ti) for incident cosine `cos_i` (negative: from inside) and
+/// relative index `eta` = η_inside/η_outside. cos θ_t has the sign opposite to `cos_i`
+/// (0 under total internal reflection); η_it = η_t/η_i, η_ti = 1/η_it.
+#[inline]
+pub fn fresnel_dielectric_refraction(cos_i: f64, eta: f64) -> (f64, f64, f64, f64) {
+    let eta_it = if cos_i >= 0.0 { eta } else { 1.0 / eta };
+    let eta_ti = 1.0 / eta_it;
+    let ct2 = 1.0 - eta_ti * eta_ti * (1.0 - cos_i * cos_i);
+    let f = fresnel_dielectric(cos_i, eta);
+    let ct = if ct2 > 0.0 { ct2.sqrt() } else { 0.0 };
+    (f, if cos_i >= 0.0 { -ct } else { ct }, eta_it, eta_ti)
+}

@@ -1,28 +1,40 @@
-//! BSDFs: Mitsuba 3's `diffuse`, `roughconductor`, `plastic`, `roughplastic` and the
-//! `twosided` adapter, with Mitsuba's parameter names and defaults.
+//! BSDFs: Mitsuba 3's `diffuse`, `conductor`, `roughconductor`, `dielectric`,
+//! `roughdielectric`, `plastic`, `roughplastic` and the `twosided` adapter, with
+//! Mitsuba's parameter names and defaults; textured parameters live in a
+//! [`Material`], resolved at each hit into a constant [`Bsdf`].
 //!
 //! Conventions (all methods work in the local shading frame, normal = +z):
 //! `wi` points from the surface toward the previous vertex (Mitsuba's `si.wi`), `wo`
 //! toward the next one. [`Bsdf::eval`] returns f_s(wi, wo) **without** the cosine
 //! factor (unlike Mitsuba's `eval`, which includes cos θ_o) so that the same function
 //! serves camera and light subpaths. Without `twosided` a BSDF is one-sided, as in
-//! Mitsuba: black unless both directions are on the +z side. [`Bsdf::eval`] and
+//! Mitsuba: black unless both directions are on the +z side. The dielectrics are
+//! transmissive: both sides are valid for either direction, and their transmission is
+//! not symmetric, so [`Bsdf::eval_mode`] and [`Bsdf::sample_mode`] take the
+//! [`TransportMode`] ([`Bsdf::eval`] and [`Bsdf::sample`] are radiance transport). [`Bsdf::eval`] and
 //! [`Bsdf::pdf`] are generic over [`Real`] so the estimators can replay them on the
 //! tape; sampling is plain `f64` (a sampled path is held fixed in material form).
 
 mod conductor;
+pub mod conductor_materials;
+mod dielectric;
 mod diffuse;
 pub mod fresnel;
+mod material;
 pub mod microfacet;
 mod plastic;
+mod smooth_conductor;
 
 use glam::{DVec2, DVec3};
 use isopath_autodiff::{Real, Vector3};
 
 pub use conductor::RoughConductor;
+pub use dielectric::{RoughDielectric, SmoothDielectric};
 pub use diffuse::Diffuse;
+pub use material::{BsdfTextures, Material};
 pub use microfacet::{Microfacet, MicrofacetKind};
 pub use plastic::{Plastic, RoughPlastic};
+pub use smooth_conductor::SmoothConductor;
 
 use crate::math::to_vec;
 use crate::spectrum::{Color, Rgb};
@@ -40,6 +52,17 @@ pub struct BsdfSample {
     pub delta: bool,
 }
 
+/// Which quantity a path carries: radiance (camera paths, the default) or importance
+/// (light paths of `bdpt`). Only refraction tells them apart (docs/math.md eq. M63).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum TransportMode {
+    /// Radiance, carried from the lights toward the camera (`wi` toward the camera).
+    #[default]
+    Radiance,
+    /// Importance, carried from the camera toward the lights (`wi` toward the light).
+    Importance,
+}
+
 /// One scattering model.
 #[derive(Clone, Debug, PartialEq)]
 pub enum BsdfModel {
@@ -47,6 +70,12 @@ pub enum BsdfModel {
     Diffuse(Diffuse),
     /// `roughconductor`.
     RoughConductor(RoughConductor),
+    /// `conductor` (smooth: one delta lobe).
+    Conductor(SmoothConductor),
+    /// `dielectric` (smooth: delta reflection and refraction).
+    Dielectric(SmoothDielectric),
+    /// `roughdielectric`.
+    RoughDielectric(RoughDielectric),
     /// `plastic` (smooth coating: a delta lobe plus a diffuse base).
     Plastic(Plastic),
     /// `roughplastic`.
@@ -87,9 +116,19 @@ impl Bsdf {
         }
     }
 
-    /// f_s(wi, wo) without the cosine factor, excluding delta lobes.
+    /// f_s(wi, wo) without the cosine factor, excluding delta lobes, for radiance
+    /// transport.
     #[inline]
     pub fn eval<T: Real>(&self, wi: Vector3<T>, wo: Vector3<T>) -> Rgb<T> {
+        self.eval_mode(wi, wo, TransportMode::Radiance)
+    }
+
+    /// [`Bsdf::eval`] in transport mode `mode`.
+    #[inline]
+    pub fn eval_mode<T: Real>(&self, wi: Vector3<T>, wo: Vector3<T>, mode: TransportMode) -> Rgb<T> {
+        if let BsdfModel::RoughDielectric(m) = &self.model {
+            return m.eval(wi, wo, mode);
+        }
         let (wi, wo) = self.orient(wi, wo);
         if wi.z.value() <= 0.0 || wo.z.value() <= 0.0 {
             return Rgb::zero();
@@ -99,6 +138,7 @@ impl Bsdf {
             BsdfModel::RoughConductor(m) => m.eval(wi, wo),
             BsdfModel::Plastic(m) => m.eval(wi, wo),
             BsdfModel::RoughPlastic(m) => m.eval(wi, wo),
+            BsdfModel::Conductor(_) | BsdfModel::Dielectric(_) | BsdfModel::RoughDielectric(_) => Rgb::zero(),
         }
     }
 
@@ -106,6 +146,9 @@ impl Bsdf {
     /// (non-delta part).
     #[inline]
     pub fn pdf<T: Real>(&self, wi: Vector3<T>, wo: Vector3<T>) -> T {
+        if let BsdfModel::RoughDielectric(m) = &self.model {
+            return m.pdf(wi, wo);
+        }
         let (wi, wo) = self.orient(wi, wo);
         if wi.z.value() <= 0.0 || wo.z.value() <= 0.0 {
             return T::zero();
@@ -115,6 +158,7 @@ impl Bsdf {
             BsdfModel::RoughConductor(m) => m.pdf(wi, wo),
             BsdfModel::Plastic(m) => m.pdf(wi, wo),
             BsdfModel::RoughPlastic(m) => m.pdf(wi, wo),
+            BsdfModel::Conductor(_) | BsdfModel::Dielectric(_) | BsdfModel::RoughDielectric(_) => T::zero(),
         }
     }
 
@@ -126,9 +170,28 @@ impl Bsdf {
         (self.eval(a, b), self.pdf(a, b))
     }
 
-    /// Sample an outgoing direction for `wi` with one 1D and one 2D uniform number.
+    /// Sample an outgoing direction for `wi` with one 1D and one 2D uniform number
+    /// (radiance transport).
     #[inline]
     pub fn sample(&self, wi: DVec3, u1: f64, u2: DVec2) -> Option<BsdfSample> {
+        self.sample_mode(wi, u1, u2, TransportMode::Radiance)
+    }
+
+    /// [`Bsdf::sample`] in transport mode `mode`.
+    #[inline]
+    pub fn sample_mode(&self, wi: DVec3, u1: f64, u2: DVec2, mode: TransportMode) -> Option<BsdfSample> {
+        if self.is_transmissive() {
+            if wi.z == 0.0 {
+                return None;
+            }
+            let s = match &self.model {
+                BsdfModel::Dielectric(m) => m.sample(wi, u1, mode),
+                BsdfModel::RoughDielectric(m) => m.sample(wi, u1, u2, mode),
+                _ => None,
+            }?;
+            let ok = s.pdf > 0.0 && s.weight.is_finite() && s.wo.z != 0.0 && s.wo.is_finite();
+            return ok.then_some(s);
+        }
         let flip = self.two_sided && wi.z < 0.0;
         let wi_l = if flip { DVec3::new(wi.x, wi.y, -wi.z) } else { wi };
         if wi_l.z <= 0.0 {
@@ -139,6 +202,8 @@ impl Bsdf {
             BsdfModel::RoughConductor(m) => m.sample(wi_l, u2),
             BsdfModel::Plastic(m) => m.sample(wi_l, u1, u2),
             BsdfModel::RoughPlastic(m) => m.sample(wi_l, u1, u2),
+            BsdfModel::Conductor(m) => m.sample(wi_l),
+            BsdfModel::Dielectric(_) | BsdfModel::RoughDielectric(_) => None,
         }?;
         if s.pdf <= 0.0 || !s.weight.is_finite() || s.wo.z <= 0.0 {
             return None;
@@ -151,12 +216,30 @@ impl Bsdf {
 
     /// Whether any lobe is a delta (then NEE cannot reach that lobe).
     pub fn has_delta(&self) -> bool {
-        matches!(self.model, BsdfModel::Plastic(_))
+        matches!(self.model, BsdfModel::Plastic(_) | BsdfModel::Conductor(_) | BsdfModel::Dielectric(_))
     }
 
-    /// Whether every lobe is a delta (no vertex connection is possible). None of the
-    /// supported models is purely specular; kept for the integrators' generality.
+    /// Whether every lobe is a delta (no vertex connection is possible: NEE and
+    /// bidirectional connections skip the vertex).
     pub fn is_pure_delta(&self) -> bool {
-        false
+        matches!(self.model, BsdfModel::Conductor(_) | BsdfModel::Dielectric(_))
+    }
+
+    /// Whether light passes through the surface (directions on both sides are valid).
+    pub fn is_transmissive(&self) -> bool {
+        matches!(self.model, BsdfModel::Dielectric(_) | BsdfModel::RoughDielectric(_))
+    }
+
+    /// Mitsuba's plugin name of the model (for messages).
+    pub fn plugin_name(&self) -> &'static str {
+        match self.model {
+            BsdfModel::Diffuse(_) => "diffuse",
+            BsdfModel::RoughConductor(_) => "roughconductor",
+            BsdfModel::Conductor(_) => "conductor",
+            BsdfModel::Dielectric(_) => "dielectric",
+            BsdfModel::RoughDielectric(_) => "roughdielectric",
+            BsdfModel::Plastic(_) => "plastic",
+            BsdfModel::RoughPlastic(_) => "roughplastic",
+        }
     }
 }

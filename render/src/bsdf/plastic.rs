@@ -157,7 +157,7 @@ pub struct RoughPlastic {
     pub nonlinear: bool,
     specular_weight: f64,
     /// External transmittance of the coating over cos θ (TABLE_RES entries).
-    ext_transmittance: Vec<f64>,
+    ext_transmittance: [f64; TABLE_RES],
     internal_reflectance: f64,
 }
 
@@ -166,7 +166,7 @@ impl RoughPlastic {
     pub fn new(distribution: Microfacet, diffuse_reflectance: Color, specular_reflectance: Color, eta: f64, nonlinear: bool) -> Self {
         let (d, s) = (diffuse_reflectance.mean_value(), specular_reflectance.mean_value());
         let mus: Vec<f64> = (0..TABLE_RES).map(|i| i as f64 / (TABLE_RES - 1) as f64).collect();
-        let ext: Vec<f64> = mus.iter().map(|&mu| rough_albedos(&distribution, eta, mu).1).collect();
+        let ext: [f64; TABLE_RES] = std::array::from_fn(|i| rough_albedos(&distribution, eta, mus[i]).1);
         // R_int = 2·mean(R_int(μ) μ) over the same points, exactly Mitsuba's rule.
         let internal_reflectance =
             2.0 * mus.iter().map(|&mu| rough_albedos(&distribution, 1.0 / eta, mu).0 * mu.max(1e-6)).sum::<f64>() / TABLE_RES as f64;

@@ -20,6 +20,7 @@ use super::path::NoRecord;
 use super::render::{CameraSample, SplatSink};
 use super::vertex::{connect_vertices, convert_density, scatter, BdptVertex, BdptVertexKind};
 use super::Integrator;
+use crate::bsdf::TransportMode;
 use crate::emitter::Emitter;
 use crate::math::{to_vec, UNIFORM_SPHERE_PDF};
 use crate::sampler::SampleStream;
@@ -217,6 +218,9 @@ impl BdptIntegrator {
             };
             let mut v = BdptVertex::surface(scene, &hit, -d, beta);
             v.pdf_fwd = convert_density(pdf_fwd, &path[n - 1], &v);
+            if !radiance {
+                v.mode = TransportMode::Importance;
+            }
             path[n] = v;
             n += 1;
             if n >= limit {
@@ -424,7 +428,7 @@ impl BdptIntegrator {
                 } else if t == 1 {
                     let qs = lpath[s - 1];
                     let BdptVertexKind::Surface { bsdf, .. } = qs.kind else { continue };
-                    let Some(cc) = connect_to_camera(scene, qs.p, qs.n, bsdf, qs.wi) else { continue };
+                    let Some(cc) = connect_to_camera(scene, qs.p, qs.n, bsdf, qs.uv, qs.wi) else { continue };
                     sampled = Some(BdptVertex::new(BdptVertexKind::Camera, cam.origin, DVec3::ZERO, Color::splat(1.0), 0.0));
                     splat_pos = Some(cc.film);
                     qs.beta * cc.weight

@@ -1,7 +1,9 @@
 //! Connecting a surface point to the camera: the light-tracing (t = 1) strategy of
 //! BDPT, and the building block the estimators need for detector-side importance.
 
-use glam::DVec3;
+use glam::{DVec2, DVec3};
+
+use crate::bsdf::TransportMode;
 
 use crate::math::{to_vec, Frame};
 use crate::scene::Scene;
@@ -18,11 +20,12 @@ pub struct CameraConnection {
     pub weight: Color,
 }
 
-/// Connect surface point `p` (unit normal `n`, BSDF index `bsdf`) to the camera for
-/// light arriving from world direction `wi` (pointing from `p` toward where the light
-/// came from). `None` when the camera is behind, the point is occluded, or the BSDF
+/// Connect surface point `p` (unit normal `n`, material `bsdf` resolved at surface
+/// coordinates `uv`) to the camera for light arriving from world direction `wi`
+/// (pointing from `p` toward where the light came from; the BSDF is evaluated in
+/// importance transport). `None` when the camera is behind, the point is occluded, or the BSDF
 /// sends nothing toward the pinhole.
-pub fn connect_to_camera(scene: &Scene, p: DVec3, n: DVec3, bsdf: u32, wi: DVec3) -> Option<CameraConnection> {
+pub fn connect_to_camera(scene: &Scene, p: DVec3, n: DVec3, bsdf: u32, uv: DVec2, wi: DVec3) -> Option<CameraConnection> {
     let cam = &scene.camera;
     let dir = p - cam.position();
     let dist2 = dir.length_squared();
@@ -36,7 +39,8 @@ pub fn connect_to_camera(scene: &Scene, p: DVec3, n: DVec3, bsdf: u32, wi: DVec3
     }
     let frame = Frame::from_normal(n);
     let to_cam = -dir / dist;
-    let f = scene.bsdfs[bsdf as usize].eval(to_vec::<f64>(frame.to_local(wi)), to_vec::<f64>(frame.to_local(to_cam)));
+    let (a, b) = (to_vec::<f64>(frame.to_local(wi)), to_vec::<f64>(frame.to_local(to_cam)));
+    let f = scene.bsdf(bsdf, uv).eval_mode(a, b, TransportMode::Importance);
     if f.is_black() || !scene.visible(p, n, cam.position(), DVec3::ZERO) {
         return None;
     }

@@ -48,7 +48,7 @@ impl Integrator for DirectIntegrator {
         if scene.emitters.is_empty() {
             return result;
         }
-        let bsdf = &scene.bsdfs[shape.bsdf as usize];
+        let bsdf = scene.bsdf(shape.bsdf, hit.uv);
         let frame = Frame::from_normal(hit.n);
         let wi = frame.to_local(-d);
         let pick = scene.emitter_pick_pdf();

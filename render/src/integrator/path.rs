@@ -9,7 +9,7 @@
 //! [`PathRecord`] (a reusable buffer owned by the caller) it stores every vertex and
 //! every contribution with its detached densities and MIS weight.
 
-use glam::DVec3;
+use glam::{DVec2, DVec3};
 
 use super::render::{CameraSample, SplatSink};
 use super::roulette::russian_roulette;
@@ -28,6 +28,9 @@ pub struct PathVertex {
     pub p: DVec3,
     /// Unit normal (∇φ/|∇φ| on an implicit surface; after `flip_normals`).
     pub n: DVec3,
+    /// Surface coordinates of the hit, where a textured BSDF is resolved
+    /// ([`Scene::bsdf`]).
+    pub uv: DVec2,
     /// Shape hit.
     pub shape: ShapeId,
     /// BSDF index of that shape ([`Scene::bsdfs`]).
@@ -302,6 +305,7 @@ impl PathIntegrator {
             let vi = rec.vertex(PathVertex {
                 p: hit.p,
                 n: hit.n,
+                uv: hit.uv,
                 shape: hit.shape,
                 bsdf: shape.bsdf,
                 emitter: shape.emitter,
@@ -337,7 +341,7 @@ impl PathIntegrator {
             if depth + 1 >= max_depth {
                 break;
             }
-            let bsdf = &scene.bsdfs[shape.bsdf as usize];
+            let bsdf = scene.bsdf(shape.bsdf, hit.uv);
             let frame = Frame::from_normal(hit.n);
             let wi = frame.to_local(wi_world);
             // Next-event estimation.

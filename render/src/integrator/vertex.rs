@@ -5,7 +5,9 @@
 //! of a subpath's random walk. [`super::BdptIntegrator`] and the estimators' detector
 //! subpaths share them.
 
-use glam::DVec3;
+use glam::{DVec2, DVec3};
+
+use crate::bsdf::TransportMode;
 
 use super::roulette::russian_roulette;
 use crate::math::{to_vec, Frame};
@@ -55,6 +57,11 @@ pub struct BdptVertex {
     pub n: DVec3,
     /// Toward the previous vertex of the same subpath (surface vertices).
     pub wi: DVec3,
+    /// Surface coordinates (where a textured BSDF is resolved; zero off surfaces).
+    pub uv: DVec2,
+    /// What the subpath carries: radiance on the camera subpath, importance on the
+    /// light subpath (refraction tells them apart).
+    pub mode: TransportMode,
     /// Direction pointing away from the scene toward an infinite emitter.
     pub dir_env: DVec3,
     /// Subpath throughput up to and including this vertex's arrival.
@@ -72,16 +79,29 @@ impl BdptVertex {
     /// A vertex of kind `kind` at `p` (normal `n`, zero off surfaces) with throughput
     /// `beta` and forward density `pdf_fwd`; no incoming direction, reverse density 0.
     pub fn new(kind: BdptVertexKind, p: DVec3, n: DVec3, beta: Color, pdf_fwd: f64) -> Self {
-        BdptVertex { kind, p, n, wi: DVec3::ZERO, dir_env: DVec3::ZERO, beta, pdf_fwd, pdf_rev: 0.0, delta: false }
+        BdptVertex {
+            kind,
+            p,
+            n,
+            wi: DVec3::ZERO,
+            uv: DVec2::ZERO,
+            mode: TransportMode::Radiance,
+            dir_env: DVec3::ZERO,
+            beta,
+            pdf_fwd,
+            pdf_rev: 0.0,
+            delta: false,
+        }
     }
     /// The surface vertex at `hit`, reached from world direction `wi` (pointing toward
     /// the previous vertex) with throughput `beta`; densities 0 until the caller sets
-    /// them.
+    /// them; radiance transport until the caller sets `mode`.
     pub fn surface(scene: &Scene, hit: &Hit, wi: DVec3, beta: Color) -> Self {
         let shape = &scene.shapes[hit.shape as usize];
         let kind = BdptVertexKind::Surface { shape: hit.shape, bsdf: shape.bsdf, emitter: shape.emitter, implicit: shape.is_implicit() };
         let mut v = BdptVertex::new(kind, hit.p, hit.n, beta, 0.0);
         v.wi = wi;
+        v.uv = hit.uv;
         v
     }
     /// Whether the vertex lies at infinity (environment, or a light endpoint on an
@@ -117,7 +137,7 @@ impl BdptVertex {
         match self.kind {
             BdptVertexKind::Surface { bsdf, .. } => {
                 let f = Frame::from_normal(self.n);
-                scene.bsdfs[bsdf as usize].pdf(to_vec::<f64>(f.to_local(wi)), to_vec::<f64>(f.to_local(wo)))
+                scene.bsdf(bsdf, self.uv).pdf(to_vec::<f64>(f.to_local(wi)), to_vec::<f64>(f.to_local(wo)))
             }
             _ => 0.0,
         }
@@ -130,14 +150,15 @@ impl BdptVertex {
         convert_density(self.bsdf_pdf(scene, wi, self.direction_to(next)), self, next)
     }
     /// f_s(wi → this vertex → `next`): the BSDF value from the vertex's own incoming
-    /// direction toward `next`, without the cosine (0 off surfaces).
+    /// direction toward `next`, without the cosine, in the vertex's transport mode (0
+    /// off surfaces).
     pub fn f(&self, scene: &Scene, next: &BdptVertex) -> Color {
         match self.kind {
             BdptVertexKind::Surface { bsdf, .. } => {
                 let frame = Frame::from_normal(self.n);
                 let wo = (next.p - self.p).normalize();
                 let (a, b) = (frame.to_local(self.wi), frame.to_local(wo));
-                scene.bsdfs[bsdf as usize].eval(to_vec::<f64>(a), to_vec::<f64>(b))
+                scene.bsdf(bsdf, self.uv).eval_mode(to_vec::<f64>(a), to_vec::<f64>(b), self.mode)
             }
             _ => Color::zero(),
         }
@@ -232,12 +253,12 @@ pub fn scatter(scene: &Scene, path: &mut [BdptVertex], bounces: i32, rr_depth: i
     let n = path.len();
     let v = path[n - 1];
     let BdptVertexKind::Surface { bsdf, .. } = v.kind else { return None };
-    let bsdf = &scene.bsdfs[bsdf as usize];
+    let bsdf = scene.bsdf(bsdf, v.uv);
     let frame = Frame::from_normal(v.n);
     let wi = frame.to_local(v.wi);
     let u1 = stream.next_1d();
     let u2 = stream.next_2d();
-    let bs = bsdf.sample(wi, u1, u2)?;
+    let bs = bsdf.sample_mode(wi, u1, u2, v.mode)?;
     let beta = v.beta * bs.weight;
     let mut pdf_rev = bsdf.pdf(to_vec::<f64>(bs.wo), to_vec::<f64>(wi));
     let mut pdf_fwd = bs.pdf;

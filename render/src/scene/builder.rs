@@ -3,7 +3,7 @@
 use glam::DVec3;
 
 use super::{IntegratorSettings, SamplerSettings, Scene};
-use crate::bsdf::Bsdf;
+use crate::bsdf::{Bsdf, Material};
 use crate::camera::{FovAxis, PerspectiveCamera};
 use crate::emitter::Emitter;
 use crate::error::SceneError;
@@ -22,7 +22,7 @@ pub struct SceneBuilder {
     sampler: SamplerSettings,
     integrator: IntegratorSettings,
     shapes: Vec<Shape>,
-    bsdfs: Vec<Bsdf>,
+    materials: Vec<Material>,
     emitters: Vec<Emitter>,
 }
 
@@ -54,7 +54,7 @@ impl SceneBuilder {
             sampler: SamplerSettings::default(),
             integrator: IntegratorSettings::default(),
             shapes: Vec::new(),
-            bsdfs: Vec::new(),
+            materials: Vec::new(),
             emitters: Vec::new(),
         }
     }
@@ -90,8 +90,12 @@ impl SceneBuilder {
     }
     /// Add a BSDF; returns its index.
     pub fn add_bsdf(&mut self, bsdf: Bsdf) -> u32 {
-        self.bsdfs.push(bsdf);
-        (self.bsdfs.len() - 1) as u32
+        self.add_material(bsdf.into())
+    }
+    /// Add a (possibly textured) material; returns its index.
+    pub fn add_material(&mut self, material: Material) -> u32 {
+        self.materials.push(material);
+        (self.materials.len() - 1) as u32
     }
     /// Add a shape with geometry and BSDF index; returns its id.
     pub fn add_shape(&mut self, geometry: Geometry, bsdf: u32) -> ShapeId {
@@ -99,8 +103,8 @@ impl SceneBuilder {
         (self.shapes.len() - 1) as ShapeId
     }
     /// An added BSDF.
-    pub fn bsdf(&self, index: u32) -> &Bsdf {
-        &self.bsdfs[index as usize]
+    pub fn bsdf(&self, index: u32) -> &Material {
+        &self.materials[index as usize]
     }
     /// An added shape.
     pub fn shape(&self, id: ShapeId) -> &Shape {
@@ -182,7 +186,7 @@ impl SceneBuilder {
             }
         }
         for s in &self.shapes {
-            if s.bsdf as usize >= self.bsdfs.len() {
+            if s.bsdf as usize >= self.materials.len() {
                 return Err(SceneError::new("a shape refers to a missing BSDF"));
             }
         }
@@ -204,7 +208,7 @@ impl SceneBuilder {
             sampler: self.sampler,
             integrator: self.integrator,
             shapes: self.shapes.clone(),
-            bsdfs: self.bsdfs.clone(),
+            materials: self.materials.clone(),
             emitters: self.emitters.clone(),
             environment,
             center,

@@ -4,11 +4,13 @@
 
 mod builder;
 
-use glam::DVec3;
+use glam::{DVec2, DVec3};
 
 pub use builder::{look_at, SceneBuilder};
 
-use crate::bsdf::Bsdf;
+use std::borrow::Cow;
+
+use crate::bsdf::{Bsdf, Material};
 use crate::camera::PerspectiveCamera;
 use crate::emitter::{DirectSample, Emitter};
 use crate::film::Film;
@@ -120,8 +122,9 @@ pub struct Scene {
     pub integrator: IntegratorSettings,
     /// Shapes (index = [`ShapeId`]).
     pub shapes: Vec<Shape>,
-    /// BSDFs (indexed by [`Shape::bsdf`]).
-    pub bsdfs: Vec<Bsdf>,
+    /// Materials: BSDFs with their textures (indexed by [`Shape::bsdf`]; look one up
+    /// at a hit with [`Scene::bsdf`]).
+    pub materials: Vec<Material>,
     /// Emitters (indexed by [`Shape::emitter`]).
     pub emitters: Vec<Emitter>,
     /// The infinite emitter, if any (at most one).
@@ -270,6 +273,13 @@ impl Scene {
         } else {
             self.escapes(p, n, ds.wi)
         }
+    }
+
+    /// The BSDF of material `index` at surface coordinates `uv` (a borrow unless the
+    /// material is textured; docs/math.md eq. M65).
+    #[inline]
+    pub fn bsdf(&self, index: u32, uv: DVec2) -> Cow<'_, Bsdf> {
+        self.materials[index as usize].resolve(uv)
     }
 
     /// The emitter on shape `shape`, if it is an area light.

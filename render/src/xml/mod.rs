@@ -36,6 +36,7 @@
 
 mod plugins;
 mod props;
+mod texture;
 mod transform;
 
 use std::collections::HashMap;
@@ -181,7 +182,7 @@ impl Reader<'_> {
                 "bsdf" => {
                     let id = self.attr(c, "id")?;
                     let b = self.bsdf(c)?;
-                    let idx = self.builder.add_bsdf(b);
+                    let idx = self.builder.add_material(b);
                     if let Some(id) = id {
                         if self.bsdfs.insert(id.clone(), idx).is_some() {
                             return Err(SceneError::at(line, format!("duplicate id '{id}'")));
@@ -219,7 +220,7 @@ impl Reader<'_> {
                     objects.push(c);
                     continue;
                 }
-                "texture" => return Err(SceneError::at(line, "textures are not supported: use an rgb or float value")),
+                "texture" => Value::Texture(Box::new(self.texture(c)?)),
                 other => return Err(SceneError::at(line, format!("unsupported element <{other}> in <{}>", props.what))),
             };
             let name = self.req(c, "name")?;

@@ -9,7 +9,11 @@ use roxmltree::Node;
 
 use super::props::{parse_numbers, Props};
 use super::Reader;
-use crate::bsdf::{Bsdf, BsdfModel, Diffuse, Microfacet, MicrofacetKind, Plastic, RoughConductor, RoughPlastic};
+use crate::bsdf::conductor_materials::{conductor_ior, CONDUCTORS};
+use crate::bsdf::{
+    Bsdf, BsdfModel, BsdfTextures, Diffuse, Material, Microfacet, MicrofacetKind, Plastic, RoughConductor, RoughDielectric, RoughPlastic,
+    SmoothConductor, SmoothDielectric,
+};
 use crate::camera::FovAxis;
 use crate::dyn_surface::DynSurface;
 use crate::emitter::{Emitter, EnvMap};
@@ -19,6 +23,7 @@ use crate::math::Transform;
 use crate::scene::{IntegratorKind, IntegratorSettings};
 use crate::shape::Geometry;
 use crate::spectrum::Color;
+use crate::texture::Texture;
 
 /// Largest film accepted (2²⁶ pixels, e.g. 8192²: its f32 RGB accumulation buffers
 /// alone take ~1 GiB); a bigger one is a typo, not a render.
@@ -223,7 +228,7 @@ impl Reader<'_> {
     }
 
     /// A BSDF element (`twosided` recurses into its child).
-    pub(super) fn bsdf(&mut self, n: Node) -> Result<Bsdf, SceneError> {
+    pub(super) fn bsdf(&mut self, n: Node) -> Result<Material, SceneError> {
         let ty = self.ty(n)?;
         let line = self.line(n);
         let (p, objects) = self.props(n)?;
@@ -235,70 +240,114 @@ impl Reader<'_> {
                     "twosided needs exactly one nested <bsdf> or <ref> (different front and back BSDFs are not supported)",
                 ));
             }
-            let inner = self.bsdf_object(objects[0])?;
-            if inner.two_sided {
+            let mut inner = self.bsdf_object(objects[0])?;
+            if inner.bsdf.two_sided {
                 return Err(SceneError::at(line, "twosided of a twosided BSDF"));
             }
-            return Ok(Bsdf::two_sided(inner.model));
+            if inner.bsdf.is_transmissive() {
+                return Err(SceneError::at(
+                    line,
+                    format!("twosided of a {} (a dielectric has two sides already)", inner.bsdf.plugin_name()),
+                ));
+            }
+            inner.bsdf.two_sided = true;
+            return Ok(inner);
         }
         self.no_objects(&objects, &p.what)?;
-        let distribution = |p: &Props| -> Result<Microfacet, SceneError> {
+        let mut textures = BsdfTextures::default();
+        // A colour parameter that may be textured: its constant value (the texture's
+        // mean when textured) and the texture.
+        let colour = |p: &Props, name: &str, default: f64, slot: &mut Option<Texture>| -> Result<Color, SceneError> {
+            let t = p.texture(name, Color::splat(default))?;
+            let c = t.mean();
+            if t.constant().is_none() {
+                *slot = Some(t);
+            }
+            Ok(c)
+        };
+        let distribution = |p: &Props, alpha_tex: Option<&mut Option<Texture>>| -> Result<Microfacet, SceneError> {
             let kind = p
                 .choice("distribution", &[("beckmann", MicrofacetKind::Beckmann), ("ggx", MicrofacetKind::Ggx)])?
                 .unwrap_or(MicrofacetKind::Beckmann);
+            // Sampling strategy only (variance, not the expected value).
+            let _ = p.bool("sample_visible", true)?;
+            if let Some(slot) = alpha_tex {
+                let t = p.texture("alpha", Color::splat(0.1))?;
+                if t.constant().is_none() {
+                    let alpha = t.mean();
+                    *slot = Some(t);
+                    return Ok(Microfacet { kind, alpha: (0.212671 * alpha.r + 0.715160 * alpha.g + 0.072169 * alpha.b).max(1e-4) });
+                }
+            }
             let alpha = p.positive("alpha", 0.1)?;
             if p.has("alpha_u") || p.has("alpha_v") {
                 let (u, v) = (p.positive("alpha_u", alpha)?, p.positive("alpha_v", alpha)?);
                 if u != v {
                     return Err(SceneError::at(p.line_of("alpha_u"), "anisotropic roughness (alpha_u ≠ alpha_v) is not supported"));
                 }
-                let _ = p.bool("sample_visible", true)?;
                 return Ok(Microfacet { kind, alpha: u });
             }
-            // Sampling strategy only (variance, not the expected value).
-            let _ = p.bool("sample_visible", true)?;
             Ok(Microfacet { kind, alpha })
         };
+        let conductor_ior = |p: &Props| -> Result<(Color, Color), SceneError> {
+            let (name, l) = p.string("material")?.unwrap_or_else(|| ("none".to_string(), line));
+            let (e, k) = conductor_ior(&name).ok_or_else(|| {
+                let names: Vec<&str> = CONDUCTORS.iter().map(|c| c.0).collect();
+                SceneError::at(l, format!("unknown conductor material '{name}' (none, {})", names.join(", ")))
+            })?;
+            Ok((p.color("eta", Color::new(e[0], e[1], e[2]))?, p.color("k", Color::new(k[0], k[1], k[2]))?))
+        };
         let model = match ty.as_str() {
-            "diffuse" => BsdfModel::Diffuse(Diffuse { reflectance: p.color("reflectance", Color::splat(0.5))? }),
-            "roughconductor" => {
-                let d = distribution(&p)?;
-                if let Some((m, l)) = p.string("material")? {
-                    if m != "none" {
-                        return Err(SceneError::at(
-                            l,
-                            format!("conductor material '{m}' is not supported: give 'eta' and 'k' (or material 'none')"),
-                        ));
-                    }
+            "diffuse" => BsdfModel::Diffuse(Diffuse { reflectance: colour(&p, "reflectance", 0.5, &mut textures.reflectance)? }),
+            "conductor" | "roughconductor" => {
+                let (eta, k) = conductor_ior(&p)?;
+                let specular_reflectance = colour(&p, "specular_reflectance", 1.0, &mut textures.specular_reflectance)?;
+                if ty == "conductor" {
+                    BsdfModel::Conductor(SmoothConductor { eta, k, specular_reflectance })
+                } else {
+                    let distribution = distribution(&p, Some(&mut textures.alpha))?;
+                    BsdfModel::RoughConductor(RoughConductor { distribution, eta, k, specular_reflectance })
                 }
-                BsdfModel::RoughConductor(RoughConductor {
-                    distribution: d,
-                    eta: p.color("eta", Color::splat(0.0))?,
-                    k: p.color("k", Color::splat(1.0))?,
-                    specular_reflectance: p.color("specular_reflectance", Color::splat(1.0))?,
-                })
+            }
+            "dielectric" | "roughdielectric" => {
+                let eta = self.ior(&p, "int_ior", 1.5046)? / self.ior(&p, "ext_ior", 1.000277)?;
+                let specular_reflectance = colour(&p, "specular_reflectance", 1.0, &mut textures.specular_reflectance)?;
+                let specular_transmittance = p.color("specular_transmittance", Color::splat(1.0))?;
+                if ty == "dielectric" {
+                    BsdfModel::Dielectric(SmoothDielectric { eta, specular_reflectance, specular_transmittance })
+                } else {
+                    let distribution = distribution(&p, Some(&mut textures.alpha))?;
+                    BsdfModel::RoughDielectric(RoughDielectric { distribution, eta, specular_reflectance, specular_transmittance })
+                }
             }
             "plastic" | "roughplastic" => {
                 let int_ior = self.ior(&p, "int_ior", 1.49)?;
                 let ext_ior = self.ior(&p, "ext_ior", 1.000277)?;
-                let diff = p.color("diffuse_reflectance", Color::splat(0.5))?;
-                let spec = p.color("specular_reflectance", Color::splat(1.0))?;
+                let diff = colour(&p, "diffuse_reflectance", 0.5, &mut textures.reflectance)?;
+                let spec = colour(&p, "specular_reflectance", 1.0, &mut textures.specular_reflectance)?;
                 let nonlinear = p.bool("nonlinear", false)?;
                 if ty == "plastic" {
                     BsdfModel::Plastic(Plastic::new(diff, spec, int_ior / ext_ior, nonlinear))
                 } else {
-                    let d = distribution(&p)?;
+                    let d = distribution(&p, None)?;
                     BsdfModel::RoughPlastic(RoughPlastic::new(d, diff, spec, int_ior / ext_ior, nonlinear))
                 }
             }
-            _ => return Err(plugin_error(line, "bsdf", &ty, "diffuse, roughconductor, plastic, roughplastic, twosided")),
+            _ => {
+                return Err(plugin_error(
+                    line,
+                    "bsdf",
+                    &ty,
+                    "diffuse, conductor, roughconductor, dielectric, roughdielectric, plastic, roughplastic, twosided",
+                ))
+            }
         };
         p.finish()?;
-        Ok(Bsdf::new(model))
+        Material::new(Bsdf::new(model), textures).map_err(|e| SceneError::at(line, e))
     }
 
     /// A nested `<bsdf>` or a `<ref id>` to a top-level one.
-    fn bsdf_object(&mut self, o: Node) -> Result<Bsdf, SceneError> {
+    fn bsdf_object(&mut self, o: Node) -> Result<Material, SceneError> {
         let idx = self.bsdf_index(o)?;
         Ok(self.builder.bsdf(idx).clone())
     }
@@ -315,7 +364,7 @@ impl Reader<'_> {
             }
             "bsdf" => {
                 let b = self.bsdf(o)?;
-                Ok(self.builder.add_bsdf(b))
+                Ok(self.builder.add_material(b))
             }
             other => Err(SceneError::at(line, format!("expected <bsdf> or <ref>, found <{other}>"))),
         }

@@ -6,6 +6,7 @@ use std::cell::Cell;
 use crate::error::SceneError;
 use crate::math::Transform;
 use crate::spectrum::Color;
+use crate::texture::Texture;
 
 /// A property value as written in the file.
 #[derive(Clone, Debug)]
@@ -18,6 +19,8 @@ pub(crate) enum Value {
     /// `point` or `vector`.
     Vec3([f64; 3]),
     Transform(Box<Transform>),
+    /// A nested `<texture>`.
+    Texture(Box<Texture>),
 }
 
 impl Value {
@@ -30,6 +33,7 @@ impl Value {
             Value::Rgb(_) => "rgb",
             Value::Vec3(_) => "point/vector",
             Value::Transform(_) => "transform",
+            Value::Texture(_) => "texture",
         }
     }
 }
@@ -195,6 +199,16 @@ impl Props {
                 _ => Err(self.type_error(p, "an rgb or float value")),
             },
         }
+    }
+
+    /// A colour that may be a nested `<texture>` (constant colours give
+    /// [`Texture::Constant`]).
+    pub fn texture(&self, name: &str, default: Color) -> Result<Texture, SceneError> {
+        if let Some(Prop { value: Value::Texture(t), .. }) = self.list.iter().find(|p| p.name == name) {
+            self.get(name);
+            return Ok((**t).clone());
+        }
+        Ok(Texture::Constant(self.color(name, default)?))
     }
 
     /// A point or vector.

@@ -80,6 +80,9 @@ impl Reader<'_> {
     }
 
     fn ior(&self, p: &Props, name: &str, default: f64) -> Result<f64, SceneError> {
+        if !p.is_string(name) {
+            return p.positive(name, default);
+        }
         if let Some((s, line)) = p.string(name)? {
             let key = s.trim().to_ascii_lowercase();
             return IOR

@@ -176,6 +176,11 @@ impl Props {
         }
     }
 
+    /// Whether the property is present and a string (does not mark it used).
+    pub fn is_string(&self, name: &str) -> bool {
+        self.list.iter().any(|p| p.name == name && matches!(p.value, Value::Str(_)))
+    }
+
     /// A string property that must be one of `options` (name → value).
     pub fn choice<T: Copy>(&self, name: &str, options: &[(&str, T)]) -> Result<Option<T>, SceneError> {
         let Some((s, line)) = self.string(name)? else { return Ok(None) };

@@ -75,6 +75,11 @@ impl Material {
         Ok(Material { bsdf, textures: Some(Box::new(textures)) })
     }
 
+    /// The textured parameters, if any.
+    pub fn textures(&self) -> Option<&BsdfTextures> {
+        self.textures.as_deref()
+    }
+
     /// Whether any parameter varies over the surface.
     pub fn is_textured(&self) -> bool {
         self.textures.is_some()

@@ -55,7 +55,7 @@ impl std::fmt::Debug for Geometry {
 pub struct Shape {
     /// The geometry.
     pub geometry: Geometry,
-    /// Index of its BSDF in [`crate::scene::Scene::bsdfs`].
+    /// Index of its material (BSDF) in [`crate::scene::Scene::materials`].
     pub bsdf: u32,
     /// Index of its area emitter in [`crate::scene::Scene::emitters`], if any.
     pub emitter: Option<u32>,

@@ -33,7 +33,7 @@ pub struct PathVertex {
     pub uv: DVec2,
     /// Shape hit.
     pub shape: ShapeId,
-    /// BSDF index of that shape ([`Scene::bsdfs`]).
+    /// Material index of that shape ([`Scene::materials`]).
     pub bsdf: u32,
     /// Area emitter on that shape, if any.
     pub emitter: Option<u32>,

@@ -3,8 +3,10 @@
 //! `perspective` with `film` `hdrfilm` (`rfilter` `box`/`tent`/`gaussian`) and
 //! `sampler` `independent`, shapes `sdfgrid`, `sphere`, `rectangle`, `cube`, `disk`
 //! and isopath's `implicit` (an analytic implicit surface or smooth CSG tree, below),
-//! BSDFs `diffuse`, `roughconductor`, `plastic`, `roughplastic`,
-//! `twosided`, emitters `area`, `point`, `constant`, `envmap`.
+//! BSDFs `diffuse`, `conductor`, `roughconductor`, `dielectric`, `roughdielectric`,
+//! `plastic`, `roughplastic`, `twosided` (named conductors and indices of refraction as
+//! Mitsuba's), textures `bitmap` and `checkerboard` nested in a BSDF under the name of
+//! the parameter they give, emitters `area`, `point`, `constant`, `envmap`.
 //!
 //! Anything else — a malformed file, an unknown element or plugin, a property of the
 //! wrong type or one the plugin does not use, a missing file — is refused with a

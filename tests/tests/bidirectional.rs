@@ -90,7 +90,7 @@ fn glossy_sphere(surface: Arc<dyn ImplicitSurface>) -> Scene {
         k: Color::new(3.983, 2.385, 1.603),
         specular_reflectance: Color::splat(1.0),
     };
-    scene.bsdfs[scene.shapes[0].bsdf as usize] = Bsdf::new(BsdfModel::RoughConductor(gold));
+    scene.materials[scene.shapes[0].bsdf as usize] = Bsdf::new(BsdfModel::RoughConductor(gold)).into();
     scene.set_integrator(IntegratorKind::Bdpt);
     scene
 }

@@ -234,3 +234,31 @@ fn transmissive_and_specular_differentiated_shapes_are_refused() {
     scene.materials[i] = gold().into();
     assert!(check_differentiable_material(&scene, 0).unwrap_err().contains("conductor"));
 }
+
+/// render/scenes/glass_gold.xml (glass, gold, rough glass and rough copper spheres on a
+/// checkerboard floor) with `path` and `bdpt` against Mitsuba 3.9: image-quadrant means
+/// of a 1024-spp `scalar_rgb` render (render/scripts/compare_materials.py compares whole
+/// images).
+#[test]
+fn glass_and_gold_match_mitsuba() {
+    const MITSUBA_QUADRANTS: [f64; 4] = [0.06719, 0.12418, 0.21582, 0.27607];
+    let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../render/scenes/glass_gold.xml"));
+    for integrator in ["path", "bdpt"] {
+        let params = [("integrator".to_string(), integrator.to_string()), ("spp".to_string(), "48".to_string())];
+        let scene = isopath_render::xml::load_file(path, &params).expect("glass_gold.xml");
+        let img = render(&scene, &RenderOptions::default()).image;
+        let (w, h) = (img.width, img.height);
+        for (q, want) in MITSUBA_QUADRANTS.iter().enumerate() {
+            let (qi, qj) = (q / 2, q % 2);
+            let mut sum = 0.0;
+            for y in qi * h / 2..(qi + 1) * h / 2 {
+                for x in qj * w / 2..(qj + 1) * w / 2 {
+                    sum += img.data[y * w + x].iter().map(|&c| c as f64).sum::<f64>() / 3.0;
+                }
+            }
+            let mean = sum / ((w / 2) * (h / 2)) as f64;
+            println!("{integrator} quadrant {q}: {mean:.5} (Mitsuba {want:.5})");
+            assert!((mean / want - 1.0).abs() < 0.03, "{integrator} quadrant {q}: {mean} vs Mitsuba {want}");
+        }
+    }
+}

@@ -43,10 +43,15 @@ fn axis(name: &str) -> Result<DVec3, String> {
 /// surface moves: a transmissive one (`dielectric`, `roughdielectric`: the refracted
 /// paths through a moving interface are not replayed) or a purely specular one
 /// (`conductor`: its reflected direction would move with the normal). Such materials
-/// are fine on shapes that do not move.
+/// are fine on shapes that do not move. A textured BSDF is refused too: where its
+/// texture coordinates go when the surface moves is not defined for implicit surfaces.
 pub fn check_differentiable_material(scene: &Scene, shape: usize) -> Result<(), String> {
     let s = &scene.shapes[shape];
-    let bsdf = &scene.materials[s.bsdf as usize].bsdf;
+    let material = &scene.materials[s.bsdf as usize];
+    if material.is_textured() {
+        return Err(format!("shape '{}' has a textured BSDF: differentiating a textured surface is not supported", s.name));
+    }
+    let bsdf = &material.bsdf;
     if bsdf.is_transmissive() || bsdf.is_pure_delta() {
         return Err(format!(
             "shape '{}' has a {} BSDF: differentiating a {} surface is not supported (use it on shapes that do not move)",

@@ -214,7 +214,7 @@ fn sphere_translation_over_checkerboard_next_to_gold() {
     check_fd("checkerboard + gold: translation x", &gold_and_checkers, sphere, ParamKind::Translate(DVec3::X), &s);
 }
 
-/// Differentiating a glass or mirror shape is refused with the shape's name; the same
+/// Differentiating a glass, mirror or textured shape is refused with the shape's name; the same
 /// materials on shapes that do not move are accepted.
 #[test]
 fn transmissive_and_specular_differentiated_shapes_are_refused() {
@@ -233,6 +233,8 @@ fn transmissive_and_specular_differentiated_shapes_are_refused() {
     assert!(e.contains("'ball'") && e.contains("dielectric"), "{e}");
     scene.materials[i] = gold().into();
     assert!(check_differentiable_material(&scene, 0).unwrap_err().contains("conductor"));
+    scene.materials[i] = textured_diffuse(checkerboard(2.0));
+    assert!(check_differentiable_material(&scene, 0).unwrap_err().contains("textured"));
 }
 
 /// render/scenes/glass_gold.xml (glass, gold, rough glass and rough copper spheres on a

@@ -39,6 +39,30 @@ fn axis(name: &str) -> Result<DVec3, String> {
     }
 }
 
+/// Refuse a differentiated shape whose BSDF the estimators cannot follow when the
+/// surface moves: a transmissive one (`dielectric`, `roughdielectric`: the refracted
+/// paths through a moving interface are not replayed) or a purely specular one
+/// (`conductor`: its reflected direction would move with the normal). Such materials
+/// are fine on shapes that do not move. A textured BSDF is refused too: where its
+/// texture coordinates go when the surface moves is not defined for implicit surfaces.
+pub fn check_differentiable_material(scene: &Scene, shape: usize) -> Result<(), String> {
+    let s = &scene.shapes[shape];
+    let material = &scene.materials[s.bsdf as usize];
+    if material.is_textured() {
+        return Err(format!("shape '{}' has a textured BSDF: differentiating a textured surface is not supported", s.name));
+    }
+    let bsdf = &material.bsdf;
+    if bsdf.is_transmissive() || bsdf.is_pure_delta() {
+        return Err(format!(
+            "shape '{}' has a {} BSDF: differentiating a {} surface is not supported (use it on shapes that do not move)",
+            s.name,
+            bsdf.plugin_name(),
+            if bsdf.is_transmissive() { "transmissive" } else { "purely specular" }
+        ));
+    }
+    Ok(())
+}
+
 impl ParamSpec {
     /// Parse `spec` against `scene`'s shape ids.
     pub fn parse(spec: &str, scene: &Scene) -> Result<ParamSpec, String> {
@@ -52,6 +76,7 @@ impl ParamSpec {
             if s.implicit().is_none() {
                 return Err(format!("shape '{id}' is not an implicit surface; only implicit surfaces are differentiable"));
             }
+            check_differentiable_material(scene, i)?;
             Ok((i, s))
         };
         let bad = || format!("bad parameter '{spec}': expected translate:ID:x|y|z, rotate:ID:x|y|z, offset:ID or voxel:ID:i,j,k");

@@ -8,8 +8,8 @@
 //!   (line-numbered errors). Plugins follow Mitsuba's documented conventions.
 //! * Camera ([`camera`]), film and pixel filters ([`film`]), shapes ([`shape`]: implicit
 //!   surfaces from `isopath-sdf` plus the analytic `rectangle`, `disk`, `cube` and
-//!   triangle meshes `obj`, `ply` ([`mesh`])), BSDFs
-//!   ([`bsdf`]), emitters ([`emitter`]). BSDF, emitter and camera evaluation is generic
+//!   triangle meshes `obj`, `ply` ([`mesh`])), BSDFs ([`bsdf`], textured through
+//!   [`texture`]), emitters ([`emitter`]). BSDF, emitter and camera evaluation is generic
 //!   over [`isopath_autodiff::Real`], so the estimators replay the same code on the tape.
 //! * Integrators ([`integrator`]): `path` (NEE + MIS + Russian roulette), `direct`,
 //!   `bdpt` (all strategies, MIS, light-tracing splats); tiled over rayon with
@@ -43,6 +43,7 @@ pub mod sampler;
 pub mod scene;
 pub mod shape;
 pub mod spectrum;
+pub mod texture;
 pub mod xml;
 
 pub use error::SceneError;

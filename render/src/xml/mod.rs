@@ -3,8 +3,11 @@
 //! `perspective` with `film` `hdrfilm` (`rfilter` `box`/`tent`/`gaussian`) and
 //! `sampler` `independent`, shapes `sdfgrid`, `sphere`, `rectangle`, `cube`, `disk`,
 //! `obj`, `ply` and isopath's `implicit` (an analytic implicit surface or smooth CSG tree, below),
-//! BSDFs `diffuse`, `roughconductor`, `plastic`, `roughplastic`,
-//! `twosided`, emitters `area`, `point`, `constant`, `envmap`.
+//! BSDFs `diffuse`, `conductor`, `roughconductor`, `dielectric`, `roughdielectric`,
+//! `plastic`, `roughplastic`, `twosided` (named conductors and indices of refraction as
+//! Mitsuba's), textures `bitmap` and `checkerboard` nested in a BSDF under the name of
+//! the parameter they give, emitters `area`, `point`, `spot`, `directional`, `constant`,
+//! `envmap`.
 //!
 //! Anything else — a malformed file, an unknown element or plugin, a property of the
 //! wrong type or one the plugin does not use, a missing file — is refused with a
@@ -47,6 +50,7 @@
 
 mod plugins;
 mod props;
+mod texture;
 mod transform;
 
 use std::collections::HashMap;
@@ -200,7 +204,7 @@ impl Reader<'_> {
                 "bsdf" => {
                     let id = self.attr(c, "id")?;
                     let b = self.bsdf(c)?;
-                    let idx = self.builder.add_bsdf(b);
+                    let idx = self.builder.add_material(b);
                     if let Some(id) = id {
                         if self.bsdfs.insert(id.clone(), idx).is_some() {
                             return Err(SceneError::at(line, format!("duplicate id '{id}'")));
@@ -238,7 +242,7 @@ impl Reader<'_> {
                     objects.push(c);
                     continue;
                 }
-                "texture" => return Err(SceneError::at(line, "textures are not supported: use an rgb or float value")),
+                "texture" => Value::Texture(Box::new(self.texture(c)?)),
                 other => return Err(SceneError::at(line, format!("unsupported element <{other}> in <{}>", props.what))),
             };
             let name = self.req(c, "name")?;

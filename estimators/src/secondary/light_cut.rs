@@ -67,9 +67,14 @@ pub enum CutPiece {
     },
 }
 
+/// The most triangles of a mesh light cut one by one: every grazing point cuts every
+/// piece, so a larger mesh light is left to the uniform strategy.
+pub const MAX_CUT_TRIANGLES: usize = 256;
+
 impl CutLight {
     /// The area lights of a scene that can be cut (rectangles, disks, cubes as six
-    /// rectangles, analytic spheres); other emitters are reached by the other strategies.
+    /// rectangles, analytic spheres, mesh lights of at most [`MAX_CUT_TRIANGLES`]
+    /// triangles); other emitters are reached by the other strategies.
     pub fn all(scene: &Scene) -> Vec<CutLight> {
         let mut out = Vec::new();
         for e in &scene.emitters {
@@ -95,7 +100,10 @@ impl CutLight {
                 Geometry::Implicit { sphere: Some((centre, radius)), .. } => {
                     out.push(CutLight::Sphere { centre: *centre, radius: *radius })
                 }
-                Geometry::Implicit { sphere: None, .. } => {}
+                Geometry::Mesh(m) if m.triangle_count() <= MAX_CUT_TRIANGLES => {
+                    out.extend((0..m.triangle_count() as u32).map(|t| CutLight::Triangle(m.triangle(t))))
+                }
+                Geometry::Mesh(_) | Geometry::Implicit { sphere: None, .. } => {}
             }
         }
         out

@@ -131,6 +131,12 @@ impl Mesh {
         self.tris.len()
     }
 
+    /// The world-space corners of triangle `tri`.
+    pub fn triangle(&self, tri: u32) -> [DVec3; 3] {
+        let t = &self.tris[tri as usize];
+        [t.p0, t.p0 + t.e1, t.p0 + t.e2]
+    }
+
     /// World bounding box.
     pub fn bbox(&self) -> Aabb {
         self.bbox

@@ -1,6 +1,6 @@
 //! Mitsuba's `dielectric` (a smooth interface between two indices of refraction: delta
 //! reflection and refraction) and `roughdielectric` (the microfacet interface of
-//! Walter et al. 2007), docs/math.md eqs. M33–M36.
+//! Walter et al. 2007), docs/math.md eqs. M38–M41.
 //!
 //! Both are transmissive: `wi` and `wo` may lie on either side (wi.z < 0: arriving
 //! from inside, the side the normal points away from). The relative index is
@@ -30,7 +30,7 @@ pub struct SmoothDielectric {
 }
 
 impl SmoothDielectric {
-    /// Reflect with probability F, else refract (eq. M33).
+    /// Reflect with probability F, else refract (eq. M38).
     #[inline]
     pub fn sample(&self, wi: DVec3, u1: f64, mode: TransportMode) -> Option<BsdfSample> {
         let (f, cos_t, _eta_it, eta_ti) = fresnel_dielectric_refraction(wi.z, self.eta);
@@ -60,7 +60,7 @@ pub struct RoughDielectric {
     pub specular_transmittance: Color,
 }
 
-/// The generalized half vector of a pair of directions (eq. M34), oriented to +z:
+/// The generalized half vector of a pair of directions (eq. M39), oriented to +z:
 /// (m, reflection?, η_w = η_t/η_i seen from `wi`). `None` for grazing directions.
 #[inline]
 fn half_vector<T: Real>(wi: Vector3<T>, wo: Vector3<T>, eta: f64) -> Option<(Vector3<T>, bool, f64)> {
@@ -79,7 +79,7 @@ fn half_vector<T: Real>(wi: Vector3<T>, wo: Vector3<T>, eta: f64) -> Option<(Vec
 }
 
 impl RoughDielectric {
-    /// f_s(wi, wo) without the cosine (eq. M35), in transport mode `mode`.
+    /// f_s(wi, wo) without the cosine (eq. M40), in transport mode `mode`.
     #[inline]
     pub fn eval<T: Real>(&self, wi: Vector3<T>, wo: Vector3<T>, mode: TransportMode) -> Rgb<T> {
         let Some((m, reflect, eta_w)) = half_vector(wi, wo, self.eta) else { return Rgb::zero() };
@@ -107,7 +107,7 @@ impl RoughDielectric {
         Rgb::constant(self.specular_transmittance).scale(v.abs())
     }
 
-    /// Density with which [`RoughDielectric::sample`] produces `wo` (eq. M36).
+    /// Density with which [`RoughDielectric::sample`] produces `wo` (eq. M41).
     #[inline]
     pub fn pdf<T: Real>(&self, wi: Vector3<T>, wo: Vector3<T>) -> T {
         let Some((m, reflect, eta_w)) = half_vector(wi, wo, self.eta) else { return T::zero() };

@@ -85,7 +85,7 @@ impl Material {
         self.textures.is_some()
     }
 
-    /// The BSDF at surface coordinates `uv` (eq. M37): a borrow when nothing is
+    /// The BSDF at surface coordinates `uv` (eq. M42): a borrow when nothing is
     /// textured, else a copy with the textures evaluated (no heap allocation).
     #[inline]
     pub fn resolve(&self, uv: DVec2) -> Cow<'_, Bsdf> {

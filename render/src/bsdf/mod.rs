@@ -53,7 +53,7 @@ pub struct BsdfSample {
 }
 
 /// Which quantity a path carries: radiance (camera paths, the default) or importance
-/// (light paths of `bdpt`). Only refraction tells them apart (docs/math.md eq. M35).
+/// (light paths of `bdpt`). Only refraction tells them apart (docs/math.md eq. M40).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum TransportMode {
     /// Radiance, carried from the lights toward the camera (`wi` toward the camera).

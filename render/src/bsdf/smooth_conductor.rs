@@ -1,5 +1,5 @@
 //! Mitsuba's `conductor`: a perfectly smooth metal, one delta reflection lobe of
-//! weight F_c(cos θ_i; η + iκ) · specular_reflectance (docs/math.md eq. M32).
+//! weight F_c(cos θ_i; η + iκ) · specular_reflectance (docs/math.md eq. M37).
 
 use glam::DVec3;
 

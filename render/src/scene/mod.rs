@@ -271,7 +271,7 @@ impl Scene {
     }
 
     /// The BSDF of material `index` at surface coordinates `uv` (a borrow unless the
-    /// material is textured; docs/math.md eq. M37).
+    /// material is textured; docs/math.md eq. M42).
     #[inline]
     pub fn bsdf(&self, index: u32, uv: DVec2) -> Cow<'_, Bsdf> {
         self.materials[index as usize].resolve(uv)

@@ -194,7 +194,7 @@ fn malformed_files_are_refused_with_line_and_reason() {
         ("no fov", "<scene>\n<sensor type=\"perspective\">\n</sensor>\n</scene>".into(), Some(2), "needs 'fov'"),
         ("spot beam wider than cutoff", format!("<scene>\n{sensor}\n<emitter type=\"spot\">\n<float name=\"cutoff_angle\" value=\"20\"/>\n<float name=\"beam_width\" value=\"30\"/>\n</emitter>\n</scene>"), Some(5), "beam_width must not exceed cutoff_angle"),
         ("spot cutoff over 90", format!("<scene>\n{sensor}\n<emitter type=\"spot\">\n<float name=\"cutoff_angle\" value=\"120\"/>\n</emitter>\n</scene>"), Some(4), "at most 90 degrees"),
-        ("spot texture", format!("<scene>\n{sensor}\n<emitter type=\"spot\">\n<texture type=\"bitmap\" name=\"texture\"/>\n</emitter>\n</scene>"), Some(4), "textures are not supported"),
+        ("spot texture", format!("<scene>\n{sensor}\n<emitter type=\"spot\">\n<texture type=\"checkerboard\" name=\"texture\"/>\n</emitter>\n</scene>"), Some(4), "unused property 'texture'"),
         ("directional two placements", format!("<scene>\n{sensor}\n<emitter type=\"directional\">\n<vector name=\"direction\" value=\"0,0,-1\"/>\n<transform name=\"to_world\"><rotate x=\"1\" angle=\"10\"/></transform>\n</emitter>\n</scene>"), Some(4), "'direction' or 'to_world', not both"),
         ("directional zero direction", format!("<scene>\n{sensor}\n<emitter type=\"directional\">\n<vector name=\"direction\" value=\"0,0,0\"/>\n</emitter>\n</scene>"), Some(4), "non-zero vector"),
     ];

@@ -24,7 +24,12 @@ fn lit(surface: Arc<dyn ImplicitSurface>) -> Scene {
         b.add_emitter(Emitter::Constant { radiance: Color::splat(0.3) });
         b.add_rectangle_light(DVec3::new(1.5, 1.6, 1.8), CENTRE, 0.3, 10.0);
     };
-    single_surface_scene(surface, Color::new(0.7, 0.5, 0.3), (DVec3::new(0.6, 0.7, 2.6), CENTRE, 30.0), 16, 2, &extra)
+    let mut scene = single_surface_scene(surface, Color::new(0.7, 0.5, 0.3), (DVec3::new(0.6, 0.7, 2.6), CENTRE, 30.0), 16, 2, &extra);
+    // The environment's power scales with the scene's bounding radius, which differs
+    // between a grid and the sphere it samples: picked by power, the two scenes would
+    // draw different emitters from the same random numbers.
+    scene.select_emitters_uniformly();
+    scene
 }
 
 /// Image, derivative along x and gradient (grid values and x) of `surface` in [`lit`].

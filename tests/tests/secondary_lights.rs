@@ -5,7 +5,7 @@
 
 use std::sync::Arc;
 
-use glam::{DAffine3, DQuat, DVec3};
+use glam::{DAffine3, DVec3};
 use isopath_estimators::secondary::SecondaryTerm;
 use isopath_estimators::ParamKind;
 use isopath_render::bsdf::Bsdf;
@@ -25,13 +25,7 @@ fn lit_by(light: Emitter) -> impl Fn(Arc<dyn ImplicitSurface>) -> Scene {
         let light = light.clone();
         let extra = move |b: &mut SceneBuilder| {
             let floor = b.add_bsdf(Bsdf::diffuse(Color::splat(0.5)));
-            let t = Transform::new(DAffine3::from_scale_rotation_translation(
-                DVec3::splat(2.0),
-                DQuat::from_rotation_x(-std::f64::consts::FRAC_PI_2),
-                DVec3::ZERO,
-            ))
-            .unwrap();
-            b.add_shape(Geometry::Rectangle(t), floor);
+            b.add_horizontal_square(0.0, 2.0, true, floor);
             b.add_emitter(light.clone());
         };
         single_surface_scene(surface, Color::splat(0.5), (DVec3::new(0.0, 0.6, -1.6), DVec3::new(0.0, 0.0, 0.1), 40.0), 24, 2, &extra)

@@ -144,3 +144,28 @@ fn area_light_nee_lowers_the_variance() {
         assert!(se_nee < 0.7 * se_uni, "NEE should lower the error: {se_nee} vs {se_uni}");
     }
 }
+
+/// A light at the camera's pinhole (the optimizer's headlight) hides each shadow it casts
+/// behind the occluder that casts it: with direct light only the secondary term has
+/// nothing to add and is skipped, and the primary and interior terms alone match the
+/// finite difference of a sphere in full view.
+#[test]
+fn a_light_at_the_pinhole_casts_no_visible_shadow() {
+    let eye = DVec3::new(0.0, 0.6, -1.6);
+    let headlight = Emitter::Point { position: eye, intensity: Color::splat(4.0) };
+    let scene_of = lit_by(headlight);
+    let ball: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.05, 0.35, 0.0), 0.3));
+    let scene = scene_of(ball.clone());
+    let mut space = isopath_estimators::ParamSpace::new();
+    space.add_translation(0, DVec3::X);
+    let ctx = isopath_estimators::Context::new(&scene, &space, 4, 0);
+    assert!(SecondaryTerm::default().prepare_secondary(&ctx).is_none(), "the headlight's shadow term must be skipped");
+    let mut off_axis = scene_of(ball.clone());
+    if let Some(Emitter::Point { position, .. }) = off_axis.emitters.last_mut() {
+        *position += DVec3::new(0.3, 0.0, 0.0);
+    }
+    let ctx = isopath_estimators::Context::new(&off_axis, &space, 4, 0);
+    assert!(SecondaryTerm::default().prepare_secondary(&ctx).is_some(), "a light beside the camera casts visible shadows");
+    let s = FdSettings { h: 2e-3, spp: 64, batches: 16, block: 3, terms: terms("all"), ..FdSettings::default() };
+    check_fd("headlight: translation x", &scene_of, ball, ParamKind::Translate(DVec3::X), &s);
+}

@@ -73,10 +73,14 @@ pub struct CurveSample {
 
 impl DeltaCurves {
     /// The curves of the implicit shapes `occluders` from every point, spot and
-    /// directional light of `scene`; `None` when there are none.
-    pub fn new(scene: &Scene, occluders: &[usize]) -> Option<Self> {
+    /// directional light of `scene`; `None` when there are none. With `direct_only`
+    /// (paths of two segments: the shadow's receiver p_D is seen by the camera directly),
+    /// a light at the camera's pinhole is left out: every point it leaves in shadow is
+    /// hidden from the camera by the same occluder, so its curves contribute exactly zero.
+    pub fn new(scene: &Scene, occluders: &[usize], direct_only: bool) -> Option<Self> {
         let mut curves = Vec::new();
         let mut weights = Vec::new();
+        let pinhole = scene.camera.position();
         for (k, e) in scene.emitters.iter().enumerate() {
             let place = match e {
                 Emitter::Point { position, .. } => Place::At(*position),
@@ -84,6 +88,11 @@ impl DeltaCurves {
                 Emitter::Directional { direction, .. } => Place::Toward(-*direction),
                 _ => continue,
             };
+            if let Place::At(y) = place {
+                if direct_only && (y - pinhole).length() <= scene.ray_epsilon(y) {
+                    continue;
+                }
+            }
             let power = e.power(&scene.shapes, scene.radius);
             if power <= 0.0 {
                 continue;

@@ -232,7 +232,7 @@ impl SecondaryTerm {
         };
         let curves = if self.delta_lights {
             let shapes: Vec<usize> = occluders.iter().map(|o| o.shape).collect();
-            DeltaCurves::new(scene, &shapes).map(|c| (c, total))
+            DeltaCurves::new(scene, &shapes, max_depth == 2).map(|c| (c, total))
         } else {
             None
         };

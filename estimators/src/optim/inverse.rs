@@ -27,6 +27,7 @@ use isopath_render::{render, Image, RenderOptions, Scene};
 use isopath_sdf::{Aabb, GridSdf, ImplicitSurface, Interp};
 
 use super::checkpoint::Checkpoint;
+use super::precondition::smooth_gradient;
 use super::regularize::{eikonal, laplacian, Dims};
 use super::{loss, views, Adam, LearningRate};
 use crate::driver::SHARDS;
@@ -80,6 +81,9 @@ pub struct Settings {
     pub laplacian: f64,
     /// Weight of the eikonal regularizer (0: off).
     pub eikonal: f64,
+    /// Standard deviation, in voxels, of the Gaussian the image-loss gradient is smoothed
+    /// with before the step ([`super::precondition::smooth_gradient`]; 0: off).
+    pub gradient_smoothing: f64,
     /// The derivative terms evaluated for every view's gradient, with their budgets
     /// (default: the built-in default set under [`TermOptions::gradients`]).
     pub terms: TermList,
@@ -101,12 +105,13 @@ impl Default for Settings {
             render_spp: 4,
             seed: 0,
             stages: vec![(0, 16), (40, 32), (100, 64)],
-            lr: LearningRate { base: 4e-2, decay: 0.01, reference_res: 32.0 },
+            lr: LearningRate { base: 4e-2, decay: 0.05, reference_res: 32.0 },
             warmup: 10,
             redistance_every: 10,
             redistance_band: 3.0,
             laplacian: 1e-3,
             eikonal: 0.0,
+            gradient_smoothing: 1.5,
             terms: TermRegistry::builtin().default_set(&TermOptions::gradients()),
             clip: f64::INFINITY,
             box_margin_voxels: 1.5,
@@ -153,6 +158,7 @@ impl Settings {
         if !(self.redistance_band >= 0.0
             && self.laplacian >= 0.0
             && self.eikonal >= 0.0
+            && self.gradient_smoothing >= 0.0
             && self.clip > 0.0
             && self.box_margin_voxels >= 0.0)
         {
@@ -446,6 +452,7 @@ impl Optimizer {
         }
         let mut g = buf.reduce();
         let dims = Dims(self.grid.res());
+        smooth_gradient(&mut g, dims, s.gradient_smoothing);
         let mut regularizer = 0.0;
         if s.laplacian > 0.0 {
             regularizer += laplacian(self.grid.data(), dims, s.laplacian, &mut g);

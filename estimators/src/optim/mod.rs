@@ -6,6 +6,7 @@ mod adam;
 pub mod checkpoint;
 pub mod inverse;
 pub mod loss;
+pub mod precondition;
 pub mod regularize;
 mod schedule;
 pub mod views;

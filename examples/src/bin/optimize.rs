@@ -153,7 +153,7 @@ struct Keys {
     #[arg(long, value_name = "LR", default_value = "0.04", value_parser = positive)]
     lr: f64,
     /// Learning-rate decay per iteration.
-    #[arg(long, value_name = "D", default_value = "0.01")]
+    #[arg(long, value_name = "D", default_value = "0.05")]
     lr_decay: f64,
     /// Grid resolution at which the learning rate is `lr` (it scales with the resolution).
     #[arg(long, value_name = "N", default_value = "32", value_parser = positive)]
@@ -176,6 +176,9 @@ struct Keys {
     /// Weight of the eikonal term.
     #[arg(long, value_name = "W", default_value = "0")]
     eikonal: f64,
+    /// Smooth the image-loss gradient with a Gaussian of this many voxels before each step (0: off).
+    #[arg(long, value_name = "VOXELS", default_value = "1.5")]
+    gradient_smoothing: f64,
     /// Margin in voxels of the box the surface is kept in.
     #[arg(long, value_name = "VOXELS", default_value = "1.5")]
     box_margin: f64,
@@ -405,6 +408,7 @@ impl Job {
             redistance_band: k.redistance_band,
             laplacian: k.laplacian,
             eikonal: k.eikonal,
+            gradient_smoothing: k.gradient_smoothing,
             terms: TermRegistry::builtin().parse(&k.terms, &TermOptions::gradients())?,
             clip: k.clip,
             box_margin_voxels: k.box_margin,

@@ -134,28 +134,42 @@ pub fn redistance(g: &GridSdf) -> GridSdf {
     let mut d = vec![f64::INFINITY; n];
     let mut frozen = vec![false; n];
     let idx = |i: usize, j: usize, k: usize| (k * ny + j) * nx + i;
+    let h = spacing(&g.to_index());
     for id in 0..n {
         let (i, j, k) = node(id);
-        let s = vals[id].0 < 0.0;
-        let mut near = false;
-        for (di, dj, dk) in [(1i64, 0i64, 0i64), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)] {
+        let (v, gl) = vals[id];
+        let s = v < 0.0;
+        // Per axis, the distance to the nearest sign change on an edge from this node
+        // (linear interpolation of φ along the edge): ∞ where neither edge changes sign.
+        let mut edge = [f64::INFINITY; 3];
+        for (axis, (di, dj, dk)) in
+            [(0, (1i64, 0i64, 0i64)), (0, (-1, 0, 0)), (1, (0, 1, 0)), (1, (0, -1, 0)), (2, (0, 0, 1)), (2, (0, 0, -1))]
+        {
             let (a, b, c) = (i as i64 + di, j as i64 + dj, k as i64 + dk);
             if a < 0 || b < 0 || c < 0 || a >= res[0] as i64 || b >= res[1] as i64 || c >= res[2] as i64 {
                 continue;
             }
-            if (vals[idx(a as usize, b as usize, c as usize)].0 < 0.0) != s {
-                near = true;
+            let w = vals[idx(a as usize, b as usize, c as usize)].0;
+            if (w < 0.0) != s {
+                edge[axis] = edge[axis].min(h[axis] * v.abs() / (v - w).abs().max(f64::MIN_POSITIVE));
             }
         }
-        if near {
-            let gl = vals[id].1;
-            // |∇φ| ≈ 0 at an interface node: fall back to the value itself.
-            d[id] = if gl > 1e-12 { vals[id].0.abs() / gl } else { vals[id].0.abs() };
+        let nearest_crossing = edge.iter().cloned().fold(f64::INFINITY, f64::min);
+        if nearest_crossing.is_finite() {
+            // A crossing on an edge is (to first order) a point of the zero set, so the
+            // nearest one bounds the distance from above. φ/|∇φ| can exceed it by any
+            // factor where |∇φ| ≈ 0 at a node next to the surface (a spline that rings
+            // after a prefilter), and repeated passes fed such values back into the
+            // prefilter and grew without bound: there the distance to the plane through
+            // the crossings found replaces it.
+            let first_order = if gl > 1e-12 { v.abs() / gl } else { f64::INFINITY };
+            d[id] =
+                if first_order <= nearest_crossing { first_order } else { 1.0 / edge.iter().map(|e| 1.0 / (e * e)).sum::<f64>().sqrt() };
             frozen[id] = true;
         }
     }
-    fast_sweep(res, spacing(&g.to_index()), &mut d, &frozen);
-    let far = spacing(&g.to_index()).iter().zip(res).map(|(h, n)| h * n as f64).sum::<f64>();
+    fast_sweep(res, h, &mut d, &frozen);
+    let far = h.iter().zip(res).map(|(h, n)| h * n as f64).sum::<f64>();
     let mut out: Vec<f64> = (0..n)
         .map(|id| {
             let u = if d[id].is_finite() { d[id] } else { far };

@@ -25,6 +25,39 @@ pub struct ShapeAccel {
 /// The nearest hit of a query: (t, normal before `flip_normals`, mesh uv, shape index).
 pub(super) type Nearest = (f64, DVec3, Option<glam::DVec2>, usize);
 
+/// The implicit leaves a query has set aside: (entry distance into the shape's box, shape).
+struct Deferred {
+    items: [(f64, u32); DEFERRED],
+    len: usize,
+}
+
+impl Deferred {
+    fn new() -> Self {
+        Deferred { items: [(0.0, 0); DEFERRED], len: 0 }
+    }
+
+    /// Set shape `i` aside if it is implicit and there is room (true: the caller skips it
+    /// for now; a ray that misses its box is dropped).
+    #[inline]
+    fn offer(&mut self, s: &Shape, i: u32, o: DVec3, inv_d: DVec3, tmax: f64) -> bool {
+        if !s.is_implicit() || self.len == DEFERRED {
+            return false;
+        }
+        if let Some((lo, _)) = ray_box(&s.bbox, o, inv_d, tmax) {
+            self.items[self.len] = (lo, i);
+            self.len += 1;
+        }
+        true
+    }
+
+    /// The shapes set aside, nearest box first.
+    fn nearest_first(&mut self) -> &[(f64, u32)] {
+        let items = &mut self.items[..self.len];
+        items.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        items
+    }
+}
+
 impl ShapeAccel {
     /// Build over `shapes`' bounding boxes (one shape per leaf).
     pub fn build(shapes: &[Shape]) -> ShapeAccel {
@@ -37,8 +70,7 @@ impl ShapeAccel {
     pub(super) fn nearest(&self, shapes: &[Shape], o: DVec3, d: DVec3, tmax: f64) -> Option<Nearest> {
         let inv_d = d.recip();
         let mut best: Option<Nearest> = None;
-        let mut deferred = [(0.0f64, 0u32); DEFERRED];
-        let mut nd = 0;
+        let mut deferred = Deferred::new();
         let test = |i: usize, tcur: f64, best: &mut Option<Nearest>| -> Option<f64> {
             let (t, n, uv) = shapes[i].intersect(o, d, inv_d, 0.0, tcur)?;
             *best = Some((t, n, uv, i));
@@ -47,12 +79,7 @@ impl ShapeAccel {
         let mut tbest = self
             .bvh
             .traverse(o, inv_d, tmax, false, |i, tcur| {
-                let s = &shapes[i as usize];
-                if s.is_implicit() && nd < DEFERRED {
-                    if let Some((lo, _)) = ray_box(&s.bbox, o, inv_d, tcur) {
-                        deferred[nd] = (lo, i);
-                        nd += 1;
-                    }
+                if deferred.offer(&shapes[i as usize], i, o, inv_d, tcur) {
                     return None;
                 }
                 test(i as usize, tcur, &mut best)
@@ -63,9 +90,7 @@ impl ShapeAccel {
                 tbest = t;
             }
         }
-        let deferred = &mut deferred[..nd];
-        deferred.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-        for &(lo, i) in deferred.iter() {
+        for &(lo, i) in deferred.nearest_first() {
             if lo > tbest {
                 break;
             }
@@ -80,15 +105,10 @@ impl ShapeAccel {
     #[inline]
     pub(super) fn any(&self, shapes: &[Shape], o: DVec3, d: DVec3, tmax: f64) -> bool {
         let inv_d = d.recip();
-        let mut deferred = [(0.0f64, 0u32); DEFERRED];
-        let mut nd = 0;
+        let mut deferred = Deferred::new();
         let hit = self.bvh.traverse(o, inv_d, tmax, true, |i, _| {
             let s = &shapes[i as usize];
-            if s.is_implicit() && nd < DEFERRED {
-                if let Some((lo, _)) = ray_box(&s.bbox, o, inv_d, tmax) {
-                    deferred[nd] = (lo, i);
-                    nd += 1;
-                }
+            if deferred.offer(s, i, o, inv_d, tmax) {
                 return None;
             }
             s.occludes(o, d, inv_d, 0.0, tmax).then_some(0.0)
@@ -96,8 +116,6 @@ impl ShapeAccel {
         if hit.is_some() || shapes[self.count.min(shapes.len())..].iter().any(|s| s.occludes(o, d, inv_d, 0.0, tmax)) {
             return true;
         }
-        let deferred = &mut deferred[..nd];
-        deferred.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-        deferred.iter().any(|&(_, i)| shapes[i as usize].occludes(o, d, inv_d, 0.0, tmax))
+        deferred.nearest_first().iter().any(|&(_, i)| shapes[i as usize].occludes(o, d, inv_d, 0.0, tmax))
     }
 }

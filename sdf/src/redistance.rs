@@ -135,6 +135,7 @@ pub fn redistance(g: &GridSdf) -> GridSdf {
     let mut frozen = vec![false; n];
     let idx = |i: usize, j: usize, k: usize| (k * ny + j) * nx + i;
     let h = spacing(&g.to_index());
+    let voxel = h[0].max(h[1]).max(h[2]);
     for id in 0..n {
         let (i, j, k) = node(id);
         let (v, gl) = vals[id];
@@ -154,17 +155,15 @@ pub fn redistance(g: &GridSdf) -> GridSdf {
                 edge[axis] = edge[axis].min(h[axis] * v.abs() / (v - w).abs().max(f64::MIN_POSITIVE));
             }
         }
-        let nearest_crossing = edge.iter().cloned().fold(f64::INFINITY, f64::min);
-        if nearest_crossing.is_finite() {
-            // A crossing on an edge is (to first order) a point of the zero set, so the
-            // nearest one bounds the distance from above. φ/|∇φ| can exceed it by any
-            // factor where |∇φ| ≈ 0 at a node next to the surface (a spline that rings
-            // after a prefilter), and repeated passes fed such values back into the
-            // prefilter and grew without bound: there the distance to the plane through
-            // the crossings found replaces it.
+        if edge.iter().any(|e| e.is_finite()) {
+            // A crossing on an edge is (to first order) a point of the zero set, less
+            // than a voxel away. φ/|∇φ| can exceed a voxel by any factor where |∇φ| ≈ 0
+            // at a node next to the surface (a spline that rings after a prefilter), and
+            // repeated passes fed such values back into the prefilter and grew without
+            // bound: there the distance to the plane through the crossings found
+            // replaces it.
             let first_order = if gl > 1e-12 { v.abs() / gl } else { f64::INFINITY };
-            d[id] =
-                if first_order <= nearest_crossing { first_order } else { 1.0 / edge.iter().map(|e| 1.0 / (e * e)).sum::<f64>().sqrt() };
+            d[id] = if first_order <= voxel { first_order } else { 1.0 / edge.iter().map(|e| 1.0 / (e * e)).sum::<f64>().sqrt() };
             frozen[id] = true;
         }
     }

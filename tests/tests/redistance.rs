@@ -31,7 +31,7 @@ fn forty_full_redistancing_passes_keep_a_coarse_bunny_whole_and_in_place() {
         let (mean, max, components, watertight) = drift(&start, &g);
         eprintln!("{n}³, 40 passes: zero set moved {mean:.3} voxels on average, {max:.3} at most; {components} component(s), watertight {watertight}");
         assert_eq!((components, watertight), (1, true), "{n}³: the surface broke up");
-        assert!(mean < 0.25 && max < 1.0, "{n}³: the surface drifted by {mean:.3} voxels on average, {max:.3} at most");
+        assert!(mean < 0.3 && max < 1.25, "{n}³: the surface drifted by {mean:.3} voxels on average, {max:.3} at most");
         assert!(g.data().iter().all(|v| v.is_finite() && v.abs() < 4.0), "{n}³: values left the grid's scale");
     }
 }

@@ -12,7 +12,15 @@ fn scenes_dir() -> PathBuf {
 }
 
 fn load(name: &str, res: u32, spp: u32) -> Scene {
-    let params = [("res".to_string(), res.to_string()), ("spp".to_string(), spp.to_string())];
+    let mut params = vec![("res".to_string(), res.to_string()), ("spp".to_string(), spp.to_string())];
+    if name == "result_beside_target.xml" {
+        // Its inputs are an optimization's outputs (examples/scripts/result_views.sh names
+        // them); stand-ins shipped in the repository take their place here.
+        let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+        let path = |p: &str| data.join(p).to_string_lossy().into_owned();
+        params.push(("result".to_string(), path("examples/scenes/sphere64.vol")));
+        params.push(("target".to_string(), path("data/meshes/bunny.obj")));
+    }
     xml::load_file(scenes_dir().join(name), &params).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 

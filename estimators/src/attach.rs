@@ -27,8 +27,11 @@ pub const MIN_GRADIENT_NORM: f64 = 1e-8;
 pub struct AttachedVertex<'t> {
     /// Position x(π).
     pub position: Vector3<Var<'t>>,
-    /// Unit outward normal n(x(π); π).
+    /// Unit outward (geometric) normal n(x(π); π).
     pub normal: Vector3<Var<'t>>,
+    /// Unit shading normal, the BSDF frame's: `normal` itself on implicit surfaces,
+    /// the interpolated vertex normal (a constant) on smooth-shaded meshes.
+    pub shading: Vector3<Var<'t>>,
     /// Area Jacobian J = dA(x)/dA(p) (1 with derivative κV; exactly 1 for the ray form).
     pub jacobian: Var<'t>,
 }
@@ -36,7 +39,12 @@ pub struct AttachedVertex<'t> {
 impl<'t> AttachedVertex<'t> {
     /// A vertex on static geometry: constants only, nothing recorded.
     pub fn fixed(position: DVec3, normal: DVec3) -> Self {
-        AttachedVertex { position: constant(position), normal: constant(normal), jacobian: Var::constant(1.0) }
+        Self::fixed_shaded(position, normal, normal)
+    }
+
+    /// A vertex on static geometry with a shading normal of its own (smooth meshes).
+    pub fn fixed_shaded(position: DVec3, normal: DVec3, shading: DVec3) -> Self {
+        AttachedVertex { position: constant(position), normal: constant(normal), shading: constant(shading), jacobian: Var::constant(1.0) }
     }
 }
 
@@ -80,7 +88,7 @@ pub fn attach_material_point<'t>(tape: &'t Tape, p: DVec3, grad: DVec3, hess: DM
     let position = constant(p) + constant(n0) * t;
     let normal = attach_parameters(tape, t, -1.0 / norm, position, grad, hess, partials).normalize();
     let kappa = (hess.x_axis.x + hess.y_axis.y + hess.z_axis.z - n0.dot(hess * n0)) / norm;
-    AttachedVertex { position, normal, jacobian: Var::constant(1.0) + t * kappa }
+    AttachedVertex { position, normal, shading: normal, jacobian: Var::constant(1.0) + t * kappa }
 }
 
 /// Attach the first vertex on its camera ray `o + t d` (t = `t_hit` at `p`).
@@ -102,7 +110,7 @@ pub fn attach_ray_point<'t>(
     let t = tape.input(t_hit);
     let position = constant(origin) + constant(dir) * t;
     let normal = attach_parameters(tape, t, -1.0 / slope, position, grad, hess, partials).normalize();
-    AttachedVertex { position, normal, jacobian: Var::constant(1.0) }
+    AttachedVertex { position, normal, shading: normal, jacobian: Var::constant(1.0) }
 }
 
 /// Primal values of an attached vector.

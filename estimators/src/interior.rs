@@ -87,7 +87,7 @@ fn attach_vertex<'t>(
     let shape = &scene.shapes[v.shape as usize];
     let surface = match shape.implicit() {
         Some(s) if space.moves(v.shape as usize) => s,
-        _ => return AttachedVertex::fixed(v.p, v.n),
+        _ => return AttachedVertex::fixed_shaded(v.p, v.n, v.ns),
     };
     let (_, grad, hess) = surface.value_grad_hess(v.p);
     space.partials_at(v.shape as usize, surface.as_ref(), v.p, grad, hess, &mut scratch.stencil, &mut scratch.partials);
@@ -97,6 +97,7 @@ fn attach_vertex<'t>(
     };
     if shape.flip_normals {
         a.normal = -a.normal;
+        a.shading = a.normal;
     }
     a
 }
@@ -145,7 +146,7 @@ pub fn replay_path<'t>(
                 let d = xb - xa;
                 let wo = d.normalize();
                 let wi = (pos(i as isize - 2) - xa).normalize();
-                let na = verts[i - 1].normal;
+                let na = verts[i - 1].shading;
                 let bsdf = scene.bsdf(prev.bsdf, prev.uv);
                 let f = bsdf.eval(to_local(na, wi), to_local(na, wo));
                 let cos_a = na.dot(wo).abs();
@@ -172,10 +173,10 @@ pub fn replay_path<'t>(
                 let Some(m) = rec.vertices.len().checked_sub(1) else { continue };
                 let last = &rec.vertices[m];
                 let wi = (pos(m as isize - 1) - pos(m as isize)).normalize();
-                let n = verts[m].normal;
+                let n = verts[m].shading;
                 let wo = constant(e.dir);
                 let bsdf = scene.bsdf(last.bsdf, last.uv);
-                let n0 = Vector3::<f64>::from_f64(last.n.to_array());
+                let n0 = Vector3::<f64>::from_f64(last.ns.to_array());
                 let pdf = bsdf.pdf(to_local(n0, Vector3::from_f64(last.wi.to_array())), to_local(n0, Vector3::from_f64(e.dir.to_array())));
                 if pdf <= 0.0 {
                     continue;
@@ -189,7 +190,7 @@ pub fn replay_path<'t>(
     for c in &rec.connections {
         let k = c.vertex as usize;
         let x = pos(k as isize);
-        let n = verts[k].normal;
+        let n = verts[k].shading;
         let wi = (pos(k as isize - 1) - x).normalize();
         let bsdf = scene.bsdf(rec.vertices[k].bsdf, rec.vertices[k].uv);
         let (wo, geometric) = if c.dist.is_finite() {

@@ -97,7 +97,7 @@ fn replay_strategy<'t>(
     for (k, pp) in path.iter().enumerate() {
         let v = &pp.v;
         let a = match (k, moving_shape(v, space)) {
-            (0, _) | (_, None) => AttachedVertex::fixed(v.p, v.n),
+            (0, _) | (_, None) => AttachedVertex::fixed_shaded(v.p, v.n, v.ns),
             (_, Some(shape)) => {
                 let s = &scene.shapes[shape];
                 let surface = s.implicit().expect("moving implicit");
@@ -111,6 +111,7 @@ fn replay_strategy<'t>(
                 };
                 if s.flip_normals {
                     a.normal = -a.normal;
+                    a.shading = a.normal;
                 }
                 a
             }
@@ -122,7 +123,7 @@ fn replay_strategy<'t>(
     // BSDFs at the interior vertices 1..m−1.
     for k in 1..m {
         let BdptVertexKind::Surface { bsdf, .. } = path[k].v.kind else { return None };
-        let n = verts[k].normal;
+        let n = verts[k].shading;
         let x = verts[k].position;
         let toward = |j: usize| -> Vector3<Var<'t>> {
             if path[j].v.is_infinite_dir() {
@@ -135,17 +136,20 @@ fn replay_strategy<'t>(
         f = f * scene.bsdf(bsdf, path[k].v.uv).eval_mode(to_local_frame(n, wi), to_local_frame(n, wo), path[k].v.mode);
     }
     // Geometry terms between consecutive vertices after the first surface vertex, and
-    // area factors of the material-form vertices.
+    // area factors of the material-form vertices. Whatever the subpath's transport
+    // mode, the measurement is that of a camera path (docs/math.md#shading-normals):
+    // the cosine at the camera-side end of a segment is the shading one, at the
+    // light-side end the geometric one.
     for k in 1..m {
         let (a, b) = (&verts[k], &verts[k + 1]);
         let g = if path[k + 1].v.is_infinite_dir() {
-            a.normal.dot(constant(path[k + 1].v.dir_env)).abs()
+            a.shading.dot(constant(path[k + 1].v.dir_env)).abs()
         } else {
             let d = b.position - a.position;
             let r2 = d.length_squared();
             let w = d * r2.sqrt().recip();
             let cos_b = if path[k + 1].v.n == DVec3::ZERO { Var::constant(1.0) } else { b.normal.dot(w).abs() };
-            a.normal.dot(w).abs() * cos_b / r2
+            a.shading.dot(w).abs() * cos_b / r2
         };
         f = f * g;
     }

@@ -2,12 +2,13 @@
 <!-- A triangle-mesh scene: the Stanford bunny (data/meshes/bunny.obj, y up, 6598
      triangles) on the floor of an open room (floor, back and side walls), lit by a
      square light under the ceiling. `mesh`/`meshtype` select another mesh file (the
-     mesh benchmark passes a subdivided bunny); `face_normals` is on so that both
-     renderers shade with the geometric normal. -->
+     mesh benchmark passes a subdivided bunny); `face_normals` (default true: the
+     geometric normal) false shades with the interpolated vertex normals. -->
 <scene version="3.0.0">
     <default name="spp" value="16"/>
     <default name="res" value="128"/>
     <default name="mesh" value="../../data/meshes/bunny.obj"/>
+    <default name="face_normals" value="true"/>
     <integrator type="path">
         <integer name="max_depth" value="4"/>
     </integrator>
@@ -28,7 +29,7 @@
     <bsdf type="diffuse" id="white"><rgb name="reflectance" value="0.6"/></bsdf>
     <shape type="obj" id="bunny">
         <string name="filename" value="$mesh"/>
-        <boolean name="face_normals" value="true"/>
+        <boolean name="face_normals" value="$face_normals"/>
         <transform name="to_world">
             <translate y="0.769"/>
             <scale value="0.9"/>

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Forward agreement with Mitsuba 3 on the triangle-mesh scenes (render/scenes/bunny_room.xml,
+"""Forward agreement with Mitsuba 3 on the triangle-mesh scenes (render/scenes/bunny_room.xml
+with face normals, with smooth shading, with a smooth low-poly Suzanne in place of the bunny;
 render/scenes/mesh_light.xml): relative RMSE and relative mean difference of isopath's
 image against Mitsuba's.
 
@@ -40,19 +41,29 @@ def main():
     ap.add_argument("--out", default="out/compare_meshes")
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
-    for name in ["bunny_room.xml", "mesh_light.xml"]:
+    suzanne = os.path.join(HERE, "..", "..", "data", "meshes", "suzanne.obj")
+    cases = [
+        ("bunny_room.xml", "bunny_room", {}),
+        # Smooth shading: the bunny, and Suzanne (500 vertices: shading and face normals
+        # far apart), with the interpolated vertex normals from the files.
+        ("bunny_room.xml", "bunny_smooth", {"face_normals": "false"}),
+        ("bunny_room.xml", "suzanne_smooth", {"face_normals": "false", "mesh": suzanne}),
+        ("mesh_light.xml", "mesh_light", {}),
+    ]
+    for name, label, extra in cases:
         path = os.path.join(SCENES, name)
-        scene = mi.load_file(path, spp=args.spp, res=args.res)
+        scene = mi.load_file(path, spp=args.spp, res=args.res, **extra)
         ref = np.array(mi.render(scene, seed=1))[..., :3]
         ref2 = np.array(mi.render(scene, seed=2))[..., :3]
-        stem = os.path.join(args.out, name.replace(".xml", ""))
+        stem = os.path.join(args.out, label)
         mi.Bitmap(ref).write(stem + "_mitsuba.exr")
         iso_path = stem + "_isopath.exr"
-        subprocess.run([args.render, path, "--spp", str(args.spp), "--seed", "3", "-D", f"res={args.res}", "-o", iso_path],
+        defines = [a for k, v in extra.items() for a in ("-D", f"{k}={v}")]
+        subprocess.run([args.render, path, "--spp", str(args.spp), "--seed", "3", "-D", f"res={args.res}", *defines, "-o", iso_path],
                        check=True, stderr=subprocess.DEVNULL)
         iso = np.array(mi.Bitmap(iso_path))[..., :3]
         mean_diff = (iso.mean() - ref.mean()) / ref.mean()
-        print(f"{name:<16} mean mitsuba {ref.mean():.5f} isopath {iso.mean():.5f} ({100 * mean_diff:+.2f}%)  "
+        print(f"{label:<16} mean mitsuba {ref.mean():.5f} isopath {iso.mean():.5f} ({100 * mean_diff:+.2f}%)  "
               f"relative RMSE {rel_rmse(iso, ref):.4f}  noise floor (mitsuba vs mitsuba) {rel_rmse(ref2, ref):.4f}")
 
 

@@ -87,15 +87,41 @@ pub struct Hit {
     pub t: f64,
     /// World position.
     pub p: DVec3,
-    /// Unit normal (outward for implicit surfaces, +z side for planar primitives;
-    /// flipped with `flip_normals`). Geometric and shading normal coincide: for an
-    /// implicit surface it is ∇φ/|∇φ| at the hit.
+    /// Unit geometric normal (outward for implicit surfaces, +z side for planar
+    /// primitives, the face normal of a triangle; flipped with `flip_normals`). For an
+    /// implicit surface it is ∇φ/|∇φ| at the hit. Ray offsets, area-measure
+    /// conversions and the side an emitter radiates from use it.
     pub n: DVec3,
+    /// Unit shading normal: the interpolated vertex normal of a smooth-shaded mesh
+    /// (docs/math.md#shading-normals), `n` everywhere else. BSDF frames use it.
+    pub ns: DVec3,
     /// Which shape.
     pub shape: ShapeId,
     /// Surface (texture) coordinates at the hit, Mitsuba's parameterization of the
     /// shape ([`Shape::uv`]).
     pub uv: DVec2,
+}
+
+/// What [`Shape::intersect`] finds, normals before `flip_normals`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShapeHit {
+    /// Ray parameter.
+    pub t: f64,
+    /// Unit geometric normal.
+    pub n: DVec3,
+    /// Unit shading normal where it differs from `n` (smooth-shaded meshes).
+    pub shading: Option<DVec3>,
+    /// Texture coordinates of a mesh hit; other shapes' come from [`Shape::uv`] of the
+    /// hit point.
+    pub uv: Option<DVec2>,
+}
+
+impl ShapeHit {
+    /// A hit whose shading normal is its geometric one and whose uv comes from the point.
+    #[inline]
+    pub fn flat(t: f64, n: DVec3) -> Self {
+        ShapeHit { t, n, shading: None, uv: None }
+    }
 }
 
 /// Slab test of a ray against a box: the parameter interval inside it.
@@ -163,11 +189,9 @@ impl Shape {
     }
 
     /// First intersection with t ∈ (tmin, tmax] of the ray o + t d (d unit).
-    /// `inv_d` = 1/d component-wise. Returns (t, unit normal before `flip_normals`, and
-    /// for a mesh the texture coordinates of the hit; other shapes' come from
-    /// [`Shape::uv`] of the hit point).
+    /// `inv_d` = 1/d component-wise. Normals are before `flip_normals`.
     #[inline]
-    pub fn intersect(&self, o: DVec3, d: DVec3, inv_d: DVec3, tmin: f64, tmax: f64) -> Option<(f64, DVec3, Option<DVec2>)> {
+    pub fn intersect(&self, o: DVec3, d: DVec3, inv_d: DVec3, tmin: f64, tmax: f64) -> Option<ShapeHit> {
         let (lo, hi) = ray_box(&self.bbox, o, inv_d, tmax)?;
         if hi < tmin {
             return None;
@@ -185,7 +209,7 @@ impl Shape {
                 let (_, g) = surface.value_grad(ray.at(h.t));
                 let l = g.length();
                 let n = if l > 0.0 && l.is_finite() { g / l } else { -d };
-                Some((h.t, n, None))
+                Some(ShapeHit::flat(h.t, n))
             }
             Geometry::Rectangle(t) | Geometry::Disk(t) => {
                 let lo_ = t.inv.transform_point3(o);
@@ -206,7 +230,7 @@ impl Shape {
                 if !inside {
                     return None;
                 }
-                Some((tt, self.plane_normal, None))
+                Some(ShapeHit::flat(tt, self.plane_normal))
             }
             Geometry::Cube(t) => {
                 let lo_ = t.inv.transform_point3(o);
@@ -235,11 +259,16 @@ impl Shape {
                 let pl = lo_ + tt * ld;
                 let mut nl = DVec3::ZERO;
                 nl[axis] = pl[axis].signum();
-                Some((tt, t.normal(nl).normalize(), None))
+                Some(ShapeHit::flat(tt, t.normal(nl).normalize()))
             }
             Geometry::Mesh(m) => {
                 let h = m.intersect(o, d, inv_d, tmin, tmax)?;
-                Some((h.t, m.face_normal(h.tri), Some(m.uv(h.tri, h.bary))))
+                Some(ShapeHit {
+                    t: h.t,
+                    n: m.face_normal(h.tri),
+                    shading: m.has_vertex_normals().then(|| m.shading_normal(h.tri, h.bary)),
+                    uv: Some(m.uv(h.tri, h.bary)),
+                })
             }
         }
     }
@@ -257,7 +286,7 @@ impl Shape {
                 surface.first_hit(&Ray::new(o, d), tmin.max(lo * 0.999_999), hi.min(tmax)).is_some_and(|h| h.t > tmin && h.t < tmax)
             }
             Geometry::Mesh(m) => ray_box(&self.bbox, o, inv_d, tmax).is_some() && m.occludes(o, d, inv_d, tmin, tmax),
-            _ => self.intersect(o, d, inv_d, tmin, tmax).is_some_and(|(t, _, _)| t < tmax),
+            _ => self.intersect(o, d, inv_d, tmin, tmax).is_some_and(|h| h.t < tmax),
         }
     }
 

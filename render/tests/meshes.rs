@@ -319,7 +319,7 @@ proptest! {
             if d.length() < 1e-3 { continue; }
             let (o, d) = (DVec3::new(ox, oy, oz), d.normalize());
             let inv = d.recip();
-            let want = brute.iter().filter_map(|s| s.intersect(o, d, inv, 0.0, f64::INFINITY).map(|h| h.0)).fold(f64::INFINITY, f64::min);
+            let want = brute.iter().filter_map(|s| s.intersect(o, d, inv, 0.0, f64::INFINITY).map(|h| h.t)).fold(f64::INFINITY, f64::min);
             let got = scene.intersect(o, d, f64::INFINITY).map_or(f64::INFINITY, |h| h.t);
             prop_assert!(got == want || (got - want).abs() < 1e-9 * (1.0 + want.abs()), "t {got} vs brute force {want}");
             for tmax in [0.5 * want, 0.999 * want, 4.0] {

@@ -87,7 +87,8 @@ fn sphere_moving_under_an_area_light() {
 
 #[test]
 fn replayed_paths_equal_the_forward_estimate() {
-    // Depth 4 with a floor: NEE, BSDF-sampled emission hits, several bounces.
+    // Depth 4 with a floor and a smooth-shaded mesh: NEE, BSDF-sampled emission hits,
+    // several bounces.
     let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::ZERO, 0.5));
     let mut b = SceneBuilder::new();
     b.look_at(DVec3::new(0.0, 1.0, 2.5), DVec3::ZERO, DVec3::Y, 40.0).film(16, 16, Filter::Box { radius: 0.5 }).sampler(8, 3);
@@ -101,6 +102,18 @@ fn replayed_paths_equal_the_forward_estimate() {
     ))
     .unwrap();
     b.add_shape(Geometry::Rectangle(floor_t), white);
+    // A smooth-shaded mesh octahedron beside the sphere: paths bounce off facets whose
+    // BSDF frame is the interpolated vertex normal, which the replay must use too.
+    let octahedron = isopath_render::mesh::MeshData {
+        positions: [DVec3::X, DVec3::NEG_X, DVec3::Y, DVec3::NEG_Y, DVec3::Z, DVec3::NEG_Z]
+            .map(|p| p * 0.4 + DVec3::new(0.9, -0.1, 0.0))
+            .to_vec(),
+        triangles: vec![[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]],
+        ..Default::default()
+    };
+    let mesh = isopath_render::mesh::Mesh::new(octahedron, &Default::default(), false).unwrap();
+    assert!(mesh.has_vertex_normals());
+    b.add_shape(Geometry::Mesh(Arc::new(mesh)), white);
     let lt = isopath_render::scene::look_at(DVec3::new(0.0, 2.0, 0.0), DVec3::ZERO, DVec3::Z).unwrap();
     let light = b.add_shape(Geometry::Rectangle(lt), white);
     b.area_light(light, Color::splat(4.0));

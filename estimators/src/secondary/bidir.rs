@@ -112,7 +112,7 @@ impl BidirDetector {
         let d = &s.det[i];
         if j == 0 {
             let BdptVertexKind::Surface { bsdf, .. } = d.kind else { return None };
-            let c = connect_to_camera(scene, d.p, d.n, bsdf, d.uv, d.wi)?;
+            let c = connect_to_camera(scene, d.p, d.n, d.ns, bsdf, d.uv, d.wi)?;
             return Some((d.beta * c.weight, Some(c.film)));
         }
         Some((connect_vertices(scene, d, &s.cam[j])?, None))

@@ -12,7 +12,7 @@
 
 use glam::DVec3;
 use isopath_render::bsdf::TransportMode;
-use isopath_render::integrator::{connect_to_camera, russian_roulette};
+use isopath_render::integrator::{connect_to_camera, russian_roulette, shading_correction};
 use isopath_render::math::Frame;
 use isopath_render::sampler::SampleStream;
 use isopath_render::shape::Hit;
@@ -59,7 +59,7 @@ impl DetectorWalk {
         let mut beta = Color::splat(1.0);
         for i in 0..self.max_vertices {
             let bsdf_index = scene.shapes[v.shape as usize].bsdf;
-            if let Some(c) = connect_to_camera(scene, v.p, v.n, bsdf_index, v.uv, wi) {
+            if let Some(c) = connect_to_camera(scene, v.p, v.n, v.ns, bsdf_index, v.uv, wi) {
                 let weight = beta * c.weight;
                 if weight.is_finite() && !weight.is_black() {
                     out.push(Detection { film: c.film, weight, vertex: i });
@@ -68,12 +68,13 @@ impl DetectorWalk {
             if i + 1 >= self.max_vertices {
                 break;
             }
-            let frame = Frame::from_normal(v.n);
+            let frame = Frame::from_normal(v.ns);
             let (u1, u2) = (stream.next_1d(), stream.next_2d());
             let bsdf = scene.bsdf(bsdf_index, v.uv);
             let Some(bs) = bsdf.sample_mode(frame.to_local(wi), u1, u2, TransportMode::Importance) else { break };
-            let Some((b, _)) = russian_roulette(beta * bs.weight, (i + 1) as i32, self.rr_depth, stream) else { break };
             let d = frame.to_world(bs.wo);
+            let weight = bs.weight.scale(shading_correction(v.n, v.ns, wi, d));
+            let Some((b, _)) = russian_roulette(beta * weight, (i + 1) as i32, self.rr_depth, stream) else { break };
             let Some(next) = scene.intersect(scene.offset_origin(v.p, v.n, d), d, f64::INFINITY) else { break };
             beta = b;
             v = next;

@@ -431,7 +431,7 @@ impl BdptIntegrator {
                 } else if t == 1 {
                     let qs = lpath[s - 1];
                     let BdptVertexKind::Surface { bsdf, .. } = qs.kind else { continue };
-                    let Some(cc) = connect_to_camera(scene, qs.p, qs.n, bsdf, qs.uv, qs.wi) else { continue };
+                    let Some(cc) = connect_to_camera(scene, qs.p, qs.n, qs.ns, bsdf, qs.uv, qs.wi) else { continue };
                     sampled = Some(BdptVertex::new(BdptVertexKind::Camera, cam.origin, DVec3::ZERO, Color::splat(1.0), 0.0));
                     splat_pos = Some(cc.film);
                     qs.beta * cc.weight
@@ -460,7 +460,7 @@ impl BdptIntegrator {
                         continue;
                     }
                     sampled = Some(lv);
-                    pt.beta * f * lv.beta.scale(pt.n.dot(ds.wi).abs())
+                    pt.beta * f * lv.beta.scale(pt.ns.dot(ds.wi).abs())
                 } else {
                     let Some(c) = connect_vertices(scene, &lpath[s - 1], &pt) else { continue };
                     c

@@ -20,12 +20,13 @@ pub struct CameraConnection {
     pub weight: Color,
 }
 
-/// Connect surface point `p` (unit normal `n`, material `bsdf` resolved at surface
-/// coordinates `uv`) to the camera for light arriving from world direction `wi`
-/// (pointing from `p` toward where the light came from; the BSDF is evaluated in
-/// importance transport). `None` when the camera is behind, the point is occluded, or the BSDF
-/// sends nothing toward the pinhole.
-pub fn connect_to_camera(scene: &Scene, p: DVec3, n: DVec3, bsdf: u32, uv: DVec2, wi: DVec3) -> Option<CameraConnection> {
+/// Connect surface point `p` (unit geometric normal `n`, shading normal `ns`, material
+/// `bsdf` resolved at surface coordinates `uv`) to the camera for light arriving from
+/// world direction `wi` (pointing from `p` toward where the light came from; the BSDF
+/// is evaluated in importance transport, with the shading-normal factor of
+/// [`super::vertex::shading_correction`]). `None` when the camera is behind, the point
+/// is occluded, or the BSDF sends nothing toward the pinhole.
+pub fn connect_to_camera(scene: &Scene, p: DVec3, n: DVec3, ns: DVec3, bsdf: u32, uv: DVec2, wi: DVec3) -> Option<CameraConnection> {
     let cam = &scene.camera;
     let dir = p - cam.position();
     let dist2 = dir.length_squared();
@@ -37,13 +38,13 @@ pub fn connect_to_camera(scene: &Scene, p: DVec3, n: DVec3, bsdf: u32, uv: DVec2
     if proj.cos_theta <= 0.0 {
         return None;
     }
-    let frame = Frame::from_normal(n);
+    let frame = Frame::from_normal(ns);
     let to_cam = -dir / dist;
     let (a, b) = (to_vec::<f64>(frame.to_local(wi)), to_vec::<f64>(frame.to_local(to_cam)));
     let f = scene.bsdf(bsdf, uv).eval_mode(a, b, TransportMode::Importance);
     if f.is_black() || !scene.visible(p, n, cam.position(), DVec3::ZERO) {
         return None;
     }
-    let cos_p = n.dot(to_cam).abs();
+    let cos_p = ns.dot(to_cam).abs() * super::vertex::shading_correction(n, ns, wi, to_cam);
     Some(CameraConnection { film: proj.film, weight: f.scale(cos_p * proj.importance / dist2) })
 }

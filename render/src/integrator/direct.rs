@@ -49,7 +49,7 @@ impl Integrator for DirectIntegrator {
             return result;
         }
         let bsdf = scene.bsdf(shape.bsdf, hit.uv);
-        let frame = Frame::from_normal(hit.n);
+        let frame = Frame::from_normal(hit.ns);
         let wi = frame.to_local(-d);
         let (ne, nb) = (self.emitter_samples as f64, self.bsdf_samples as f64);
         let (frac_e, frac_b) = (ne / (ne + nb), nb / (ne + nb));

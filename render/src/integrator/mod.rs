@@ -23,7 +23,7 @@ pub use mis::{balance_weight, MisVertex};
 pub use path::{ConnectionEvent, EmissionEvent, NoRecord, PathIntegrator, PathRecord, PathRecorder, PathStart, PathVertex};
 pub use render::{generate_camera_sample, render, render_with, CameraSample, RenderOptions, RenderOutput, RenderStats, SplatSink};
 pub use roulette::russian_roulette;
-pub use vertex::{connect_vertices, convert_density, geometry, scatter, BdptVertex, BdptVertexKind, Scattered};
+pub use vertex::{connect_vertices, convert_density, geometry, scatter, shading_correction, BdptVertex, BdptVertexKind, Scattered};
 
 use crate::sampler::SampleStream;
 use crate::scene::{IntegratorKind, Scene};

@@ -26,8 +26,10 @@ use crate::spectrum::Color;
 pub struct PathVertex {
     /// World position.
     pub p: DVec3,
-    /// Unit normal (∇φ/|∇φ| on an implicit surface; after `flip_normals`).
+    /// Unit geometric normal (∇φ/|∇φ| on an implicit surface; after `flip_normals`).
     pub n: DVec3,
+    /// Unit shading normal, the BSDF frame's ([`Hit::ns`](crate::shape::Hit::ns)).
+    pub ns: DVec3,
     /// Surface coordinates of the hit, where a textured BSDF is resolved
     /// ([`Scene::bsdf`]).
     pub uv: DVec2,
@@ -308,6 +310,7 @@ impl PathIntegrator {
             let vi = rec.vertex(PathVertex {
                 p: hit.p,
                 n: hit.n,
+                ns: hit.ns,
                 uv: hit.uv,
                 shape: hit.shape,
                 bsdf: shape.bsdf,
@@ -349,7 +352,7 @@ impl PathIntegrator {
                 break;
             }
             let bsdf = scene.bsdf(shape.bsdf, hit.uv);
-            let frame = Frame::from_normal(hit.n);
+            let frame = Frame::from_normal(hit.ns);
             let wi = frame.to_local(wi_world);
             // Next-event estimation.
             if !scene.emitters.is_empty() && !bsdf.is_pure_delta() {

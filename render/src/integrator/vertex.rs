@@ -52,9 +52,11 @@ pub struct BdptVertex {
     pub kind: BdptVertexKind,
     /// Position (for an environment vertex: a point along the escaping ray).
     pub p: DVec3,
-    /// Surface normal; zero when the vertex is not on a surface (camera, point light,
-    /// environment).
+    /// Geometric surface normal; zero when the vertex is not on a surface (camera,
+    /// point light, environment).
     pub n: DVec3,
+    /// Shading normal, the BSDF frame's (equal to `n` except on smooth-shaded meshes).
+    pub ns: DVec3,
     /// Toward the previous vertex of the same subpath (surface vertices).
     pub wi: DVec3,
     /// Surface coordinates (where a textured BSDF is resolved; zero off surfaces).
@@ -83,6 +85,7 @@ impl BdptVertex {
             kind,
             p,
             n,
+            ns: n,
             wi: DVec3::ZERO,
             uv: DVec2::ZERO,
             mode: TransportMode::Radiance,
@@ -100,6 +103,7 @@ impl BdptVertex {
         let shape = &scene.shapes[hit.shape as usize];
         let kind = BdptVertexKind::Surface { shape: hit.shape, bsdf: shape.bsdf, emitter: shape.emitter, implicit: shape.is_implicit() };
         let mut v = BdptVertex::new(kind, hit.p, hit.n, beta, 0.0);
+        v.ns = hit.ns;
         v.wi = wi;
         v.uv = hit.uv;
         v
@@ -136,7 +140,7 @@ impl BdptVertex {
     pub fn bsdf_pdf(&self, scene: &Scene, wi: DVec3, wo: DVec3) -> f64 {
         match self.kind {
             BdptVertexKind::Surface { bsdf, .. } => {
-                let f = Frame::from_normal(self.n);
+                let f = Frame::from_normal(self.ns);
                 scene.bsdf(bsdf, self.uv).pdf(to_vec::<f64>(f.to_local(wi)), to_vec::<f64>(f.to_local(wo)))
             }
             _ => 0.0,
@@ -151,16 +155,53 @@ impl BdptVertex {
     }
     /// f_s(wi → this vertex → `next`): the BSDF value from the vertex's own incoming
     /// direction toward `next`, without the cosine, in the vertex's transport mode (0
-    /// off surfaces).
+    /// off surfaces); in importance transport times [`shading_correction`].
     pub fn f(&self, scene: &Scene, next: &BdptVertex) -> Color {
         match self.kind {
             BdptVertexKind::Surface { bsdf, .. } => {
-                let frame = Frame::from_normal(self.n);
+                let frame = Frame::from_normal(self.ns);
                 let wo = (next.p - self.p).normalize();
                 let (a, b) = (frame.to_local(self.wi), frame.to_local(wo));
-                scene.bsdf(bsdf, self.uv).eval_mode(to_vec::<f64>(a), to_vec::<f64>(b), self.mode)
+                let f = scene.bsdf(bsdf, self.uv).eval_mode(to_vec::<f64>(a), to_vec::<f64>(b), self.mode);
+                if self.mode == TransportMode::Importance {
+                    f.scale(shading_correction(self.n, self.ns, self.wi, wo))
+                } else {
+                    f
+                }
             }
             _ => Color::zero(),
+        }
+    }
+}
+
+/// The adjoint factor that shading normals put on importance transport (Veach 1997
+/// §5.3.2, docs/math.md#shading-normals): |ω_prev·n_s| |ω_next·n_g| / (|ω_prev·n_g|
+/// |ω_next·n_s|) at a vertex with geometric normal `ng` and shading normal `ns`,
+/// reached from `prev` (toward the light side) and left toward `next`. With it, a
+/// light subpath weighs each vertex as a camera path does, so that every bidirectional
+/// strategy estimates the same image. Exactly 1 where the normals agree; 0 for a
+/// direction tangent to the geometric surface.
+#[inline]
+pub fn shading_correction(ng: DVec3, ns: DVec3, prev: DVec3, next: DVec3) -> f64 {
+    if ng == ns {
+        return 1.0;
+    }
+    let den = prev.dot(ng).abs() * next.dot(ns).abs();
+    if den == 0.0 {
+        return 0.0;
+    }
+    prev.dot(ns).abs() * next.dot(ng).abs() / den
+}
+
+impl BdptVertex {
+    /// |cos θ| between `w` and the normal this vertex's BSDF cosine uses: the shading
+    /// normal on surfaces, 1 off them (camera, point lights, the environment).
+    #[inline]
+    pub fn shading_cos(&self, w: DVec3) -> f64 {
+        if self.on_surface() {
+            self.ns.dot(w).abs()
+        } else {
+            1.0
         }
     }
 }
@@ -187,8 +228,10 @@ pub fn convert_density(pdf: f64, from: &BdptVertex, to: &BdptVertex) -> f64 {
 }
 
 /// G(a ↔ b) = |cos θ_a| |cos θ_b| / r² times the visibility V(a ↔ b) (a cosine only
-/// for a vertex on a surface) — the geometry term of the path integral (Veach 1997
-/// §8.2) that every connection strategy evaluates.
+/// for a vertex on a surface, taken at its shading normal: with [`BdptVertex::f`]'s
+/// importance factor this weighs a connection as a camera path weighs the same path)
+/// — the geometry term of the path integral (Veach 1997 §8.2) that every connection
+/// strategy evaluates.
 pub fn geometry(scene: &Scene, a: &BdptVertex, b: &BdptVertex) -> f64 {
     let d = b.p - a.p;
     let d2 = d.length_squared();
@@ -196,13 +239,7 @@ pub fn geometry(scene: &Scene, a: &BdptVertex, b: &BdptVertex) -> f64 {
         return 0.0;
     }
     let w = d / d2.sqrt();
-    let mut g = 1.0 / d2;
-    if a.on_surface() {
-        g *= a.n.dot(w).abs();
-    }
-    if b.on_surface() {
-        g *= b.n.dot(w).abs();
-    }
+    let g = a.shading_cos(w) * b.shading_cos(w) / d2;
     if g == 0.0 || !scene.visible(a.p, a.n, b.p, b.n) {
         return 0.0;
     }
@@ -254,12 +291,15 @@ pub fn scatter(scene: &Scene, path: &mut [BdptVertex], bounces: i32, rr_depth: i
     let v = path[n - 1];
     let BdptVertexKind::Surface { bsdf, .. } = v.kind else { return None };
     let bsdf = scene.bsdf(bsdf, v.uv);
-    let frame = Frame::from_normal(v.n);
+    let frame = Frame::from_normal(v.ns);
     let wi = frame.to_local(v.wi);
     let u1 = stream.next_1d();
     let u2 = stream.next_2d();
     let bs = bsdf.sample_mode(wi, u1, u2, v.mode)?;
-    let beta = v.beta * bs.weight;
+    let mut beta = v.beta * bs.weight;
+    if v.mode == TransportMode::Importance {
+        beta = beta.scale(shading_correction(v.n, v.ns, v.wi, frame.to_world(bs.wo)));
+    }
     let mut pdf_rev = bsdf.pdf(to_vec::<f64>(bs.wo), to_vec::<f64>(wi));
     let mut pdf_fwd = bs.pdf;
     if bs.delta {

@@ -3,9 +3,9 @@
 //! uniform area sampling through a per-triangle area CDF (area emitters on meshes).
 //!
 //! Meshes are static: they take part in light transport but have no parameters.
-//! The normal of a hit is the geometric (face) normal, also for smooth-shaded meshes:
-//! the interpolated vertex normals are kept ([`Mesh::shading_normal`]) but no BSDF
-//! frame uses them yet.
+//! A hit has two normals: the geometric (face) normal, for ray offsets and measure
+//! conversions, and the shading normal ([`Mesh::shading_normal`]: the vertex normals
+//! interpolated, unless `face_normals`), for BSDF frames (docs/math.md#shading-normals).
 
 mod obj;
 mod ply;
@@ -175,6 +175,13 @@ impl Mesh {
     pub fn face_normal(&self, tri: u32) -> DVec3 {
         let t = &self.tris[tri as usize];
         t.e1.cross(t.e2).normalize_or_zero()
+    }
+
+    /// Whether the mesh is smooth-shaded (has vertex normals: from the file, or
+    /// area-weighted from the faces unless `face_normals`).
+    #[inline]
+    pub fn has_vertex_normals(&self) -> bool {
+        !self.normals.is_empty()
     }
 
     /// Interpolated vertex normal at barycentrics `bary` of triangle `tri`, or the face

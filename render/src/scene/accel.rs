@@ -9,7 +9,7 @@
 use glam::DVec3;
 
 use crate::bvh::Bvh;
-use crate::shape::{ray_box, Shape};
+use crate::shape::{ray_box, Shape, ShapeHit};
 
 /// Implicit shapes deferred per query; beyond, they are tested when reached.
 const DEFERRED: usize = 16;
@@ -22,8 +22,8 @@ pub struct ShapeAccel {
     count: usize,
 }
 
-/// The nearest hit of a query: (t, normal before `flip_normals`, mesh uv, shape index).
-pub(super) type Nearest = (f64, DVec3, Option<glam::DVec2>, usize);
+/// The nearest hit of a query and the index of its shape.
+pub(super) type Nearest = (ShapeHit, usize);
 
 /// The implicit leaves a query has set aside: (entry distance into the shape's box, shape).
 struct Deferred {
@@ -72,9 +72,9 @@ impl ShapeAccel {
         let mut best: Option<Nearest> = None;
         let mut deferred = Deferred::new();
         let test = |i: usize, tcur: f64, best: &mut Option<Nearest>| -> Option<f64> {
-            let (t, n, uv) = shapes[i].intersect(o, d, inv_d, 0.0, tcur)?;
-            *best = Some((t, n, uv, i));
-            Some(t)
+            let h = shapes[i].intersect(o, d, inv_d, 0.0, tcur)?;
+            *best = Some((h, i));
+            Some(h.t)
         };
         let mut tbest = self
             .bvh

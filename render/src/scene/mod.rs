@@ -196,11 +196,12 @@ impl Scene {
     /// Nearest intersection along o + t d, t ∈ (0, tmax], d unit.
     #[inline]
     pub fn intersect(&self, o: DVec3, d: DVec3, tmax: f64) -> Option<Hit> {
-        self.accel.nearest(&self.shapes, o, d, tmax).map(|(t, n, uv, i)| {
+        self.accel.nearest(&self.shapes, o, d, tmax).map(|(h, i)| {
             let s = &self.shapes[i];
-            let n = if s.flip_normals { -n } else { n };
-            let p = o + d * t;
-            Hit { t, p, n, shape: i as ShapeId, uv: uv.unwrap_or_else(|| s.uv(p)) }
+            let sign = if s.flip_normals { -1.0 } else { 1.0 };
+            let p = o + d * h.t;
+            let n = sign * h.n;
+            Hit { t: h.t, p, n, ns: h.shading.map_or(n, |ns| sign * ns), shape: i as ShapeId, uv: h.uv.unwrap_or_else(|| s.uv(p)) }
         })
     }
 

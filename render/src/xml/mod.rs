@@ -28,8 +28,9 @@
 //! `obj` and `ply` are triangle meshes ([`crate::mesh`]): `filename`, `to_world`,
 //! `face_normals` (default false), `flip_normals`, for `obj` `flip_tex_coords` (default
 //! true, v ↦ 1 − v); the file's texture coordinates reach the hits' `uv`, a nested
-//! `area` emitter samples the surface uniformly. Hits carry the geometric normal (smooth
-//! shading normals are read and kept but not used by the BSDFs yet).
+//! `area` emitter samples the surface uniformly. BSDFs are evaluated in the frame of the
+//! interpolated vertex normals (from the file, else area-weighted, as Mitsuba) unless
+//! `face_normals` is true.
 //!
 //! isopath extension: `<shape type="implicit">` holds one `<surface>` element, a tree
 //! of analytic implicit surfaces, e.g.

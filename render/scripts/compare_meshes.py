@@ -23,7 +23,9 @@ import subprocess
 import numpy as np
 import mitsuba as mi
 
-mi.set_variant("llvm_ad_rgb")
+# The LLVM variant by default; MI_VARIANT=scalar_rgb where Dr.Jit's LLVM back end fails
+# on the machine's libLLVM (same colour model, same results, slower).
+mi.set_variant(os.environ.get("MI_VARIANT", "llvm_ad_rgb"))
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SCENES = os.path.join(HERE, "..", "scenes")
@@ -41,13 +43,12 @@ def main():
     ap.add_argument("--out", default="out/compare_meshes")
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
-    suzanne = os.path.join(HERE, "..", "..", "data", "meshes", "suzanne.obj")
     cases = [
         ("bunny_room.xml", "bunny_room", {}),
-        # Smooth shading: the bunny, and Suzanne (500 vertices: shading and face normals
-        # far apart), with the interpolated vertex normals from the files.
+        # Smooth shading with the files' vertex normals: the bunny, and a coarse Suzanne
+        # (500 vertices: shading and face normals far apart) filling the frame.
         ("bunny_room.xml", "bunny_smooth", {"face_normals": "false"}),
-        ("bunny_room.xml", "suzanne_smooth", {"face_normals": "false", "mesh": suzanne}),
+        ("smooth_mesh.xml", "suzanne_smooth", {}),
         ("mesh_light.xml", "mesh_light", {}),
     ]
     for name, label, extra in cases:
@@ -65,6 +66,13 @@ def main():
         mean_diff = (iso.mean() - ref.mean()) / ref.mean()
         print(f"{label:<16} mean mitsuba {ref.mean():.5f} isopath {iso.mean():.5f} ({100 * mean_diff:+.2f}%)  "
               f"relative RMSE {rel_rmse(iso, ref):.4f}  noise floor (mitsuba vs mitsuba) {rel_rmse(ref2, ref):.4f}")
+        if extra.get("face_normals", "true") == "false" or label == "suzanne_smooth":
+            # What the comparison would show if isopath ignored the vertex normals.
+            flat_path = stem + "_isopath_faceted.exr"
+            subprocess.run([args.render, path, "--spp", str(args.spp), "--seed", "3", "-D", f"res={args.res}",
+                            *defines, "-D", "face_normals=true", "-o", flat_path], check=True, stderr=subprocess.DEVNULL)
+            flat = np.array(mi.Bitmap(flat_path))[..., :3]
+            print(f"{'':<16} isopath with face normals instead: relative RMSE {rel_rmse(flat, ref):.4f}")
 
 
 if __name__ == "__main__":

@@ -63,6 +63,30 @@ pub fn check_differentiable_material(scene: &Scene, shape: usize) -> Result<(), 
     Ok(())
 }
 
+/// The boundary terms' blind spot in `scene`, as a sentence for reports, or `None`: the
+/// shapes whose BSDF has a delta lobe (`conductor`, `dielectric`, `plastic`'s coating).
+/// A silhouette or shadow seen from the camera only through such a lobe (a reflection
+/// in a mirror, a shadow behind glass) is reached by neither boundary term, because
+/// their camera connections cannot pass a delta lobe (docs/math.md "Materials and
+/// textures", "In the estimators"); its derivative is missing, while the interior term
+/// follows delta chains. Scenes without delta lobes get `None`.
+pub fn delta_lobe_blind_spot(scene: &Scene) -> Option<String> {
+    let names: Vec<String> = scene
+        .shapes
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| scene.materials[s.bsdf as usize].bsdf.has_delta())
+        .map(|(i, s)| {
+            let name = if s.name.is_empty() { format!("#{i}") } else { format!("'{}'", s.name) };
+            format!("{name} ({})", scene.materials[s.bsdf as usize].bsdf.plugin_name())
+        })
+        .collect();
+    if names.is_empty() {
+        return None;
+    }
+    Some(format!("silhouettes and shadows seen only through the delta lobes of {} are not differentiated", names.join(", ")))
+}
+
 impl ParamSpec {
     /// Parse `spec` against `scene`'s shape ids.
     pub fn parse(spec: &str, scene: &Scene) -> Result<ParamSpec, String> {

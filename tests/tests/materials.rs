@@ -237,6 +237,27 @@ fn transmissive_and_specular_differentiated_shapes_are_refused() {
     assert!(check_differentiable_material(&scene, 0).unwrap_err().contains("textured"));
 }
 
+/// A scene with a mirror-like shape says, in the boundary terms' reports, that
+/// boundaries seen only through its delta lobe are not differentiated; a scene without
+/// one says nothing.
+#[test]
+fn boundary_terms_name_the_delta_lobes_they_cannot_see_through() {
+    let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.5, 0.5, 0.5), 0.3));
+    let mut scene = gold_and_checkers(sphere);
+    let gold = scene.shapes.iter().position(|s| scene.materials[s.bsdf as usize].bsdf.plugin_name() == "conductor").unwrap();
+    scene.shapes[gold].name = "gold".to_string();
+    let w = isopath_estimators::spec::delta_lobe_blind_spot(&scene).expect("a conductor is in the scene");
+    assert!(w.contains("'gold' (conductor)"), "{w}");
+    let mut space = isopath_estimators::ParamSpace::new();
+    space.add_translation(0, DVec3::X);
+    let ctx = isopath_estimators::Context::new(&scene, &space, 4, 1);
+    let reports = isopath_estimators::derivative_image(&ctx, &terms("primary,secondary"), &|_| 1.0).reports;
+    assert!(reports.iter().all(|r| r.ran && r.summary.contains("warning") && r.summary.contains("'gold'")), "{reports:?}");
+    let diffuse = scene.shapes[gold].bsdf as usize;
+    scene.materials[diffuse] = Bsdf::diffuse(Color::splat(0.5)).into();
+    assert_eq!(isopath_estimators::spec::delta_lobe_blind_spot(&scene), None);
+}
+
 /// render/scenes/glass_gold.xml (glass, gold, rough glass and rough copper spheres on a
 /// checkerboard floor) with `path` and `bdpt` against Mitsuba 3.9: image-quadrant means
 /// of a 1024-spp `scalar_rgb` render (render/scripts/compare_materials.py compares whole

@@ -207,6 +207,7 @@ impl PreparedTerm for PreparedPrimary<'_> {
             RayRadiance::Path(_) => "path tracing",
             RayRadiance::Bdpt(_) => "bdpt",
         };
-        format!("{} silhouette leaf boxes on {} shape(s), {} samples, ΔL by {by}", boxes, self.shapes.len(), self.samples)
+        let caveat = crate::spec::delta_lobe_blind_spot(self.ctx.scene).map_or(String::new(), |w| format!("; warning: {w}"));
+        format!("{} silhouette leaf boxes on {} shape(s), {} samples, ΔL by {by}{caveat}", boxes, self.shapes.len(), self.samples)
     }
 }

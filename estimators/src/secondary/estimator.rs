@@ -644,8 +644,9 @@ impl PreparedTerm for PreparedSecondary<'_> {
             Some((c, n)) => format!(", {n} samples on {} terminator curve(s) of delta lights", c.len()),
             None => String::new(),
         };
+        let caveat = crate::spec::delta_lobe_blind_spot(self.ctx.scene).map_or(String::new(), |w| format!("; warning: {w}"));
         format!(
-            "{} proxy lines on {} occluder(s), {} area light piece(s) for NEE{guide}{curves}",
+            "{} proxy lines on {} occluder(s), {} area light piece(s) for NEE{guide}{curves}{caveat}",
             self.samples,
             self.occluders.len(),
             self.lights.len()

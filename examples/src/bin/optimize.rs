@@ -594,6 +594,9 @@ fn build_problem(job: &Job, settings: &Settings) -> Result<Problem, String> {
         };
         views.push(View { scene, target });
     }
+    if let Some(w) = views.first().and_then(|v| isopath_estimators::spec::delta_lobe_blind_spot(&v.scene)) {
+        eprintln!("optimize: warning: {w}");
+    }
     Ok(Problem { views, shape, initial, reference, inputs, cameras: eyes })
 }
 

@@ -148,6 +148,39 @@ impl Bvh {
 }
 
 /// Entry parameter of the ray into a node's box within [0, tmax], if it enters.
+impl Bvh {
+    /// Every primitive in a leaf whose box `enter` accepts, reached through interior
+    /// boxes it accepts too (`enter(min, max)`; boxes rounded outward): for queries that
+    /// are not rays, such as the primitives a plane may cut.
+    pub fn visit(&self, mut enter: impl FnMut(DVec3, DVec3) -> bool, mut leaf: impl FnMut(u32)) {
+        let v = |a: [f32; 3]| DVec3::new(a[0] as f64, a[1] as f64, a[2] as f64);
+        let mut stack = [0u32; STACK];
+        let mut sp = 0usize;
+        if self.nodes.is_empty() {
+            return;
+        }
+        stack[0] = 0;
+        sp += 1;
+        while sp > 0 {
+            sp -= 1;
+            let idx = stack[sp];
+            let node = &self.nodes[idx as usize];
+            if !enter(v(node.min), v(node.max)) {
+                continue;
+            }
+            if node.count > 0 {
+                for k in node.offset..node.offset + node.count {
+                    leaf(self.order[k as usize]);
+                }
+            } else {
+                stack[sp] = node.offset;
+                stack[sp + 1] = idx + 1;
+                sp += 2;
+            }
+        }
+    }
+}
+
 #[inline(always)]
 fn slab(n: &Node, o: DVec3, inv_d: DVec3, tmax: f64) -> Option<f64> {
     let v = |a: [f32; 3]| DVec3::new(a[0] as f64, a[1] as f64, a[2] as f64);

@@ -15,7 +15,7 @@ use isopath_render::film::Filter;
 use isopath_render::math::Transform;
 use isopath_render::mesh::{parse_ply, Mesh, MeshData};
 use isopath_render::scene::{IntegratorKind, IntegratorSettings};
-use isopath_render::shape::{Geometry, Shape};
+use isopath_render::shape::{Geometry, Hit, Shape};
 use isopath_render::{render, xml, Color, Image, RenderOptions, Scene, SceneBuilder};
 use proptest::prelude::*;
 
@@ -200,6 +200,7 @@ fn normals_flip_and_uvs_follow_mitsuba() {
     assert!((h.uv - want).length() < 1e-6, "uv {:?} vs {want:?}", h.uv);
     let flipped = load_mesh(r#"<boolean name="flip_normals" value="true"/>"#, &dir);
     assert!((ray(&flipped).n + h.n).length() < 1e-12);
+    assert!((ray(&flipped).ns + h.ns).length() < 1e-12);
     // Just beside the top vertex the interpolated normal is the vertex normal, +z (the
     // mean of the four top faces' normals); with face_normals, the face normal.
     let (o, d) = (DVec3::new(1e-4, 2e-4, 2.0), DVec3::NEG_Z);
@@ -213,7 +214,12 @@ fn normals_flip_and_uvs_follow_mitsuba() {
     let faceted = load_mesh(r#"<boolean name="face_normals" value="true"/>"#, &dir);
     let (smooth, face) = near_top(&faceted);
     assert_eq!(smooth, face);
-    assert_eq!(ray(&faceted), h);
+    // The hit's shading normal is the interpolated one, unless face_normals.
+    let m = mesh_of(&plain);
+    let mh = m.intersect(DVec3::new(0.1, 0.1, 2.0), DVec3::NEG_Z, DVec3::NEG_Z.recip(), 0.0, f64::INFINITY).unwrap();
+    assert_eq!(h.ns, m.shading_normal(mh.tri, mh.bary));
+    assert!((h.ns - h.n).length() > 0.1, "shading {:?} and face normal {:?} should differ here", h.ns, h.n);
+    assert_eq!(ray(&faceted), Hit { ns: h.n, ..h });
 }
 
 /// Corrupt files are refused with the file and the reason, never half-read.
@@ -272,6 +278,46 @@ fn soup(seed: u64, n: usize) -> MeshData {
         d.triangles.push([b, b + 1, b + 2]);
     }
     d
+}
+
+/// A ray with a NaN or infinite direction or origin hits nothing and is blocked (a NaN
+/// passes every slab test: without the check each such ray visits every node of a mesh's
+/// hierarchy; 10⁶ of them against a 1.7 M-triangle mesh ran for over 15 minutes).
+#[test]
+fn non_finite_rays_hit_nothing_at_once() {
+    let mut b = SceneBuilder::new();
+    b.look_at(DVec3::new(0.0, -6.0, 0.0), DVec3::ZERO, DVec3::Z, 45.0).film(4, 4, Filter::Box { radius: 0.5 });
+    let white = b.add_bsdf(Bsdf::diffuse(Color::splat(0.5)));
+    b.add_shape(Geometry::Mesh(Arc::new(Mesh::new(soup(7, 20_000), &Transform::default(), true).unwrap())), white);
+    let scene = b.build().unwrap();
+    for k in 0..100_000 {
+        let (o, d) = if k % 2 == 0 { (DVec3::ZERO, DVec3::new(f64::NAN, 0.0, 1.0)) } else { (DVec3::new(0.0, f64::INFINITY, 0.0), DVec3::Z) };
+        assert!(scene.intersect(o, d, f64::INFINITY).is_none());
+        assert!(scene.occluded(o, d, f64::INFINITY));
+    }
+    assert!(scene.intersect(DVec3::new(0.0, 0.0, -5.0), DVec3::Z, f64::INFINITY).is_some(), "a finite ray through the soup hits it");
+}
+
+/// The triangles the hierarchy offers as near a plane include every triangle the plane
+/// cuts, and are far fewer than all of them.
+#[test]
+fn triangles_near_a_plane_include_every_cut_one() {
+    let mesh = Mesh::new(soup(5, 2000), &Transform::default(), true).unwrap();
+    let mut rng = isopath_render::sampler::SampleStream::new(6, 0, 0, 0);
+    let mut offered_total = 0;
+    for _ in 0..50 {
+        let p = DVec3::new(rng.next_1d(), rng.next_1d(), rng.next_1d()) * 4.0 - 2.0;
+        let n = (DVec3::new(rng.next_1d(), rng.next_1d(), rng.next_1d()) - 0.5).normalize();
+        let mut offered = vec![false; mesh.triangle_count()];
+        mesh.for_each_near_plane(p, n, |t| offered[t as usize] = true);
+        for t in 0..mesh.triangle_count() as u32 {
+            let d = mesh.triangle(t).map(|v| n.dot(v - p));
+            let cut = d.iter().any(|&x| x > 0.0) && d.iter().any(|&x| x < 0.0);
+            assert!(!cut || offered[t as usize], "triangle {t} is cut but not offered");
+        }
+        offered_total += offered.iter().filter(|&&o| o).count();
+    }
+    assert!(offered_total < 50 * 2000 / 3, "the hierarchy culls little: {offered_total} of {}", 50 * 2000);
 }
 
 /// A scene of a triangle soup, analytic shapes and implicit spheres, and the same

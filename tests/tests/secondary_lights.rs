@@ -97,6 +97,25 @@ fn sphere_light(b: &mut SceneBuilder) {
     b.area_light(id, Color::splat(25.0));
 }
 
+/// The disk light as a triangle mesh of 300 triangles (a fan facing down): more than a
+/// grazing point's tangent plane could afford to cut one by one without the mesh's
+/// hierarchy.
+fn mesh_disk_light(b: &mut SceneBuilder) {
+    let black = b.add_bsdf(Bsdf::diffuse(Color::splat(0.0)));
+    let n = 300u32;
+    let mut positions = vec![DVec3::new(0.0, 2.0, 0.0)];
+    positions.extend((0..n).map(|i| {
+        let a = std::f64::consts::TAU * i as f64 / n as f64;
+        DVec3::new(0.3 * a.cos(), 2.0, 0.3 * a.sin())
+    }));
+    let triangles = (0..n).map(|i| [0, 1 + i, 1 + (i + 1) % n]).collect();
+    let data = isopath_render::mesh::MeshData { positions, triangles, ..Default::default() };
+    let mesh = isopath_render::mesh::Mesh::new(data, &Transform::default(), true).unwrap();
+    assert!(mesh.face_normal(0).y < -0.99, "the fan faces down");
+    let id = b.add_shape(Geometry::Mesh(Arc::new(mesh)), black);
+    b.area_light(id, Color::splat(20.0));
+}
+
 fn area_lit(light: fn(&mut SceneBuilder)) -> impl Fn(Arc<dyn ImplicitSurface>) -> Scene {
     move |surface| {
         let extra = move |b: &mut SceneBuilder| {
@@ -113,15 +132,17 @@ fn disk_and_sphere_light_shadows_translation() {
     let s = secondary(5e-3);
     check_fd("disk light: translation x", &area_lit(disk_light), ball(), ParamKind::Translate(DVec3::X), &s);
     check_fd("sphere light: translation x", &area_lit(sphere_light), ball(), ParamKind::Translate(DVec3::X), &s);
+    check_fd("300-triangle mesh light: translation x", &area_lit(mesh_disk_light), ball(), ParamKind::Translate(DVec3::X), &s);
 }
 
-/// NEE to a disk or sphere light only changes the variance: with and without it the
-/// secondary term's image sums agree within their errors, and NEE's error is smaller.
+/// NEE to a disk, sphere or 300-triangle mesh light only changes the variance: with and
+/// without it the secondary term's image sums agree within their errors, and NEE's error
+/// is smaller.
 #[test]
 fn area_light_nee_lowers_the_variance() {
     use isopath_estimators::validate::fd::scalar_space;
     use isopath_estimators::{derivative_image, Budget, Context};
-    for light in [disk_light as fn(&mut SceneBuilder), sphere_light] {
+    for light in [disk_light as fn(&mut SceneBuilder), sphere_light, mesh_disk_light] {
         let scene = area_lit(light)(ball());
         let space = scalar_space(ParamKind::Translate(DVec3::X));
         let stats = |nee_fraction: f64| {

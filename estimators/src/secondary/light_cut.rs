@@ -6,16 +6,21 @@
 //! [a, b]; a direction toward a point y uniform on it has angle density
 //! |y − p| / (ℓ sin β) (M27). A sphere light is cut in a circle; the directions toward
 //! its disk form an angular interval of half-width α, sampled uniformly (M35). A triangle
-//! mesh light plugs in as one [`CutLight::Triangle`] per triangle ([`cut_triangle`]).
+//! mesh light is cut one triangle at a time ([`cut_triangle`]), among the triangles its
+//! hierarchy finds near the plane ([`Mesh::for_each_near_plane`]), so mesh lights of any
+//! size take part.
+
+use std::sync::Arc;
 
 use glam::DVec3;
 use isopath_render::emitter::Emitter;
 use isopath_render::math::Frame;
+use isopath_render::mesh::Mesh;
 use isopath_render::shape::Geometry;
 use isopath_render::Scene;
 
 /// A light shape the tangent plane can cut.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub enum CutLight {
     /// A parallelogram: centre c, half-axis vectors u, v (points c + a u + b v, |a|, |b| ≤ 1).
     Rect {
@@ -43,8 +48,10 @@ pub enum CutLight {
         /// Radius.
         radius: f64,
     },
-    /// A triangle (one of a mesh light's).
+    /// A triangle.
     Triangle([DVec3; 3]),
+    /// A triangle mesh, cut triangle by triangle.
+    Mesh(Arc<Mesh>),
 }
 
 /// The part of a light that one tangent plane cuts.
@@ -67,14 +74,10 @@ pub enum CutPiece {
     },
 }
 
-/// The most triangles of a mesh light cut one by one: every grazing point cuts every
-/// piece, so a larger mesh light is left to the uniform strategy.
-pub const MAX_CUT_TRIANGLES: usize = 256;
-
 impl CutLight {
     /// The area lights of a scene that can be cut (rectangles, disks, cubes as six
-    /// rectangles, analytic spheres, mesh lights of at most [`MAX_CUT_TRIANGLES`]
-    /// triangles); other emitters are reached by the other strategies.
+    /// rectangles, analytic spheres, triangle meshes); other emitters are reached by the
+    /// other strategies.
     pub fn all(scene: &Scene) -> Vec<CutLight> {
         let mut out = Vec::new();
         for e in &scene.emitters {
@@ -100,16 +103,32 @@ impl CutLight {
                 Geometry::Implicit { sphere: Some((centre, radius)), .. } => {
                     out.push(CutLight::Sphere { centre: *centre, radius: *radius })
                 }
-                Geometry::Mesh(m) if m.triangle_count() <= MAX_CUT_TRIANGLES => {
-                    out.extend((0..m.triangle_count() as u32).map(|t| CutLight::Triangle(m.triangle(t))))
-                }
-                Geometry::Mesh(_) | Geometry::Implicit { sphere: None, .. } => {}
+                Geometry::Mesh(m) => out.push(CutLight::Mesh(m.clone())),
+                Geometry::Implicit { sphere: None, .. } => {}
             }
         }
         out
     }
 
-    /// What the plane through `p` with unit normal `n` cuts of the light, seen from `p`.
+    /// Each piece that the plane through `p` with unit normal `n` cuts of the light (one
+    /// for every shape but a mesh, one per cut triangle of a mesh), seen from `p`.
+    pub fn cut_pieces(&self, p: DVec3, n: DVec3, mut push: impl FnMut(CutPiece)) {
+        match self {
+            CutLight::Mesh(m) => m.for_each_near_plane(p, n, |t| {
+                if let Some((a, b)) = cut_triangle(m.triangle(t), p, n) {
+                    push(CutPiece::Chord { a, b });
+                }
+            }),
+            single => {
+                if let Some(piece) = single.cut(p, n) {
+                    push(piece);
+                }
+            }
+        }
+    }
+
+    /// What the plane through `p` with unit normal `n` cuts of the light, seen from `p`;
+    /// `None` for a mesh (see [`CutLight::cut_pieces`]).
     pub fn cut(&self, p: DVec3, n: DVec3) -> Option<CutPiece> {
         match *self {
             CutLight::Rect { centre, u, v } => cut_parallelogram(centre, u, v, p, n),
@@ -131,6 +150,7 @@ impl CutLight {
                 Some(CutPiece::Cone { axis: to / dist, half_angle: (rho / dist).asin() })
             }
             CutLight::Triangle(tri) => cut_triangle(tri, p, n).map(|(a, b)| CutPiece::Chord { a, b }),
+            CutLight::Mesh(_) => None,
         }
     }
 }

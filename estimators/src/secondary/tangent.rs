@@ -6,7 +6,7 @@
 //! - **uniform** θ on the tangent circle, pdf 1/2π: reaches every boundary, indirect
 //!   ones (p_S not on a light) included;
 //! - **NEE**: the tangent plane cuts each area light ([`CutLight`]: rectangles, disks,
-//!   cubes, spheres, triangles) in a chord of length ℓ — a point y uniform on it gives
+//!   cubes, spheres, each triangle of a mesh) in a chord of length ℓ — a point y uniform on it gives
 //!   ω = (y − p_B)/|y − p_B| with pdf_θ = |y − p_B| / (ℓ sin β), β the angle between the
 //!   chord and ω (M27) — or, for a sphere, in a disk seen under an angle 2α, sampled
 //!   uniformly (M35);
@@ -49,7 +49,10 @@ impl<'a> TangentSampler<'a> {
     /// table.
     pub fn new(lights: &[CutLight], env: Option<&'a EnvTable>, p: DVec3, n: DVec3, nee_fraction: f64) -> Self {
         let frame = Frame::from_normal(n);
-        let cuts: SmallVec<[Cut; 4]> = lights.iter().filter_map(|l| l.cut(p, n).map(|piece| Cut { piece })).collect();
+        let mut cuts: SmallVec<[Cut; 4]> = SmallVec::new();
+        for l in lights {
+            l.cut_pieces(p, n, |piece| cuts.push(Cut { piece }));
+        }
         let f = nee_fraction.clamp(0.0, 1.0);
         let (c_nee, c_env) = match (cuts.is_empty(), env.is_some()) {
             (false, true) => (0.5 * f, 0.5 * f),

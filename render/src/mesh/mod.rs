@@ -137,6 +137,18 @@ impl Mesh {
         [t.p0, t.p0 + t.e1, t.p0 + t.e2]
     }
 
+    /// Calls `f` with every triangle that the plane through `p` with normal `n` may cut:
+    /// those in hierarchy leaves whose boxes have corners on both sides of it
+    /// (O(k log n) for k such triangles; a superset of the cut ones).
+    pub fn for_each_near_plane(&self, p: DVec3, n: DVec3, f: impl FnMut(u32)) {
+        let straddles = |lo: DVec3, hi: DVec3| {
+            // The box's extent along n around its centre against the centre's distance.
+            let (c, h) = ((lo + hi) * 0.5, (hi - lo) * 0.5);
+            n.dot(c - p).abs() <= h.dot(n.abs())
+        };
+        self.bvh.visit(straddles, f);
+    }
+
     /// World bounding box.
     pub fn bbox(&self) -> Aabb {
         self.bbox

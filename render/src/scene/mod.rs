@@ -193,9 +193,14 @@ impl Scene {
         self.accel = ShapeAccel::build(&self.shapes);
     }
 
-    /// Nearest intersection along o + t d, t ∈ (0, tmax], d unit.
+    /// Nearest intersection along o + t d, t ∈ (0, tmax], d unit. A ray with a
+    /// non-finite origin or direction hits nothing (a NaN passes every slab test, so
+    /// it would otherwise visit the whole hierarchy).
     #[inline]
     pub fn intersect(&self, o: DVec3, d: DVec3, tmax: f64) -> Option<Hit> {
+        if !(o.is_finite() && d.is_finite()) {
+            return None;
+        }
         self.accel.nearest(&self.shapes, o, d, tmax).map(|(h, i)| {
             let s = &self.shapes[i];
             let sign = if s.flip_normals { -1.0 } else { 1.0 };
@@ -205,9 +210,13 @@ impl Scene {
         })
     }
 
-    /// Whether anything blocks o + t d for t ∈ (0, tmax).
+    /// Whether anything blocks o + t d for t ∈ (0, tmax); a ray with a non-finite origin
+    /// or direction counts as blocked (it carries no light).
     #[inline]
     pub fn occluded(&self, o: DVec3, d: DVec3, tmax: f64) -> bool {
+        if !(o.is_finite() && d.is_finite()) {
+            return true;
+        }
         self.accel.any(&self.shapes, o, d, tmax)
     }
 

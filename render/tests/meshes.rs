@@ -291,7 +291,8 @@ fn non_finite_rays_hit_nothing_at_once() {
     b.add_shape(Geometry::Mesh(Arc::new(Mesh::new(soup(7, 20_000), &Transform::default(), true).unwrap())), white);
     let scene = b.build().unwrap();
     for k in 0..100_000 {
-        let (o, d) = if k % 2 == 0 { (DVec3::ZERO, DVec3::new(f64::NAN, 0.0, 1.0)) } else { (DVec3::new(0.0, f64::INFINITY, 0.0), DVec3::Z) };
+        let (o, d) =
+            if k % 2 == 0 { (DVec3::ZERO, DVec3::new(f64::NAN, 0.0, 1.0)) } else { (DVec3::new(0.0, f64::INFINITY, 0.0), DVec3::Z) };
         assert!(scene.intersect(o, d, f64::INFINITY).is_none());
         assert!(scene.occluded(o, d, f64::INFINITY));
     }

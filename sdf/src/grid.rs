@@ -195,6 +195,18 @@ impl GridSdf {
         g
     }
 
+    /// An interpolating grid's spline as a plain cubic grid of its B-spline
+    /// coefficients (the same surface, to rounding of the f32 coefficients; the
+    /// parameters become the coefficients); any other grid is returned unchanged.
+    pub fn to_coefficients(&self) -> Self {
+        if self.samples.is_none() {
+            return self.clone();
+        }
+        let mut g = Self::new(self.res, self.data.clone(), Interp::Cubic, self.to_world);
+        g.copy_settings_from(self);
+        g
+    }
+
     /// The prefiltered coefficients of `samples` (bounded by 3·max|s|: finite).
     fn coefficients_of(res: [usize; 3], samples: &[f32]) -> Vec<f32> {
         let mut c: Vec<f64> = samples.iter().map(|&v| v as f64).collect();

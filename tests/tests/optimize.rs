@@ -166,3 +166,23 @@ fn far_field_redistancing_keeps_the_surface_and_repairs_the_far_field() {
     let fixed = redistance_far_field(&bad, 3.0);
     assert!((fixed.data()[0] - start.data()[0]).abs() < 0.05, "corner value {} (was {})", fixed.data()[0], start.data()[0]);
 }
+
+/// A `cubic_interpolating` grid (a Mitsuba grid read so that the spline passes through its
+/// samples) starts the optimizer as its own B-spline coefficients: the same surface. A
+/// trilinear grid is refused, naming why.
+#[test]
+fn an_interpolating_grid_is_optimized_as_its_coefficients_and_a_trilinear_one_is_refused() {
+    let j = job();
+    let samples = sphere_grid(12, cube_placement(DVec3::ZERO, 0.5), 0.3).params().to_vec();
+    let interpolating = GridSdf::interpolating([12; 3], samples.clone(), j.initial.to_world());
+    let views = j.studio.views_of(j.reference.clone(), Arc::new(interpolating.clone()), 16, 1);
+    let opt = Optimizer::new(views.clone(), 0, interpolating.clone(), j.settings.clone()).expect("an interpolating grid is accepted");
+    assert!(!opt.grid().is_interpolating());
+    for p in [DVec3::ZERO, DVec3::new(0.2, -0.1, 0.05), DVec3::new(0.29, 0.02, 0.0), DVec3::new(-0.1, 0.25, -0.12)] {
+        let (a, b) = (opt.grid().value(p), interpolating.value(p));
+        assert!((a - b).abs() < 1e-5, "at {p:?}: coefficients {a} against the interpolating grid {b}");
+    }
+    let linear = GridSdf::new([12; 3], samples, isopath_sdf::Interp::Linear, j.initial.to_world());
+    let err = Optimizer::new(views, 0, linear, j.settings.clone()).err().expect("a trilinear grid is refused");
+    assert!(err.contains("cannot be optimized"), "{err}");
+}

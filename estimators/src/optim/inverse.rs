@@ -263,17 +263,21 @@ pub fn redistance_far_field(g: &GridSdf, band: f64) -> GridSdf {
 
 impl Optimizer {
     /// Start from `initial` (resampled to the first stage's resolution if needed); shape
-    /// `shape` of every view's scene is the one optimized. Errors when the settings or
-    /// views are inconsistent.
+    /// `shape` of every view's scene is the one optimized. An interpolating cubic grid
+    /// (`cubic_interpolating`) starts as its B-spline coefficients, the same surface
+    /// ([`GridSdf::to_coefficients`]): the optimizer updates coefficients, and the
+    /// result is a coefficient grid (`interpolation="cubic"`). Errors when the settings
+    /// or views are inconsistent, or for a trilinear grid.
     pub fn new(views: Vec<View>, shape: usize, initial: GridSdf, settings: Settings) -> Result<Optimizer, String> {
         Self::check(&views, shape, &settings)?;
-        if initial.interp() != Interp::Cubic || initial.is_interpolating() {
+        if initial.interp() != Interp::Cubic {
             let name = views.first().map_or("", |v| v.scene.shapes[shape].name.as_str());
-            let why = initial.derivative_limitation().unwrap_or("its parameters are samples, not B-spline coefficients");
+            let why = initial.derivative_limitation().unwrap_or("it is not a cubic grid");
             return Err(format!(
-                "shape '{name}' cannot be optimized: {why}; the optimizer updates B-spline coefficients and needs interpolation=\"cubic\""
+                "shape '{name}' cannot be optimized: {why}; the optimizer updates B-spline coefficients and needs interpolation=\"cubic\" or \"cubic_interpolating\""
             ));
         }
+        let initial = initial.to_coefficients();
         let n = settings.resolution_at(0);
         let grid = if initial.res() == [n; 3] { initial } else { initial.upsampled([n; 3]).redistanced() };
         let adam = Self::fresh_adam(&settings, grid.data().len());

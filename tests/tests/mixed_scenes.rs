@@ -68,8 +68,7 @@ fn point_light_shadow_on_a_mesh_floor() {
 /// The mixed scene: the moving shape (shape 0) on a checkerboard mesh floor next to a
 /// mesh octahedron, lit from above by a mesh area light (a downward-facing quad), so
 /// that the shape's shadow falls on the octahedron and the octahedron's on the shape.
-/// Direct light only (two segments): with a third segment the same layout shows a bias
-/// of the boundary terms with rectangle lights as well, which is not the meshes' doing.
+/// Three segments: the shape and the octahedron also light each other.
 fn mixed(surface: Arc<dyn ImplicitSurface>) -> Scene {
     let extra = |b: &mut SceneBuilder| {
         let floor = b.add_material(checkers());
@@ -82,7 +81,7 @@ fn mixed(surface: Arc<dyn ImplicitSurface>) -> Scene {
         let id = b.add_shape(mesh(&p, &[], &[[0, 1, 2], [0, 2, 3]], light), black);
         b.area_light(id, Color::splat(30.0));
     };
-    single_surface_scene(surface, Color::splat(0.6), (DVec3::new(0.5, 0.9, 2.6), DVec3::new(0.6, 0.45, 0.5), 36.0), 24, 2, &extra)
+    single_surface_scene(surface, Color::splat(0.6), (DVec3::new(0.5, 0.9, 2.6), DVec3::new(0.6, 0.45, 0.5), 36.0), 24, 3, &extra)
 }
 
 fn full(h: f64) -> FdSettings {

@@ -127,6 +127,35 @@ fn indirect_shadow_translation_and_dilation() {
     check_fd("indirect: offset", &indirect_scene, sphere, ParamKind::Offset, &s);
 }
 
+/// A lit sphere over a floor under a rectangle light, in view, with three and four path
+/// segments: the floor also receives the light the sphere reflects, and along the lines
+/// that graze the lit sphere only the source side's radiance jumps (docs/math.md (M25)).
+/// Counting the sphere's own radiance as a jump too made this fail with mean z² 5.5.
+fn lit_occluder_scene(depth: i32) -> impl Fn(Arc<dyn ImplicitSurface>) -> Scene {
+    move |surface| {
+        let extra = |b: &mut SceneBuilder| {
+            floor(b, 0.15, 2.0, true);
+            b.add_rectangle_light(DVec3::new(1.3, 1.6, 0.55), DVec3::new(0.6, 0.45, 0.5), 0.25, 30.0);
+        };
+        single_surface_scene(surface, Color::splat(0.6), (DVec3::new(0.5, 0.9, 2.6), DVec3::new(0.6, 0.45, 0.5), 36.0), 24, depth, &extra)
+    }
+}
+
+#[test]
+fn a_lit_occluder_with_three_and_four_segments() {
+    let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.5, 0.5, 0.5), 0.3));
+    let s = FdSettings { h: 5e-3, spp: 96, batches: 16, block: 3, terms: terms("interior,primary,secondary"), ..FdSettings::default() };
+    for depth in [3, 4] {
+        check_fd(
+            &format!("lit occluder, {depth} segments: translation x"),
+            &lit_occluder_scene(depth),
+            sphere.clone(),
+            ParamKind::Translate(DVec3::X),
+            &s,
+        );
+    }
+}
+
 /// A constant environment (or an environment map) over the floor, the shape above it out
 /// of view, direct lighting: the shape's soft shadow. The tangent directions are uniform
 /// here (NEE on the tangent plane is for rectangle lights only).

@@ -7,16 +7,18 @@
 //! side). The contribution is
 //!
 //! ```text
-//!   W(p_D → camera) · (L_fg − L_bg) · κ_n(ω) · V_eff / (pdf_A(p_B) · pdf_θ(ω)),
+//!   −W(p_D → camera) · L_bg · κ_n(ω) · V_eff / (pdf_A(p_B) · pdf_θ(ω)),
 //!   V_eff = V_B − (d/(s+d)) n_B·ẋ_S − (s/(s+d)) n_B·ẋ_D,
 //! ```
 //!
 //! with s = |p_S − p_B|, d = |p_D − p_B|, ẋ_S = V_S n_S (material form) and ẋ_D the
 //! camera-ray motion of p_D (it is the first vertex of the camera path, attached on its
 //! ray by the interior term: ẋ_D = ṫ·d_c, ṫ = −∂φ/(∇φ·d_c)), zero on static geometry.
-//! L_bg is the radiance arriving at p_B from p_S (path tracing from the source side),
-//! L_fg the occluder's own radiance leaving p_B toward p_D. No cosine or 1/r² factor
-//! multiplies this: they cancel in the change of variables.
+//! L_bg is the radiance arriving at p_B from p_S (path tracing from the source side):
+//! the jump is that of the visibility between p_D and p_S. The occluder's own radiance
+//! toward p_D adds no jump: in area measure its contribution carries |cos θ| at the
+//! occluder, which vanishes at p_B where the line grazes it (docs/math.md (M25)). No
+//! cosine or 1/r² factor multiplies this: they cancel in the change of variables.
 //!
 //! Occluders are all implicit surfaces of the scene (a static one still bounds a moving
 //! receiver's shadow). Boundaries cast by the edges of non-implicit primitives
@@ -153,7 +155,7 @@ struct Segment {
 struct Conn {
     /// Its pixels in [`Scratch::pixels`] (weights: filter × W·H · κ / (pdfs · lines)).
     range: (usize, usize),
-    /// Detector weight times L_fg − L_bg (up to the path length it has room for), per channel.
+    /// Detector weight times −L_bg (up to the path length it has room for), per channel.
     rgb: [f64; 3],
     /// Whether p_D is not the camera path's first vertex (ẋ_D then in material form).
     indirect: bool,
@@ -169,7 +171,6 @@ struct Scratch {
     pairs: Vec<(u32, [f64; 2])>,
     detections: Vec<Detection>,
     bg: DepthRadiance,
-    fg: DepthRadiance,
     conns: Vec<Conn>,
     pixels: Vec<(usize, f64)>,
     bidir: BidirScratch,
@@ -374,20 +375,16 @@ impl PreparedSecondary<'_> {
         if scratch.conns.is_empty() {
             return None;
         }
-        // Radiance on both sides of the boundary, by path length.
+        // The radiance the line brings from the source side, by path length.
         let source = scene.intersect(o, w, f64::INFINITY);
         scratch.bg.trace(&self.side, scene, o, w, stream);
-        let delta = 1e-2 * occ.bbox.radius();
-        let lift = 1e-4 * occ.bbox.radius();
-        let start = p - w * delta + n * lift;
-        scratch.fg.trace(&self.side, scene, start, ((p - n * lift) - start).normalize(), stream);
         let max_depth = scene.integrator.path_max_depth();
-        let (bg, fg) = (&scratch.bg, &scratch.fg);
+        let bg = &scratch.bg;
         scratch.conns.retain_mut(|c| {
             let room = (max_depth >= 0).then(|| (max_depth as usize).saturating_sub(1 + c.vertex));
-            let (b, f) = (bg.up_to(room), fg.up_to(room));
+            let b = bg.up_to(room);
             for ch in 0..3 {
-                c.rgb[ch] *= f[ch] - b[ch];
+                c.rgb[ch] *= -b[ch];
             }
             c.rgb != [0.0; 3]
         });

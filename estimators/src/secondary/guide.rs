@@ -22,7 +22,7 @@
 //! optimisation iterations; a guide whose occluder count does not match the scene is
 //! ignored (uniform sampling).
 //!
-//! The pilot importance of a line is Σ over its crossings of |W · (L_fg − L_bg)| · κ_n /
+//! The pilot importance of a line is Σ over its crossings of |W · L_bg| · κ_n /
 //! (pdf_A · pdf_θ) summed over pixels and channels, i.e. the contribution without the
 //! velocity factor: it does not depend on the parameters, so one guide serves the
 //! derivative image of any direction and the gradient of all parameters.

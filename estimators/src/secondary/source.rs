@@ -1,4 +1,4 @@
-//! Radiance on either side of a boundary segment, by path length (the L_fg − L_bg factor
+//! Radiance arriving at a boundary segment from its source side, by path length (the L_bg factor
 //! of docs/math.md (M25); path lengths: docs/math.md#detection).
 //!
 //! A detector vertex x_i leaves room for `max_depth − 1 − i` segments from p_B on; one

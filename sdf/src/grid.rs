@@ -794,6 +794,9 @@ pub(crate) fn spectral_bound(m: &DMat3) -> f64 {
 }
 
 impl ImplicitSurface for GridSdf {
+    fn as_grid(&self) -> Option<&GridSdf> {
+        Some(self)
+    }
     fn value(&self, x: DVec3) -> f64 {
         let (s, d) = self.locate(x);
         self.value_index(s) + d

@@ -180,6 +180,13 @@ pub trait ImplicitSurface: Send + Sync {
         None
     }
 
+    /// This surface as a dense grid, if it is one, so that tools and bindings can read
+    /// a grid's values, resolution and placement back from a scene (`None` for every
+    /// other surface).
+    fn as_grid(&self) -> Option<&crate::GridSdf> {
+        None
+    }
+
     /// A box containing the whole surface φ = 0 (and where ray queries search).
     fn bounding_box(&self) -> Aabb;
 
@@ -264,6 +271,7 @@ macro_rules! forward_surface {
             fn param_stencil(&self, x: DVec3, out: &mut Stencil) { (**self).param_stencil(x, out) }
             fn param_prefilter(&self) -> Option<Prefilter> { (**self).param_prefilter() }
             fn derivative_limitation(&self) -> Option<&'static str> { (**self).derivative_limitation() }
+            fn as_grid(&self) -> Option<&crate::GridSdf> { (**self).as_grid() }
             fn bounding_box(&self) -> Aabb { (**self).bounding_box() }
             fn lipschitz_bound(&self, b: &Aabb) -> f64 { (**self).lipschitz_bound(b) }
             fn hessian_bound(&self, b: &Aabb) -> f64 { (**self).hessian_bound(b) }

@@ -1,0 +1,111 @@
+"""The Scene API against the Rust tools and its own contracts."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import isopath
+
+GRID_SCENE = "examples/scenes/sphere_floor_grid.xml"
+
+
+def test_render_equals_the_render_tool_bit_for_bit(root, render_tool, tmp_path):
+    out = tmp_path / "tool.exr"
+    subprocess.run(
+        [str(render_tool), str(root / GRID_SCENE), "--spp", "8", "--seed", "5", "-D", "res=32", "-o", str(out)],
+        check=True,
+        capture_output=True,
+    )
+    ours = isopath.load(root / GRID_SCENE, res=32).render(spp=8, seed=5)
+    tool = isopath.read_exr(out)
+    assert ours.shape == (32, 32, 3) and ours.dtype == np.float32
+    assert np.array_equal(ours, tool)
+
+
+def test_the_same_seed_gives_the_same_image_and_another_seed_another(root):
+    scene = isopath.load(root / GRID_SCENE, res=16)
+    a, b, c = scene.render(spp=4, seed=1), scene.render(spp=4, seed=1), scene.render(spp=4, seed=2)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+    assert np.isfinite(a).all()
+
+
+def test_a_malformed_scene_raises_value_error_naming_the_line(tmp_path):
+    bad = tmp_path / "bad.xml"
+    bad.write_text('<scene version="3.0.0">\n  <sensor type="perspective">\n    <float name="fov" value="forty"/>\n  </sensor>\n</scene>\n')
+    with pytest.raises(ValueError, match=r"bad\.xml:3: .*forty"):
+        isopath.load(bad)
+
+
+def test_parameters_name_every_grid_and_motion(root):
+    params = {p.name: p for p in isopath.parameters(isopath.load(root / GRID_SCENE, res=16))}
+    assert params["ball.grid"].kind == "grid" and params["ball.grid"].shape == (64, 64, 64)
+    for name in ["translate:ball:x", "rotate:ball:z", "offset:ball"]:
+        assert params[name].shape == ()
+
+
+def test_set_and_get_round_trip_and_change_the_image(root):
+    scene = isopath.load(root / GRID_SCENE, res=16)
+    before = scene.render(spp=4, seed=3)
+    values = scene.get("ball.grid")
+    assert values.shape == (64, 64, 64) and values.dtype == np.float32
+    scene.set("ball.grid", values + 0.02)  # the ball shrinks
+    assert np.array_equal(scene.get("ball.grid"), values + 0.02)
+    shrunk = scene.render(spp=4, seed=3)
+    assert not np.array_equal(before, shrunk)
+    scene.set("ball.grid", values)
+    assert np.array_equal(scene.render(spp=4, seed=3), before)
+    scene.set("translate:ball:x", 0.1)
+    assert scene.get("translate:ball:x") == pytest.approx(0.1)
+    assert not np.array_equal(scene.render(spp=4, seed=3), before)
+
+
+def test_bad_values_are_refused_with_the_reason(root):
+    scene = isopath.load(root / GRID_SCENE, res=16)
+    with pytest.raises(ValueError, match="no shape with id 'nope'"):
+        scene.set("nope.grid", np.zeros((8, 8, 8), np.float32))
+    with pytest.raises(ValueError, match="not finite"):
+        scene.set("ball.grid", np.full((8, 8, 8), np.nan, np.float32))
+    with pytest.raises(ValueError, match="shape"):
+        scene.gradient(np.zeros((3, 3, 3), np.float32), params=["ball.grid"])
+    with pytest.raises(ValueError, match="bad parameter"):
+        scene.derivative("wobble:ball")
+
+
+def test_a_grid_of_another_resolution_keeps_the_placement(root):
+    scene = isopath.load(root / GRID_SCENE, res=16)
+    grid = scene.grid("ball")
+    coarse = grid.upsampled(24)
+    scene.set("ball.grid", coarse.values)
+    assert scene.grid("ball").resolution == (24, 24, 24)
+    assert np.ravel(scene.grid("ball").bounds) == pytest.approx(np.ravel(grid.bounds))
+
+
+def test_gradient_contracted_with_a_direction_is_the_derivative_image_contracted_with_the_adjoint(root):
+    scene = isopath.load(root / GRID_SCENE, res=16)
+    rng = np.random.default_rng(0)
+    adjoint = rng.standard_normal((16, 16, 3)).astype(np.float32)
+    g = scene.gradient(adjoint, params=["translate:ball:x"], spp=16, seed=9, terms="interior")["translate:ball:x"]
+    d = scene.derivative("translate:ball:x", spp=16, seed=9, terms="interior")
+    assert g == pytest.approx(float((d.astype(np.float64) * adjoint).sum()), rel=1e-4, abs=1e-6)
+
+
+def test_mesh_helpers_round_trip_a_mesh(root):
+    v, f = isopath.load_obj(root / "data/meshes/bunny.obj")
+    v, f = isopath.normalize_mesh(v, f, half=0.5, fill=0.8)
+    grid = isopath.mesh_to_sdf(v, f, 48)
+    mv, mf = isopath.sdf_to_mesh(grid)
+    assert isopath.chamfer(mv, mf, v, f) < 0.01
+    m = isopath.surface_metrics(mv, mf, v, f)
+    assert m["normal_consistency"] > 0.9 and m["components"] >= 1
+    sphere = isopath.sphere_grid(16, 0.3)
+    sv, sf = isopath.sdf_to_mesh(sphere)
+    assert np.linalg.norm(sv, axis=1) == pytest.approx(0.3, abs=0.01)
+
+
+def test_importing_isopath_does_not_import_torch():
+    code = "import sys, isopath; print('torch' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
+    assert out.strip() == "False"

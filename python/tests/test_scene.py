@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -109,3 +110,25 @@ def test_importing_isopath_does_not_import_torch():
     code = "import sys, isopath; print('torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
     assert out.strip() == "False"
+
+
+def test_rendering_releases_the_gil(root):
+    """Another Python thread keeps running while Rust renders."""
+    import threading
+
+    scene = isopath.load(root / GRID_SCENE, res=64)
+    done = threading.Event()
+    ticks = 0
+
+    def render():
+        scene.render(spp=64, seed=0)
+        done.set()
+
+    worker = threading.Thread(target=render)
+    worker.start()
+    while not done.is_set():
+        ticks += 1
+        time.sleep(0.001)
+    worker.join()
+    assert scene.last_seconds > 0.05, "the render was too quick to tell"
+    assert ticks > 10, f"the main thread ran {ticks} times during a {scene.last_seconds:.2f} s render"

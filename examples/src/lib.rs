@@ -6,5 +6,6 @@
 #![deny(missing_docs)]
 
 pub mod cli;
+pub mod cluster;
 pub mod plot;
 pub mod relaxed;

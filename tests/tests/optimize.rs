@@ -11,7 +11,7 @@ use glam::DVec3;
 use isopath_estimators::optim::checkpoint::Checkpoint;
 use isopath_estimators::optim::inverse::{cube_placement, sphere_grid};
 use isopath_estimators::optim::views::Studio;
-use isopath_estimators::optim::{LearningRate, Optimizer, Settings};
+use isopath_estimators::optim::{Alone, LearningRate, Optimizer, Settings, ViewGradient, ViewShare};
 use isopath_sdf::{extract_mesh, mesh_chamfer, mesh_to_sdf, Aabb, GridSdf, ImplicitSurface, MeshToSdfOptions, TriMesh};
 
 const BUNNY: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/meshes/bunny.obj");
@@ -185,4 +185,72 @@ fn an_interpolating_grid_is_optimized_as_its_coefficients_and_a_trilinear_one_is
     let linear = GridSdf::new([12; 3], samples, isopath_sdf::Interp::Linear, j.initial.to_world());
     let err = Optimizer::new(views, 0, linear, j.settings.clone()).err().expect("a trilinear grid is refused");
     assert!(err.contains("cannot be optimized"), "{err}");
+}
+
+/// Records the views' results of a process that computes them all.
+struct Recording(std::cell::RefCell<Vec<Vec<ViewGradient>>>);
+
+impl ViewShare for Recording {
+    fn owns(&self, _position: usize, _batch_len: usize) -> bool {
+        true
+    }
+    fn share(&self, batch_len: usize, mine: Vec<(usize, ViewGradient)>) -> Result<Vec<ViewGradient>, String> {
+        let all = Alone.share(batch_len, mine)?;
+        self.0.borrow_mut().push(all.clone());
+        Ok(all)
+    }
+}
+
+/// Computes nothing and is handed the recorded results, as a rank whose peers computed
+/// every view would be; the results of the views it owns are checked against the record.
+struct Replaying {
+    record: Vec<Vec<ViewGradient>>,
+    owned: usize,
+    iteration: std::cell::Cell<usize>,
+}
+
+impl ViewShare for Replaying {
+    fn owns(&self, position: usize, _batch_len: usize) -> bool {
+        position == self.owned
+    }
+    fn share(&self, _batch_len: usize, mine: Vec<(usize, ViewGradient)>) -> Result<Vec<ViewGradient>, String> {
+        let i = self.iteration.replace(self.iteration.get() + 1);
+        for (p, g) in &mine {
+            assert_eq!(g, &self.record[i][*p], "iteration {i}: an owned view's result differs from the single process's");
+        }
+        Ok(self.record[i].clone())
+    }
+}
+
+#[test]
+fn a_step_depends_only_on_the_shared_view_results_so_any_division_of_the_views_takes_the_same_step() {
+    let j = job();
+    let settings = Settings { iterations: 14, ..j.settings.clone() };
+    let views = j.studio.views_of(j.reference.clone(), Arc::new(j.initial.clone()), 64, 1);
+    let mut single = Optimizer::new(views.clone(), 0, j.initial.clone(), settings.clone()).unwrap();
+    let recording = Recording(Default::default());
+    while !single.done() {
+        single.step_shared(&recording).unwrap();
+    }
+    for owned in [0, 1] {
+        let share = Replaying { record: recording.0.borrow().clone(), owned, iteration: 0.into() };
+        let mut rank = Optimizer::new(views.clone(), 0, j.initial.clone(), settings.clone()).unwrap();
+        while !rank.done() {
+            rank.step_shared(&share).unwrap();
+        }
+        assert_eq!(rank.grid().data(), single.grid().data(), "the rank owning position {owned} took another step");
+        assert_eq!(rank.losses(), single.losses());
+    }
+    // And the plain step is the single process's.
+    let mut plain = Optimizer::new(views, 0, j.initial.clone(), settings).unwrap();
+    while !plain.done() {
+        plain.step();
+    }
+    assert_eq!(plain.grid().data(), single.grid().data());
+    // A share that loses a view stops the step with an error.
+    let mut broken =
+        Optimizer::new(j.studio.views_of(j.reference.clone(), Arc::new(j.initial.clone()), 8, 1), 0, j.initial.clone(), j.settings.clone())
+            .unwrap();
+    let err = broken.step_shared(&Replaying { record: vec![vec![]], owned: usize::MAX, iteration: 0.into() }).unwrap_err();
+    assert!(err.contains("do not match the batch"), "{err}");
 }

@@ -29,6 +29,7 @@ use isopath_sdf::{Aabb, GridSdf, ImplicitSurface, Interp};
 use super::checkpoint::Checkpoint;
 use super::precondition::smooth_gradient;
 use super::regularize::{eikonal, laplacian, Dims};
+use super::share::{Alone, ViewGradient, ViewShare};
 use super::{loss, views, Adam, LearningRate};
 use crate::driver::SHARDS;
 use crate::spec::{replace_surface, with_geometry_of};
@@ -419,8 +420,17 @@ impl Optimizer {
         self.render_views(spp).iter().map(|r| r.1).sum::<f64>() / self.views.len() as f64
     }
 
-    /// Run one iteration.
+    /// Run one iteration in this process alone.
     pub fn step(&mut self) -> StepReport {
+        self.step_shared(&Alone).expect("a single process shares nothing")
+    }
+
+    /// Run one iteration whose views are divided among processes by `share`: this
+    /// process computes the views it owns, `share` brings every view's gradient to every
+    /// process, and all take the same step ([`super::share`]). Each view's gradient is
+    /// reduced on its own and the views are summed in batch order, so the step is the
+    /// same for any number of processes, bit for bit.
+    pub fn step_shared(&mut self, share: &dyn ViewShare) -> Result<StepReport, String> {
         let start = Instant::now();
         let s = &self.settings;
         let i = self.iteration;
@@ -435,26 +445,40 @@ impl Optimizer {
         let surface: Arc<dyn ImplicitSurface> = Arc::new(self.grid.clone());
         let mut space = ParamSpace::new();
         space.add_grid_values(self.shape, surface.as_ref());
-        let mut buf = GradBuffer::<f32>::new(n, SHARDS);
         let built = Shape::new(Geometry::Implicit { surface: surface.clone(), sphere: None }, 0);
-        let mut loss_sum = 0.0;
-        let mut rejected = 0;
         let inv_batch = 1.0 / batch.len() as f32;
-        for &v in &batch {
+        let mut mine = Vec::new();
+        for (position, &v) in batch.iter().enumerate() {
+            if !share.owns(position, batch.len()) {
+                continue;
+            }
             let scene = with_geometry_of(&self.views[v].scene, self.shape, &built);
             let opts = RenderOptions { spp: Some(s.render_spp), seed: Some(stream_seed(s.seed, i, v, 0)), ..Default::default() };
             let img = render(&scene, &opts).image;
-            let (l, mut adjoint) = loss::multiscale_l2(&img, &self.views[v].target, s.loss_levels);
-            loss_sum += l;
+            let (loss, mut adjoint) = loss::multiscale_l2(&img, &self.views[v].target, s.loss_levels);
             for a in adjoint.iter_mut() {
                 for c in a.iter_mut() {
                     *c *= inv_batch;
                 }
             }
             let ctx = Context::new(&scene, &space, s.spp, stream_seed(s.seed, i, v, 1));
-            rejected += gradient(&ctx, &s.terms, &adjoint, &mut buf).iter().map(|r| r.rejected).sum::<u64>();
+            let mut buf = GradBuffer::<f32>::new(n, SHARDS);
+            let rejected = gradient(&ctx, &s.terms, &adjoint, &mut buf).iter().map(|r| r.rejected).sum::<u64>();
+            mine.push((position, ViewGradient { loss, gradient: buf.reduce(), rejected }));
         }
-        let mut g = buf.reduce();
+        let all = share.share(batch.len(), mine)?;
+        if all.len() != batch.len() || all.iter().any(|g| g.gradient.len() != n) {
+            return Err(format!("the shared gradients do not match the batch of {} views of {n} values", batch.len()));
+        }
+        let mut g = vec![0.0f64; n];
+        let (mut loss_sum, mut rejected) = (0.0, 0);
+        for view in &all {
+            loss_sum += view.loss;
+            rejected += view.rejected;
+            for (t, v) in g.iter_mut().zip(&view.gradient) {
+                *t += v;
+            }
+        }
         let dims = Dims(self.grid.res());
         smooth_gradient(&mut g, dims, s.gradient_smoothing);
         let mut regularizer = 0.0;
@@ -487,7 +511,7 @@ impl Optimizer {
         let loss = loss_sum / batch.len() as f64;
         self.losses.push(loss);
         self.iteration += 1;
-        StepReport {
+        Ok(StepReport {
             iteration: i,
             loss,
             regularizer,
@@ -498,6 +522,6 @@ impl Optimizer {
             redistanced,
             rejected,
             seconds: start.elapsed().as_secs_f64(),
-        }
+        })
     }
 }

@@ -9,8 +9,10 @@ pub mod loss;
 pub mod precondition;
 pub mod regularize;
 mod schedule;
+pub mod share;
 pub mod views;
 
 pub use adam::Adam;
 pub use inverse::{Optimizer, Settings, StepReport, View};
 pub use schedule::LearningRate;
+pub use share::{Alone, ViewGradient, ViewShare};

@@ -38,6 +38,7 @@ use isopath_estimators::optim::{LearningRate, Optimizer, Settings, View};
 use isopath_estimators::spec::replace_surface;
 use isopath_estimators::{TermOptions, TermRegistry};
 use isopath_examples::cli::{at_least, define, positive, term_list};
+use isopath_examples::cluster::{checksum, Cluster};
 use isopath_examples::plot::write_loss_curve;
 use isopath_render::camera::PerspectiveCamera;
 use isopath_render::image_io::{read_exr, write_exr, write_png};
@@ -608,6 +609,15 @@ fn atomic(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Resul
     std::fs::rename(&tmp, path).map_err(|e| format!("cannot rename {} to {}: {e}", tmp.display(), path.display()))
 }
 
+/// [`atomic`] on rank 0, which alone writes outputs; nothing elsewhere.
+fn output(root: bool, path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
+    if root {
+        atomic(path, write)
+    } else {
+        Ok(())
+    }
+}
+
 /// Images side by side in one row each: `rows[r][c]`, all the same size.
 fn montage(rows: &[Vec<Image>]) -> Image {
     let (w, h) = (rows[0][0].width, rows[0][0].height);
@@ -634,6 +644,8 @@ fn surface_mesh(g: &GridSdf) -> TriMesh {
 const METRIC_POINTS: usize = 10_000;
 /// Their seed: every run of a job measures with the same points.
 const METRIC_SEED: u64 = 7;
+/// Under MPI, the ranks compare parameter checksums this often (and at the end).
+const CHECKSUM_EVERY: usize = 10;
 
 fn chamfer(g: &GridSdf, reference: &TriMesh) -> f64 {
     let m = surface_mesh(g);
@@ -643,13 +655,19 @@ fn chamfer(g: &GridSdf, reference: &TriMesh) -> f64 {
     mesh_chamfer(&m, reference, METRIC_POINTS, METRIC_SEED)
 }
 
-fn run(job: Job) -> Result<(), String> {
+fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
     let t0 = Instant::now();
+    let root = cluster.is_root();
     let settings = job.settings()?;
     let out = job.path("out").ok_or("out: no output directory given")?;
     let checkpoint_every = job.k.checkpoint_every;
     let preview_every = job.k.preview_every;
-    eprintln!("optimize: preparing views and targets…");
+    if root {
+        eprintln!(
+            "optimize: preparing views and targets…{}",
+            if cluster.size() > 1 { format!(" ({} ranks)", cluster.size()) } else { String::new() }
+        );
+    }
     let problem = build_problem(&job, &settings)?;
     std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let out_abs = out.canonicalize().map_err(|e| format!("{}: {e}", out.display()))?;
@@ -675,17 +693,23 @@ fn run(job: Job) -> Result<(), String> {
         Some(true) => return Err(format!("--resume: no checkpoint in {}", out.display())),
         None => false,
     };
-    let initial_chamfer = problem.reference.as_ref().map(|r| chamfer(&problem.initial, r));
-    let initial_loss = {
+    // Every rank has decided before rank 0 writes anything.
+    cluster.barrier();
+    let initial_chamfer = problem.reference.as_ref().filter(|_| root).map(|r| chamfer(&problem.initial, r));
+    let initial_loss = if root {
         let probe = Optimizer::new(problem.views.clone(), problem.shape, problem.initial.clone(), settings.clone())?;
         probe.full_loss(16)
+    } else {
+        f64::NAN
     };
     let mut opt = if resume {
         let ck = Checkpoint::load(&ckpt_path).map_err(|e| format!("{}: {e}", ckpt_path.display()))?;
-        eprintln!("optimize: resuming from iteration {} ({})", ck.iteration, ckpt_path.display());
+        if root {
+            eprintln!("optimize: resuming from iteration {} ({})", ck.iteration, ckpt_path.display());
+        }
         Optimizer::resume(problem.views, problem.shape, settings.clone(), ck)?
     } else {
-        atomic(&job_path, |p| std::fs::write(p, &fingerprint).map_err(|e| e.to_string()))?;
+        output(root, &job_path, |p| std::fs::write(p, &fingerprint).map_err(|e| e.to_string()))?;
         Optimizer::new(problem.views, problem.shape, problem.initial, settings.clone())?
     };
     let targets: Vec<Image> = opt.views().iter().map(|v| v.target.clone()).collect();
@@ -694,28 +718,31 @@ fn run(job: Job) -> Result<(), String> {
     let mut lines = String::from("# view lines of this job's cameras and targets\n");
     for (v, (img, cam)) in targets.iter().zip(&problem.cameras).enumerate() {
         let name = format!("target_{v:02}.exr");
-        atomic(&out.join(&name), |p| write_exr(img, p))?;
+        output(root, &out.join(&name), |p| write_exr(img, p))?;
         let up = cam.2.map(|u| format!(" up={}", fmt3(u))).unwrap_or_default();
         lines += &format!("view = origin={} target={}{up} fov={} image={name}\n", fmt3(cam.0), fmt3(cam.1), cam.3);
     }
-    atomic(&out.join("views.cfg"), |p| std::fs::write(p, &lines).map_err(|e| e.to_string()))?;
-    atomic(&out.join("targets.png"), |p| write_png(&montage(std::slice::from_ref(&targets)), p))?;
+    output(root, &out.join("views.cfg"), |p| std::fs::write(p, &lines).map_err(|e| e.to_string()))?;
+    output(root, &out.join("targets.png"), |p| write_png(&montage(std::slice::from_ref(&targets)), p))?;
     let job_name = job.file.as_ref().and_then(|f| f.file_name()).map_or("built-in job".into(), |f| f.to_string_lossy().into_owned());
     let loss_title = format!("optimize {job_name}: image loss per iteration ({} of {} views)", settings.batch, opt.views().len());
     let loss_label =
         if settings.loss_levels > 1 { format!("{}-level pyramid L2 loss", settings.loss_levels) } else { "L2 image loss".into() };
     let preview = |opt: &Optimizer| -> Result<(), String> {
+        if !root {
+            return Ok(());
+        }
         let current: Vec<Image> = opt.render_views(16).into_iter().map(|r| r.0).collect();
-        atomic(&out.join("progress.png"), |p| write_png(&montage(&[targets.clone(), current]), p))?;
+        output(root, &out.join("progress.png"), |p| write_png(&montage(&[targets.clone(), current]), p))?;
         if !opt.losses().is_empty() {
-            atomic(&out.join("loss.png"), |p| {
+            output(root, &out.join("loss.png"), |p| {
                 write_loss_curve(p, &loss_title, &loss_label, opt.losses(), &settings.stages).map_err(|e| e.to_string())
             })?;
         }
         Ok(())
     };
-    let save = |opt: &Optimizer| atomic(&ckpt_path, |p| opt.checkpoint().save(p).map_err(|e| e.to_string()));
-    let bar = indicatif::ProgressBar::new(settings.iterations as u64);
+    let save = |opt: &Optimizer| output(root, &ckpt_path, |p| opt.checkpoint().save(p).map_err(|e| e.to_string()));
+    let bar = if root { indicatif::ProgressBar::new(settings.iterations as u64) } else { indicatif::ProgressBar::hidden() };
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed_precise} < {eta_precise}] {msg}")
             .map_err(|e| e.to_string())?,
@@ -724,7 +751,13 @@ fn run(job: Job) -> Result<(), String> {
     let loop_start = Instant::now();
     let first = opt.iteration();
     while !opt.done() {
-        let r = opt.step();
+        let r = opt.step_shared(cluster)?;
+        if cluster.size() > 1 && (opt.iteration() % CHECKSUM_EVERY == 0 || opt.done()) {
+            let sums = cluster.all_gather(checksum(opt.grid().params()));
+            if sums.iter().any(|&c| c != sums[0]) {
+                return Err(format!("the ranks' parameters differ after iteration {} (checksums {sums:x?})", opt.iteration()));
+            }
+        }
         bar.set_position(opt.iteration() as u64);
         bar.set_message(format!(
             "loss {:.3e}  {}³  lr {:.2e}{}",
@@ -744,11 +777,14 @@ fn run(job: Job) -> Result<(), String> {
     let loop_secs = loop_start.elapsed().as_secs_f64();
     preview(&opt)?;
     save(&opt)?;
+    if !root {
+        return Ok(());
+    }
     let grid = opt.grid();
     let vol = VolGrid::from_grid(grid).map_err(|e| e.to_string())?;
-    atomic(&out.join("result.vol"), |p| write_vol(p, &vol).map_err(|e| e.to_string()))?;
+    output(root, &out.join("result.vol"), |p| write_vol(p, &vol).map_err(|e| e.to_string()))?;
     let mesh = surface_mesh(grid);
-    atomic(&out.join("result.obj"), |p| mesh.write_obj(p).map_err(|e| e.to_string()))?;
+    output(root, &out.join("result.obj"), |p| mesh.write_obj(p).map_err(|e| e.to_string()))?;
     let final_loss = opt.full_loss(16);
     let mut summary = format!(
         "iterations {}\ngrid {}³\nloss (all views, 16 spp): initial {initial_loss:.6e} -> final {final_loss:.6e}\nlast batch loss {:.6e}\niterations this run {} in {loop_secs:.1} s\ntotal wall time this run {:.1} s\n",
@@ -758,8 +794,19 @@ fn run(job: Job) -> Result<(), String> {
         opt.iteration() - first,
         t0.elapsed().as_secs_f64()
     );
+    if cluster.size() > 1 {
+        let t = cluster.traffic();
+        summary += &format!(
+            "ranks {}; gradient exchange {:.2} MB over {} views ({:.2} MB dense), {:.3} s per iteration\n",
+            cluster.size(),
+            t.sent as f64 / 1e6,
+            t.views,
+            t.dense as f64 / 1e6,
+            loop_secs / (opt.iteration() - first).max(1) as f64
+        );
+    }
     if let (Some(r), Some(c0)) = (&problem.reference, initial_chamfer) {
-        atomic(&out.join("target.obj"), |p| r.write_obj(p).map_err(|e| e.to_string()))?;
+        output(root, &out.join("target.obj"), |p| r.write_obj(p).map_err(|e| e.to_string()))?;
         let metrics = surface_metrics(&mesh, r, METRIC_POINTS, METRIC_SEED);
         let c1 = metrics.chamfer();
         let side = 2.0 * job.k.grid_half;
@@ -772,14 +819,16 @@ fn run(job: Job) -> Result<(), String> {
         summary += "result.obj against target.obj (the reference in the same frame):\n";
         summary += &metrics.report();
     }
-    atomic(&out.join("summary.txt"), |p| std::fs::write(p, &summary).map_err(|e| e.to_string()))?;
+    output(root, &out.join("summary.txt"), |p| std::fs::write(p, &summary).map_err(|e| e.to_string()))?;
     print!("{summary}");
     println!("wrote {}/{{result.vol, result.obj, target.obj, progress.png, loss.png, summary.txt}}", out.display());
     Ok(())
 }
 
 fn main() -> ExitCode {
-    match run(parse_args()) {
+    let cluster = Cluster::start();
+    let job = parse_args();
+    match run(job, &cluster) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("optimize: {e}");

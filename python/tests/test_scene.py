@@ -132,3 +132,18 @@ def test_rendering_releases_the_gil(root):
     worker.join()
     assert scene.last_seconds > 0.05, "the render was too quick to tell"
     assert ticks > 10, f"the main thread ran {ticks} times during a {scene.last_seconds:.2f} s render"
+
+
+def test_a_grid_survives_a_vol_file_and_a_corrupt_one_is_refused_whole(tmp_path):
+    grid = isopath.sphere_grid(12, 0.3)
+    path = tmp_path / "sphere.vol"
+    grid.save(path)
+    back = isopath.Grid.load(path)
+    assert back.resolution == (12, 12, 12)
+    assert np.array_equal(back.values, grid.values)
+    data = path.read_bytes()
+    (tmp_path / "cut.vol").write_bytes(data[: len(data) - 10])
+    with pytest.raises(ValueError, match="cut.vol"):
+        isopath.Grid.load(tmp_path / "cut.vol")
+    with pytest.raises(ValueError, match="interpolation"):
+        isopath.Grid.load(path, interpolation="quadratic")

@@ -82,19 +82,21 @@ class Grid:
     def redistanced(self, band: float = 0.0) -> "Grid": ...
 
 class Studio:
-    """The `optimize` example's synthetic capture (its defaults are the job's)."""
+    """The `optimize` example's synthetic capture; an argument left as None takes the
+    job's default (8 views at distance 2 with a 40° field of view, 64×64, albedo
+    (0.7, 0.6, 0.5), environment 0.5, headlight 2, depth 2)."""
 
     def __init__(
         self,
-        views: int = 8,
-        center: Vec3 = (0.0, 0.0, 0.0),
-        distance: float = 2.0,
-        fov: float = 40.0,
-        size: Tuple[int, int] = (64, 64),
-        albedo: Vec3 = (0.7, 0.6, 0.5),
-        environment: float = 0.5,
-        headlight: float = 2.0,
-        max_depth: int = 2,
+        views: Optional[int] = None,
+        center: Optional[Vec3] = None,
+        distance: Optional[float] = None,
+        fov: Optional[float] = None,
+        size: Optional[Tuple[int, int]] = None,
+        albedo: Optional[Vec3] = None,
+        environment: Optional[float] = None,
+        headlight: Optional[float] = None,
+        max_depth: Optional[int] = None,
     ) -> None: ...
     @property
     def views(self) -> int: ...

@@ -5,7 +5,10 @@ use std::path::PathBuf;
 
 use glam::DVec3;
 use isopath_estimators::optim::inverse::{cube_placement, redistance_far_field};
-use isopath_sdf::{extract_mesh, read_vol, write_vol, Aabb, GridSdf, ImplicitSurface, Interp, MeshToSdfOptions, TriMesh, VolGrid};
+use isopath_sdf::{
+    extract_mesh, grid_surface_mesh, read_vol, write_vol, Aabb, GridSdf, ImplicitSurface, Interp, MeshToSdfOptions, TriMesh, VolGrid,
+    METRIC_POINTS, METRIC_SEED,
+};
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -232,15 +235,17 @@ pub fn mesh_to_sdf(
 #[pyo3(signature = (grid, cells=None))]
 pub fn sdf_to_mesh<'py>(py: Python<'py>, grid: PyRef<'py, PyGrid>, cells: Option<usize>) -> PyResult<MeshArrays<'py>> {
     let g = &grid.grid;
-    let n = cells.unwrap_or(g.res()[0].max(48)).max(2);
-    let m = py.detach(|| extract_mesh(g, &g.bounding_box(), [n; 3]));
+    let m = py.detach(|| match cells {
+        Some(n) => extract_mesh(g, &g.bounding_box(), [n.max(2); 3]),
+        None => grid_surface_mesh(g),
+    });
     mesh_to_arrays(py, &m)
 }
 
 /// The symmetric Chamfer distance between two meshes (mean of both directions, from
 /// `points` points sampled on each with `seed`).
 #[pyfunction]
-#[pyo3(signature = (vertices_a, triangles_a, vertices_b, triangles_b, points=10000, seed=7))]
+#[pyo3(signature = (vertices_a, triangles_a, vertices_b, triangles_b, points=METRIC_POINTS, seed=METRIC_SEED))]
 pub fn chamfer(
     py: Python<'_>,
     vertices_a: PyReadonlyArray2<'_, f64>,
@@ -263,7 +268,7 @@ pub fn chamfer(
 /// fscore_0_5 and fscore_1 (at 0.5% and 1% of the target's diagonal), diagonal,
 /// components and watertight.
 #[pyfunction]
-#[pyo3(signature = (vertices, triangles, target_vertices, target_triangles, points=10000, seed=7))]
+#[pyo3(signature = (vertices, triangles, target_vertices, target_triangles, points=METRIC_POINTS, seed=METRIC_SEED))]
 pub fn surface_metrics<'py>(
     py: Python<'py>,
     vertices: PyReadonlyArray2<'py, f64>,

@@ -80,8 +80,12 @@ pub struct PyScene {
     grids: BTreeMap<usize, GridSdf>,
     /// Scalar displacements from the loaded pose, by shape and motion.
     motions: BTreeMap<(usize, Motion), f64>,
-    /// `base` with the values applied (rebuilt when they change).
+    /// `base` with the values applied (film and sampler always current; the shapes only
+    /// when `stale` is false).
     current: Scene,
+    /// Whether values were set since `current` was built: it is rebuilt once, when next
+    /// rendered or differentiated, however many values were set in between.
+    stale: bool,
     /// Seconds spent in Rust by the last render, derivative or gradient call.
     last_seconds: f64,
 }
@@ -89,7 +93,15 @@ pub struct PyScene {
 impl PyScene {
     /// Wrap a scene built in Rust.
     pub fn from_scene(scene: Scene, origin: String) -> Self {
-        PyScene { current: scene.clone(), base: scene, origin, grids: BTreeMap::new(), motions: BTreeMap::new(), last_seconds: 0.0 }
+        PyScene {
+            current: scene.clone(),
+            base: scene,
+            origin,
+            grids: BTreeMap::new(),
+            motions: BTreeMap::new(),
+            stale: false,
+            last_seconds: 0.0,
+        }
     }
 
     fn shape_index(&self, id: &str) -> PyResult<usize> {
@@ -144,8 +156,12 @@ impl PyScene {
         }
     }
 
-    /// Rebuild `current` from `base` and the values set.
-    fn rebuild(&mut self) {
+    /// Rebuild `current` from `base` and the values set, if they changed.
+    fn refresh(&mut self) {
+        if !self.stale {
+            return;
+        }
+        self.stale = false;
         let shapes: BTreeSet<usize> = self.grids.keys().copied().chain(self.motions.keys().map(|k| k.0)).collect();
         let mut scene = self.base.clone();
         for shape in shapes {
@@ -178,7 +194,8 @@ impl PyScene {
         self.current = scene;
     }
 
-    /// The parameter space of `params` at the current values, with each name's block.
+    /// The parameter space of `params` at the current values (after [`Self::refresh`]),
+    /// with each name's block.
     fn space_of(&self, params: &[Param]) -> PyResult<(ParamSpace, Vec<isopath_estimators::ParamBlock>)> {
         let mut space = ParamSpace::new();
         let mut blocks = Vec::new();
@@ -337,7 +354,7 @@ impl PyScene {
             }
             Param::Voxel(..) => return Err(value_error(format!("{name}: set one voxel through ID.grid"))),
         }
-        self.rebuild();
+        self.stale = true;
         Ok(())
     }
 
@@ -371,6 +388,7 @@ impl PyScene {
     /// same image as the `render` tool, bit for bit.
     #[pyo3(signature = (spp=None, seed=None))]
     fn render<'py>(&mut self, py: Python<'py>, spp: Option<u32>, seed: Option<u64>) -> PyResult<Bound<'py, PyArray3<f32>>> {
+        self.refresh();
         let (spp, seed) = self.seeds(spp, seed);
         let scene = &self.current;
         let start = Instant::now();
@@ -397,6 +415,7 @@ impl PyScene {
         boundary_scale: Option<f64>,
     ) -> PyResult<Bound<'py, PyArray3<f32>>> {
         let p = self.parse(param)?;
+        self.refresh();
         let (space, blocks) = self.space_of(&[p])?;
         let first = blocks[0].first as usize;
         let mut d = vec![0.0f64; space.len()];
@@ -453,6 +472,7 @@ impl PyScene {
         if adjoint.iter().flatten().any(|v| !v.is_finite()) {
             return Err(value_error("the adjoint has a non-finite value"));
         }
+        self.refresh();
         let (space, blocks) = self.space_of(&parsed)?;
         let terms = Self::terms(terms, TermOptions::gradients(), boundary_scale)?;
         let (spp, seed) = self.seeds(spp, seed);

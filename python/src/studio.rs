@@ -27,36 +27,38 @@ pub struct PyStudio {
 
 #[pymethods]
 impl PyStudio {
+    /// Every argument left out takes the `optimize` job's default ([`Studio::default`]).
     #[new]
-    #[pyo3(signature = (views=8, center=(0.0, 0.0, 0.0), distance=2.0, fov=40.0, size=(64, 64), albedo=(0.7, 0.6, 0.5), environment=0.5, headlight=2.0, max_depth=2))]
+    #[pyo3(signature = (views=None, center=None, distance=None, fov=None, size=None, albedo=None, environment=None, headlight=None, max_depth=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
-        views: usize,
-        center: (f64, f64, f64),
-        distance: f64,
-        fov: f64,
-        size: (usize, usize),
-        albedo: (f64, f64, f64),
-        environment: f64,
-        headlight: f64,
-        max_depth: i32,
+        views: Option<usize>,
+        center: Option<(f64, f64, f64)>,
+        distance: Option<f64>,
+        fov: Option<f64>,
+        size: Option<(usize, usize)>,
+        albedo: Option<(f64, f64, f64)>,
+        environment: Option<f64>,
+        headlight: Option<f64>,
+        max_depth: Option<i32>,
     ) -> PyResult<Self> {
-        if views == 0 || size.0 == 0 || size.1 == 0 || !(distance > 0.0) || !(fov > 0.0 && fov < 180.0) {
+        let d = Studio::default();
+        let studio = Studio {
+            views: views.unwrap_or(d.views),
+            center: center.map_or(d.center, |c| DVec3::new(c.0, c.1, c.2)),
+            distance: distance.unwrap_or(d.distance),
+            fov: fov.unwrap_or(d.fov),
+            size: size.unwrap_or(d.size),
+            albedo: albedo.map_or(d.albedo, |a| Color::new(a.0, a.1, a.2)),
+            environment: environment.unwrap_or(d.environment),
+            headlight: headlight.unwrap_or(d.headlight),
+            max_depth: max_depth.unwrap_or(d.max_depth),
+        };
+        let s = &studio;
+        if s.views == 0 || s.size.0 == 0 || s.size.1 == 0 || !(s.distance > 0.0) || !(s.fov > 0.0 && s.fov < 180.0) {
             return Err(value_error("Studio: views, size and distance must be positive and fov in (0, 180)"));
         }
-        Ok(PyStudio {
-            studio: Studio {
-                views,
-                center: DVec3::new(center.0, center.1, center.2),
-                distance,
-                fov,
-                size,
-                albedo: Color::new(albedo.0, albedo.1, albedo.2),
-                environment,
-                headlight,
-                max_depth,
-            },
-        })
+        Ok(PyStudio { studio })
     }
 
     /// Number of views.

@@ -69,7 +69,7 @@ pub use interval::Interval;
 pub use marching::extract_mesh;
 pub use mesh::{MeshError, TriMesh};
 pub use mesh_to_sdf::{mesh_to_sdf, MeshToSdfOptions};
-pub use metrics::{surface_metrics, topology, SurfaceMetrics};
+pub use metrics::{grid_surface_mesh, surface_metrics, topology, SurfaceMetrics, METRIC_POINTS, METRIC_SEED};
 pub use prefilter::Prefilter;
 pub use redistance::{redistance, upsample};
 pub use surface::{ImplicitSurface, Ray, RayHit, Stencil, StencilEntry, MAX_STENCIL};

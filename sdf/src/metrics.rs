@@ -18,6 +18,20 @@
 
 use std::collections::HashMap;
 
+/// Points sampled on each mesh when a reconstruction is measured (by `optimize` and the
+/// Python helpers alike, so that their figures compare).
+pub const METRIC_POINTS: usize = 10_000;
+/// Their seed: every measurement of a result uses the same points.
+pub const METRIC_SEED: u64 = 7;
+
+/// The zero set of a grid as the mesh a reconstruction is measured on: marching
+/// tetrahedra over max(n, 48)³ cells of its box, n its resolution along x (a coarse grid
+/// is meshed finer than its own cells, so its spline surface, not the mesher, is measured).
+pub fn grid_surface_mesh(g: &crate::GridSdf) -> TriMesh {
+    let n = g.res()[0].max(48);
+    crate::extract_mesh(g, &crate::ImplicitSurface::bounding_box(g), [n; 3])
+}
+
 use glam::DVec3;
 use rayon::prelude::*;
 

@@ -45,7 +45,8 @@ use isopath_render::image_io::{read_exr, write_exr, write_png};
 use isopath_render::scene::look_at;
 use isopath_render::{render, xml, Color, Image, RenderOptions, Scene};
 use isopath_sdf::{
-    extract_mesh, mesh_chamfer, mesh_to_sdf, surface_metrics, write_vol, GridSdf, ImplicitSurface, MeshToSdfOptions, TriMesh, VolGrid,
+    grid_surface_mesh, mesh_chamfer, mesh_to_sdf, surface_metrics, write_vol, GridSdf, ImplicitSurface, MeshToSdfOptions, TriMesh, VolGrid,
+    METRIC_POINTS, METRIC_SEED,
 };
 
 /// Multi-view inverse rendering of a grid SDF. With no arguments it runs the built-in job
@@ -635,20 +636,11 @@ fn montage(rows: &[Vec<Image>]) -> Image {
     out
 }
 
-fn surface_mesh(g: &GridSdf) -> TriMesh {
-    let n = g.res()[0].max(48);
-    extract_mesh(g, &g.bounding_box(), [n; 3])
-}
-
-/// Points sampled on each mesh for the Chamfer distance and the other metrics.
-const METRIC_POINTS: usize = 10_000;
-/// Their seed: every run of a job measures with the same points.
-const METRIC_SEED: u64 = 7;
 /// Under MPI, the ranks compare parameter checksums this often (and at the end).
 const CHECKSUM_EVERY: usize = 10;
 
 fn chamfer(g: &GridSdf, reference: &TriMesh) -> f64 {
-    let m = surface_mesh(g);
+    let m = grid_surface_mesh(g);
     if m.triangles.is_empty() {
         return f64::INFINITY;
     }
@@ -733,9 +725,9 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
             return Ok(());
         }
         let current: Vec<Image> = opt.render_views(16).into_iter().map(|r| r.0).collect();
-        output(root, &out.join("progress.png"), |p| write_png(&montage(&[targets.clone(), current]), p))?;
+        atomic(&out.join("progress.png"), |p| write_png(&montage(&[targets.clone(), current]), p))?;
         if !opt.losses().is_empty() {
-            output(root, &out.join("loss.png"), |p| {
+            atomic(&out.join("loss.png"), |p| {
                 write_loss_curve(p, &loss_title, &loss_label, opt.losses(), &settings.stages).map_err(|e| e.to_string())
             })?;
         }
@@ -782,9 +774,9 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
     }
     let grid = opt.grid();
     let vol = VolGrid::from_grid(grid).map_err(|e| e.to_string())?;
-    output(root, &out.join("result.vol"), |p| write_vol(p, &vol).map_err(|e| e.to_string()))?;
-    let mesh = surface_mesh(grid);
-    output(root, &out.join("result.obj"), |p| mesh.write_obj(p).map_err(|e| e.to_string()))?;
+    atomic(&out.join("result.vol"), |p| write_vol(p, &vol).map_err(|e| e.to_string()))?;
+    let mesh = grid_surface_mesh(grid);
+    atomic(&out.join("result.obj"), |p| mesh.write_obj(p).map_err(|e| e.to_string()))?;
     let final_loss = opt.full_loss(16);
     let mut summary = format!(
         "iterations {}\ngrid {}³\nloss (all views, 16 spp): initial {initial_loss:.6e} -> final {final_loss:.6e}\nlast batch loss {:.6e}\niterations this run {} in {loop_secs:.1} s\ntotal wall time this run {:.1} s\n",
@@ -806,7 +798,7 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
         );
     }
     if let (Some(r), Some(c0)) = (&problem.reference, initial_chamfer) {
-        output(root, &out.join("target.obj"), |p| r.write_obj(p).map_err(|e| e.to_string()))?;
+        atomic(&out.join("target.obj"), |p| r.write_obj(p).map_err(|e| e.to_string()))?;
         let metrics = surface_metrics(&mesh, r, METRIC_POINTS, METRIC_SEED);
         let c1 = metrics.chamfer();
         let side = 2.0 * job.k.grid_half;
@@ -819,7 +811,7 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
         summary += "result.obj against target.obj (the reference in the same frame):\n";
         summary += &metrics.report();
     }
-    output(root, &out.join("summary.txt"), |p| std::fs::write(p, &summary).map_err(|e| e.to_string()))?;
+    atomic(&out.join("summary.txt"), |p| std::fs::write(p, &summary).map_err(|e| e.to_string()))?;
     print!("{summary}");
     println!("wrote {}/{{result.vol, result.obj, target.obj, progress.png, loss.png, summary.txt}}", out.display());
     Ok(())

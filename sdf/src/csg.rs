@@ -65,14 +65,9 @@ fn outer(a: DVec3, b: DVec3) -> DMat3 {
 }
 
 impl<A: ImplicitSurface, B: ImplicitSurface> SmoothCsg<A, B> {
-    /// Combine `a` and `b` with blend radius `k`. Panics if the two stencils could
-    /// not fit one [`Stencil`].
+    /// Combine `a` and `b` with blend radius `k`.
     pub fn new(a: A, b: B, k: f64, op: CsgOp) -> Self {
         assert!(k >= 0.0 && k.is_finite(), "blend radius must be finite and ≥ 0");
-        assert!(
-            a.max_stencil_len() + b.max_stencil_len() <= crate::surface::MAX_STENCIL,
-            "SmoothCsg: combined stencils exceed MAX_STENCIL"
-        );
         Self { a, b, k, op }
     }
 }

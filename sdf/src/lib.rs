@@ -18,6 +18,9 @@
 //!   Mitsuba `.vol` I/O ([`read_vol`], [`write_vol`]).
 //! * Analytic surfaces ([`Sphere`], [`BoxSdf`], [`Torus`], [`Plane`]) and smooth CSG
 //!   ([`SmoothCsg`]) with exact derivatives.
+//! * [`NeuralSdf`]: a neural implicit surface, a fixed base surface plus a softplus MLP
+//!   over multiresolution C² feature grids, whose weights are its parameters (stencils
+//!   over every weight, interval range bounds through the network, brick-walk tracing).
 //! * Meshes: OBJ loading ([`TriMesh`]), mesh → grid SDF with a robust sign
 //!   ([`mesh_to_sdf()`]), mesh extraction ([`extract_mesh`]) and Chamfer distance
 //!   ([`mesh_chamfer`], [`chamfer_distance`]), and the reconstruction metrics of
@@ -52,6 +55,7 @@ pub mod marching;
 pub mod mesh;
 pub mod mesh_to_sdf;
 pub mod metrics;
+pub mod neural;
 pub mod prefilter;
 pub mod redistance;
 pub mod rng;
@@ -70,6 +74,7 @@ pub use marching::extract_mesh;
 pub use mesh::{MeshError, TriMesh};
 pub use mesh_to_sdf::{mesh_to_sdf, MeshToSdfOptions};
 pub use metrics::{grid_surface_mesh, surface_metrics, topology, SurfaceMetrics, METRIC_POINTS, METRIC_SEED};
+pub use neural::{NeuralConfig, NeuralSdf};
 pub use prefilter::Prefilter;
 pub use redistance::{redistance, upsample};
 pub use surface::{ImplicitSurface, Ray, RayHit, Stencil, StencilEntry, MAX_STENCIL};

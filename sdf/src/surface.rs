@@ -2,6 +2,7 @@
 //! API (rays, hits, parameter stencils).
 
 use glam::{DMat3, DVec3};
+use smallvec::SmallVec;
 
 use crate::aabb::Aabb;
 use crate::interval::Interval;
@@ -55,69 +56,62 @@ pub struct StencilEntry {
     pub grad: DVec3,
 }
 
-/// Capacity of a [`Stencil`]: 64 taps of one tricubic grid, twice over for a CSG
-/// node with a grid on each side.
+/// Entries a [`Stencil`] holds without allocating: 64 taps of one tricubic grid, twice
+/// over for a CSG node with a grid on each side. Surfaces with denser parameter
+/// derivatives (a neural SDF: every network weight at every point) spill to the heap
+/// once; a reused stencil keeps that capacity, so it allocates only on first use.
 pub const MAX_STENCIL: usize = 128;
 
-/// A fixed-capacity buffer the caller owns and reuses, so that asking for the sparse
-/// parameter derivative allocates nothing. Entries may repeat an index (taps clamped
-/// at a grid border): consumers must accumulate (`+=`), never overwrite.
-#[derive(Clone, Debug)]
+/// A buffer the caller owns and reuses, so that asking for the sparse parameter
+/// derivative allocates nothing in a sample loop. Entries may repeat an index (taps
+/// clamped at a grid border): consumers must accumulate (`+=`), never overwrite.
+#[derive(Clone, Debug, Default)]
 pub struct Stencil {
-    entries: [StencilEntry; MAX_STENCIL],
-    len: usize,
-}
-
-impl Default for Stencil {
-    fn default() -> Self {
-        Self::new()
-    }
+    entries: SmallVec<[StencilEntry; MAX_STENCIL]>,
 }
 
 impl Stencil {
     /// An empty stencil.
     pub fn new() -> Self {
-        Self { entries: [StencilEntry::default(); MAX_STENCIL], len: 0 }
+        Self { entries: SmallVec::new() }
     }
 
-    /// Remove all entries.
+    /// Remove all entries (keeping the capacity).
     pub fn clear(&mut self) {
-        self.len = 0;
+        self.entries.clear();
     }
 
-    /// Append an entry. Panics when full: a surface's
-    /// [`ImplicitSurface::max_stencil_len`] promises that it never is.
+    /// Append an entry.
+    #[inline]
     pub fn push(&mut self, e: StencilEntry) {
-        assert!(self.len < MAX_STENCIL, "Stencil overflow: more than {MAX_STENCIL} entries");
-        self.entries[self.len] = e;
-        self.len += 1;
+        self.entries.push(e);
     }
 
-    /// Append `n` entries and return them to be filled in (panics when they do not fit).
+    /// Append `n` zeroed entries and return them to be filled in.
     pub(crate) fn grow(&mut self, n: usize) -> &mut [StencilEntry] {
-        assert!(self.len + n <= MAX_STENCIL, "Stencil overflow: more than {MAX_STENCIL} entries");
-        self.len += n;
-        &mut self.entries[self.len - n..self.len]
+        let len = self.entries.len();
+        self.entries.resize(len + n, StencilEntry::default());
+        &mut self.entries[len..]
     }
 
     /// The entries written so far.
     pub fn as_slice(&self) -> &[StencilEntry] {
-        &self.entries[..self.len]
+        &self.entries
     }
 
     /// Mutable access to the entries written so far (for scaling by a chain rule).
     pub fn as_mut_slice(&mut self) -> &mut [StencilEntry] {
-        &mut self.entries[..self.len]
+        &mut self.entries
     }
 
     /// Number of entries.
     pub fn len(&self) -> usize {
-        self.len
+        self.entries.len()
     }
 
     /// Whether there are no entries.
     pub fn is_empty(&self) -> bool {
-        self.len == 0
+        self.entries.is_empty()
     }
 }
 

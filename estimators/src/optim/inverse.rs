@@ -262,6 +262,27 @@ pub fn redistance_far_field(g: &GridSdf, band: f64) -> GridSdf {
     r
 }
 
+/// The settings are valid and every view has the optimized implicit shape and a target of
+/// its film's size.
+pub(crate) fn check_views(views: &[View], shape: usize, settings: &Settings) -> Result<(), String> {
+    settings.validate()?;
+    if views.is_empty() {
+        return Err("no views".into());
+    }
+    for (i, v) in views.iter().enumerate() {
+        if v.scene.shapes.get(shape).and_then(|s| s.implicit()).is_none() {
+            return Err(format!("view {i}: shape {shape} is not an implicit surface"));
+        }
+        if v.scene.film.width != v.target.width || v.scene.film.height != v.target.height {
+            return Err(format!(
+                "view {i}: the target is {}×{} but the film is {}×{}",
+                v.target.width, v.target.height, v.scene.film.width, v.scene.film.height
+            ));
+        }
+    }
+    Ok(())
+}
+
 impl Optimizer {
     /// Start from `initial` (resampled to the first stage's resolution if needed); shape
     /// `shape` of every view's scene is the one optimized. An interpolating cubic grid
@@ -286,22 +307,7 @@ impl Optimizer {
     }
 
     fn check(views: &[View], shape: usize, settings: &Settings) -> Result<(), String> {
-        settings.validate()?;
-        if views.is_empty() {
-            return Err("no views".into());
-        }
-        for (i, v) in views.iter().enumerate() {
-            if v.scene.shapes.get(shape).and_then(|s| s.implicit()).is_none() {
-                return Err(format!("view {i}: shape {shape} is not an implicit surface"));
-            }
-            if v.scene.film.width != v.target.width || v.scene.film.height != v.target.height {
-                return Err(format!(
-                    "view {i}: the target is {}×{} but the film is {}×{}",
-                    v.target.width, v.target.height, v.scene.film.width, v.scene.film.height
-                ));
-            }
-        }
-        Ok(())
+        check_views(views, shape, settings)
     }
 
     /// Continue from a checkpoint written by [`Optimizer::checkpoint`] of a run with the

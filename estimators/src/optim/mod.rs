@@ -1,12 +1,15 @@
 //! Inverse rendering: Adam, regularizers, learning-rate schedules, checkpoints that make an
 //! optimization resumable, image losses, view placement and batching, and the multi-view
-//! loop over a grid SDF ([`inverse::Optimizer`]).
+//! loop over a grid SDF ([`inverse::Optimizer`]) or over the weights of a neural SDF
+//! ([`neural::NeuralOptimizer`]).
 
 mod adam;
 pub mod checkpoint;
 pub mod inverse;
 pub mod loss;
+pub mod neural;
 pub mod precondition;
+pub mod reconstruction;
 pub mod regularize;
 mod schedule;
 pub mod share;
@@ -14,5 +17,7 @@ pub mod views;
 
 pub use adam::Adam;
 pub use inverse::{Optimizer, Settings, StepReport, View};
+pub use neural::{NeuralOptimizer, NeuralSettings};
+pub use reconstruction::Reconstruction;
 pub use schedule::LearningRate;
 pub use share::{Alone, ViewGradient, ViewShare};

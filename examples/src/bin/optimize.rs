@@ -34,7 +34,7 @@ use glam::DVec3;
 use isopath_estimators::optim::checkpoint::Checkpoint;
 use isopath_estimators::optim::inverse::{cube_placement, sphere_grid};
 use isopath_estimators::optim::views::{up_vector, Studio};
-use isopath_estimators::optim::{LearningRate, Optimizer, Settings, View};
+use isopath_estimators::optim::{LearningRate, NeuralOptimizer, NeuralSettings, Optimizer, Reconstruction, Settings, View};
 use isopath_estimators::spec::replace_surface;
 use isopath_estimators::{TermOptions, TermRegistry};
 use isopath_examples::cli::{at_least, define, positive, term_list};
@@ -45,8 +45,8 @@ use isopath_render::image_io::{read_exr, write_exr, write_png};
 use isopath_render::scene::look_at;
 use isopath_render::{render, xml, Color, Image, RenderOptions, Scene};
 use isopath_sdf::{
-    grid_surface_mesh, mesh_chamfer, mesh_to_sdf, surface_metrics, write_vol, GridSdf, ImplicitSurface, MeshToSdfOptions, TriMesh, VolGrid,
-    METRIC_POINTS, METRIC_SEED,
+    extract_mesh, grid_surface_mesh, mesh_chamfer, mesh_to_sdf, surface_metrics, write_vol, GridSdf, ImplicitSurface, MeshToSdfOptions,
+    NeuralConfig, NeuralSdf, Sphere, TriMesh, VolGrid, METRIC_POINTS, METRIC_SEED,
 };
 
 /// Multi-view inverse rendering of a grid SDF. With no arguments it runs the built-in job
@@ -196,6 +196,33 @@ struct Keys {
     /// Write progress.png and loss.png every N iterations (0: only at the end).
     #[arg(long, value_name = "N", default_value = "10")]
     preview_every: usize,
+    /// What represents the optimized shape: `grid` (a tricubic grid refined by `stages`) or `neural` (a network on top of the initial sphere; the `neural_*` keys).
+    #[arg(long, value_name = "KIND", default_value = "grid", value_parser = ["grid", "neural"])]
+    representation: String,
+    /// Neural: cells per axis of each feature grid, coarse to fine.
+    #[arg(long, value_name = "N,..", default_value = "4,8,16,32", value_parser = size_list)]
+    neural_levels: ::std::vec::Vec<usize>,
+    /// Neural: features per grid node.
+    #[arg(long, value_name = "F", default_value = "2", value_parser = at_least(1usize))]
+    neural_features: usize,
+    /// Neural: widths of the hidden layers.
+    #[arg(long, value_name = "W,..", default_value = "32,32", value_parser = size_list)]
+    neural_hidden: ::std::vec::Vec<usize>,
+    /// Neural: softplus sharpness of the hidden layers.
+    #[arg(long, value_name = "B", default_value = "8", value_parser = positive)]
+    neural_beta: f64,
+    /// Neural: learning rate of the MLP's weights (decays with `lr_decay`).
+    #[arg(long, value_name = "LR", default_value = "5e-3", value_parser = positive)]
+    neural_lr: f64,
+    /// Neural: learning rate of the feature grids relative to `neural_lr`.
+    #[arg(long, value_name = "S", default_value = "4", value_parser = positive)]
+    neural_feature_lr: f64,
+    /// Neural: weight of the eikonal regularizer mean((|∇φ| − 1)²) over random points of the grid box.
+    #[arg(long, value_name = "W", default_value = "0.1")]
+    neural_eikonal: f64,
+    /// Neural: random points of the eikonal term per iteration.
+    #[arg(long, value_name = "N", default_value = "512")]
+    neural_eikonal_points: usize,
     /// Output directory.
     #[arg(long, value_name = "DIR", default_value = "out/optimize")]
     out: String,
@@ -215,6 +242,14 @@ fn stages(s: &str) -> Result<Vec<(usize, usize)>, String> {
         })
         .collect::<Option<Vec<_>>>()
         .ok_or_else(|| format!("expected iteration:resolution,..., got '{s}'"))
+}
+
+/// Positive integers separated by commas.
+fn size_list(s: &str) -> Result<Vec<usize>, String> {
+    s.split(',')
+        .map(|v| v.trim().parse::<usize>().ok().filter(|&n| n > 0))
+        .collect::<Option<Vec<_>>>()
+        .ok_or_else(|| format!("expected positive integers separated by commas, got '{s}'"))
 }
 
 /// `name=value` pairs separated by spaces.
@@ -365,7 +400,10 @@ impl Job {
             self.views.iter().map(|l| l.split_whitespace().filter_map(|p| p.split_once('=').map(|f| f.0)).collect()).collect();
         let every_view = |field: &str| !fields.is_empty() && fields.iter().all(|f| f.contains(&field));
         let images = every_view("image");
-        let rules: [(&[&str], bool, &str); 6] = [
+        let neural = self.get("representation") == "neural";
+        let rules: [(&[&str], bool, &str); 8] = [
+            (&["neural_levels", "neural_features", "neural_hidden", "neural_beta", "neural_lr", "neural_feature_lr", "neural_eikonal", "neural_eikonal_points"], !neural, "has no effect with representation = grid (the neural_* keys shape a network: set representation = neural)"),
+            (&["stages", "lr", "lr_reference_res", "redistance_every", "redistance_band", "laplacian", "eikonal", "gradient_smoothing", "box_margin"], neural, "has no effect with representation = neural (it steers the grid; the network's keys are neural_*)"),
             (&["shape", "scene_args"], !has("scene"), "has no effect without `scene`: the built-in studio's one shape is the optimized grid (set scene = FILE.xml; shape is then the id of one of its implicit shapes)"),
             (&["width", "height", "environment", "headlight", "albedo", "max_depth"], has("scene"), "has no effect with `scene`: the scene file sets the film, lights, materials and depth (this key is the built-in studio's)"),
             (&["views", "distance"], !self.views.is_empty(), "has no effect with `view` lines: they place the cameras"),
@@ -395,6 +433,31 @@ impl Job {
         }
         s
     }
+    /// The network and its settings when the job optimizes a neural SDF.
+    fn neural(&self) -> Result<Option<(NeuralConfig, NeuralSettings)>, String> {
+        let k = &self.k;
+        if k.representation != "neural" {
+            return Ok(None);
+        }
+        let config = NeuralConfig {
+            levels: k.neural_levels.clone(),
+            features: k.neural_features,
+            hidden: k.neural_hidden.clone(),
+            beta: k.neural_beta,
+            seed: k.seed ^ 0x6e65_7572,
+            ..NeuralConfig::default()
+        };
+        config.check()?;
+        let settings = NeuralSettings {
+            lr: k.neural_lr,
+            feature_lr_scale: k.neural_feature_lr,
+            eikonal: k.neural_eikonal,
+            eikonal_points: k.neural_eikonal_points,
+        };
+        settings.validate()?;
+        Ok(Some((config, settings)))
+    }
+
     fn settings(&self) -> Result<Settings, String> {
         let k = &self.k;
         let s = Settings {
@@ -639,6 +702,9 @@ fn montage(rows: &[Vec<Image>]) -> Image {
 /// Under MPI, the ranks compare parameter checksums this often (and at the end).
 const CHECKSUM_EVERY: usize = 10;
 
+/// Cells per axis of the mesh a neural result is measured on (a grid's is max(N, 48)).
+const NEURAL_MESH_CELLS: usize = 64;
+
 fn chamfer(g: &GridSdf, reference: &TriMesh) -> f64 {
     let m = grid_surface_mesh(g);
     if m.triangles.is_empty() {
@@ -688,21 +754,35 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
     // Every rank has decided before rank 0 writes anything.
     cluster.barrier();
     let initial_chamfer = problem.reference.as_ref().filter(|_| root).map(|r| chamfer(&problem.initial, r));
-    let initial_loss = if root {
-        let probe = Optimizer::new(problem.views.clone(), problem.shape, problem.initial.clone(), settings.clone())?;
-        probe.full_loss(16)
-    } else {
-        f64::NAN
+    let neural = job.neural()?;
+    // A fresh optimization of this job, or one resumed from `ckpt`.
+    let make = |views: Vec<View>, ckpt: Option<Checkpoint>| -> Result<Box<dyn Reconstruction>, String> {
+        Ok(match &neural {
+            None => match ckpt {
+                Some(ck) => Box::new(Optimizer::resume(views, problem.shape, settings.clone(), ck)?),
+                None => Box::new(Optimizer::new(views, problem.shape, problem.initial.clone(), settings.clone())?),
+            },
+            Some((config, ns)) => {
+                let (center, half) = (job.k.grid_center, job.k.grid_half);
+                let sphere = Sphere::new(center, job.k.init_radius * 2.0 * half);
+                let net = NeuralSdf::new(isopath_sdf::Aabb::cube(center, half), Arc::new(sphere), config.clone())?;
+                match ckpt {
+                    Some(ck) => Box::new(NeuralOptimizer::resume(views, problem.shape, net, settings.clone(), ns.clone(), ck)?),
+                    None => Box::new(NeuralOptimizer::new(views, problem.shape, net, settings.clone(), ns.clone())?),
+                }
+            }
+        })
     };
+    let initial_loss = if root { make(problem.views.clone(), None)?.full_loss(16) } else { f64::NAN };
     let mut opt = if resume {
         let ck = Checkpoint::load(&ckpt_path).map_err(|e| format!("{}: {e}", ckpt_path.display()))?;
         if root {
             eprintln!("optimize: resuming from iteration {} ({})", ck.iteration, ckpt_path.display());
         }
-        Optimizer::resume(problem.views, problem.shape, settings.clone(), ck)?
+        make(problem.views.clone(), Some(ck))?
     } else {
         output(root, &job_path, |p| std::fs::write(p, &fingerprint).map_err(|e| e.to_string()))?;
-        Optimizer::new(problem.views, problem.shape, problem.initial, settings.clone())?
+        make(problem.views.clone(), None)?
     };
     let targets: Vec<Image> = opt.views().iter().map(|v| v.target.clone()).collect();
     // The targets as EXR and their cameras as `view` lines: a job file fragment that
@@ -720,7 +800,7 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
     let loss_title = format!("optimize {job_name}: image loss per iteration ({} of {} views)", settings.batch, opt.views().len());
     let loss_label =
         if settings.loss_levels > 1 { format!("{}-level pyramid L2 loss", settings.loss_levels) } else { "L2 image loss".into() };
-    let preview = |opt: &Optimizer| -> Result<(), String> {
+    let preview = |opt: &dyn Reconstruction| -> Result<(), String> {
         if !root {
             return Ok(());
         }
@@ -728,12 +808,13 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
         atomic(&out.join("progress.png"), |p| write_png(&montage(&[targets.clone(), current]), p))?;
         if !opt.losses().is_empty() {
             atomic(&out.join("loss.png"), |p| {
-                write_loss_curve(p, &loss_title, &loss_label, opt.losses(), &settings.stages).map_err(|e| e.to_string())
+                write_loss_curve(p, &loss_title, &loss_label, opt.losses(), if neural.is_some() { &[] } else { &settings.stages })
+                    .map_err(|e| e.to_string())
             })?;
         }
         Ok(())
     };
-    let save = |opt: &Optimizer| output(root, &ckpt_path, |p| opt.checkpoint().save(p).map_err(|e| e.to_string()));
+    let save = |opt: &dyn Reconstruction| output(root, &ckpt_path, |p| opt.checkpoint().save(p).map_err(|e| e.to_string()));
     let bar = if root { indicatif::ProgressBar::new(settings.iterations as u64) } else { indicatif::ProgressBar::hidden() };
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed_precise} < {eta_precise}] {msg}")
@@ -745,43 +826,50 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
     while !opt.done() {
         let r = opt.step_shared(cluster)?;
         if cluster.size() > 1 && (opt.iteration() % CHECKSUM_EVERY == 0 || opt.done()) {
-            let sums = cluster.all_gather(checksum(opt.grid().params()));
+            let sums = cluster.all_gather(checksum(opt.params()));
             if sums.iter().any(|&c| c != sums[0]) {
                 return Err(format!("the ranks' parameters differ after iteration {} (checksums {sums:x?})", opt.iteration()));
             }
         }
         bar.set_position(opt.iteration() as u64);
         bar.set_message(format!(
-            "loss {:.3e}  {}³  lr {:.2e}{}",
+            "loss {:.3e}  {}  lr {:.2e}{}",
             r.loss,
-            r.res,
+            opt.describe(),
             r.lr,
             if r.rejected > 0 { format!("  ({} non-finite samples dropped)", r.rejected) } else { String::new() }
         ));
         if preview_every > 0 && (opt.iteration() % preview_every == 0 || opt.done()) {
-            preview(&opt)?;
+            preview(opt.as_ref())?;
         }
         if checkpoint_every > 0 && (opt.iteration() % checkpoint_every == 0 || opt.done()) {
-            save(&opt)?;
+            save(opt.as_ref())?;
         }
     }
     bar.finish();
     let loop_secs = loop_start.elapsed().as_secs_f64();
-    preview(&opt)?;
-    save(&opt)?;
+    preview(opt.as_ref())?;
+    save(opt.as_ref())?;
     if !root {
         return Ok(());
     }
-    let grid = opt.grid();
-    let vol = VolGrid::from_grid(grid).map_err(|e| e.to_string())?;
-    atomic(&out.join("result.vol"), |p| write_vol(p, &vol).map_err(|e| e.to_string()))?;
-    let mesh = grid_surface_mesh(grid);
+    // A grid result is also written as a Mitsuba grid; a network's only as its mesh (its
+    // weights are in the checkpoint).
+    let surface = opt.surface();
+    let mesh = match surface.as_grid() {
+        Some(grid) => {
+            let vol = VolGrid::from_grid(grid).map_err(|e| e.to_string())?;
+            atomic(&out.join("result.vol"), |p| write_vol(p, &vol).map_err(|e| e.to_string()))?;
+            grid_surface_mesh(grid)
+        }
+        None => extract_mesh(surface.as_ref(), &surface.bounding_box(), [NEURAL_MESH_CELLS; 3]),
+    };
     atomic(&out.join("result.obj"), |p| mesh.write_obj(p).map_err(|e| e.to_string()))?;
     let final_loss = opt.full_loss(16);
     let mut summary = format!(
-        "iterations {}\ngrid {}³\nloss (all views, 16 spp): initial {initial_loss:.6e} -> final {final_loss:.6e}\nlast batch loss {:.6e}\niterations this run {} in {loop_secs:.1} s\ntotal wall time this run {:.1} s\n",
+        "iterations {}\nrepresentation {}\nloss (all views, 16 spp): initial {initial_loss:.6e} -> final {final_loss:.6e}\nlast batch loss {:.6e}\niterations this run {} in {loop_secs:.1} s\ntotal wall time this run {:.1} s\n",
         opt.iteration(),
-        grid.res()[0],
+        opt.describe(),
         opt.losses().last().copied().unwrap_or(f64::NAN),
         opt.iteration() - first,
         t0.elapsed().as_secs_f64()
@@ -813,7 +901,8 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
     }
     atomic(&out.join("summary.txt"), |p| std::fs::write(p, &summary).map_err(|e| e.to_string()))?;
     print!("{summary}");
-    println!("wrote {}/{{result.vol, result.obj, target.obj, progress.png, loss.png, summary.txt}}", out.display());
+    let vol = if surface.as_grid().is_some() { "result.vol, " } else { "" };
+    println!("wrote {}/{{{vol}result.obj, target.obj, progress.png, loss.png, summary.txt, checkpoint.ckpt}}", out.display());
     Ok(())
 }
 

@@ -76,6 +76,20 @@ impl Default for Trace {
     }
 }
 
+/// Two layers of values and x-derivatives for [`Mlp::evaluate`], kept per thread and
+/// reused (never read before written, so never cleared).
+pub struct Buffers {
+    a: [[f64; MAX_WIDTH]; 2],
+    da: [[[f64; MAX_WIDTH]; 3]; 2],
+    dd: [[[f64; MAX_WIDTH]; 6]; 2],
+}
+
+impl Default for Buffers {
+    fn default() -> Self {
+        Buffers { a: [[0.0; MAX_WIDTH]; 2], da: [[[0.0; MAX_WIDTH]; 3]; 2], dd: [[[0.0; MAX_WIDTH]; 6]; 2] }
+    }
+}
+
 /// y and its x-derivatives from a forward pass.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Output {
@@ -87,18 +101,19 @@ pub struct Output {
     pub dd: [f64; 6],
 }
 
-/// σ(z) = ln(1 + e^{βz})/β, σ′ = logistic(βz), σ″ = β σ′(1 − σ′), without overflow.
+/// σ(z) = ln(1 + e^{βz})/β = max(z, 0) + ln(1 + e^{−β|z|})/β, without overflow.
+#[inline]
+fn softplus_value(z: f64, beta: f64) -> f64 {
+    z.max(0.0) + (-beta * z.abs()).exp().ln_1p() / beta
+}
+
+/// (σ, σ′ = logistic(βz), σ″ = β σ′(1 − σ′)) from one exponential.
 #[inline]
 fn softplus(z: f64, beta: f64) -> (f64, f64, f64) {
-    let t = beta * z;
-    let s = 1.0 / (1.0 + (-t).exp());
-    let v = if t > 30.0 {
-        z
-    } else if t < -30.0 {
-        t.exp() / beta
-    } else {
-        t.exp().ln_1p() / beta
-    };
+    let e = (-beta * z.abs()).exp();
+    let v = z.max(0.0) + e.ln_1p() / beta;
+    let r = 1.0 / (1.0 + e);
+    let s = if z >= 0.0 { r } else { e * r };
     (v, s, beta * s * (1.0 - s))
 }
 
@@ -202,6 +217,107 @@ impl Mlp {
         o
     }
 
+    /// [`Mlp::forward`] without recording: only two layers' values are kept, in the
+    /// caller's reusable `buf` (what ray queries and shading need; `ORDER` 0, 1 or 2).
+    pub fn evaluate<const ORDER: u8>(&self, params: &[f32], enc: &Encoded, buf: &mut Buffers) -> Output {
+        let d_in = self.layers[0].inputs;
+        let Buffers { a, da, dd } = buf;
+        a[0][..d_in].copy_from_slice(&enc.e[..d_in]);
+        if ORDER >= 1 {
+            for k in 0..3 {
+                da[0][k][..d_in].copy_from_slice(&enc.d[k][..d_in]);
+            }
+        }
+        if ORDER >= 2 {
+            for p in 0..6 {
+                dd[0][p][..d_in].copy_from_slice(&enc.dd[p][..d_in]);
+            }
+        }
+        let beta = self.beta;
+        let hidden = self.hidden();
+        let mut cur = 0;
+        for layer in &self.layers[..hidden] {
+            let (ni, no) = (layer.inputs, layer.outputs);
+            let w = &params[layer.offset..layer.offset + ni * no];
+            let b = &params[layer.offset + ni * no..layer.offset + no * (ni + 1)];
+            let (src, dst) = if cur == 0 {
+                let (x, y) = a.split_at_mut(1);
+                (&x[0], &mut y[0])
+            } else {
+                let (x, y) = a.split_at_mut(1);
+                (&y[0], &mut x[0])
+            };
+            let (dsrc, ddst) = if cur == 0 {
+                let (x, y) = da.split_at_mut(1);
+                (&x[0], &mut y[0])
+            } else {
+                let (x, y) = da.split_at_mut(1);
+                (&y[0], &mut x[0])
+            };
+            let (ddsrc, dddst) = if cur == 0 {
+                let (x, y) = dd.split_at_mut(1);
+                (&x[0], &mut y[0])
+            } else {
+                let (x, y) = dd.split_at_mut(1);
+                (&y[0], &mut x[0])
+            };
+            for i in 0..no {
+                let row = &w[i * ni..(i + 1) * ni];
+                let mut z = b[i] as f64;
+                let mut dz = [0.0; 3];
+                let mut ddz = [0.0; 6];
+                for j in 0..ni {
+                    let wij = row[j] as f64;
+                    z += wij * src[j];
+                    if ORDER >= 1 {
+                        for k in 0..3 {
+                            dz[k] += wij * dsrc[k][j];
+                        }
+                    }
+                    if ORDER >= 2 {
+                        for p in 0..6 {
+                            ddz[p] += wij * ddsrc[p][j];
+                        }
+                    }
+                }
+                if ORDER == 0 {
+                    dst[i] = softplus_value(z, beta);
+                    continue;
+                }
+                let (v, s1, s2) = softplus(z, beta);
+                dst[i] = v;
+                for k in 0..3 {
+                    ddst[k][i] = s1 * dz[k];
+                }
+                if ORDER >= 2 {
+                    for (p, &(k, m)) in PAIRS.iter().enumerate() {
+                        dddst[p][i] = s2 * dz[k] * dz[m] + s1 * ddz[p];
+                    }
+                }
+            }
+            cur = 1 - cur;
+        }
+        let out = &self.layers[hidden];
+        let ni = out.inputs;
+        let w = &params[out.offset..out.offset + ni];
+        let mut o = Output { y: params[out.offset + ni] as f64, ..Default::default() };
+        for j in 0..ni {
+            let wj = w[j] as f64;
+            o.y += wj * a[cur][j];
+            if ORDER >= 1 {
+                for k in 0..3 {
+                    o.d[k] += wj * da[cur][k][j];
+                }
+            }
+            if ORDER >= 2 {
+                for p in 0..6 {
+                    o.dd[p] += wj * dd[cur][p][j];
+                }
+            }
+        }
+        o
+    }
+
     /// After a [`Mlp::forward`] of order ≥ 1 into `tr`: call `emit(index, [∂y, ∂y_x, ∂y_y,
     /// ∂y_z]/∂w)` for every weight and bias, and return, per encoded feature d, the
     /// adjoints `a[d]` = ∂(y, y_x, y_y, y_z)/∂e_d and `g[d][k]` = ∂y_k/∂(∂e_d/∂x_k), from
@@ -282,7 +398,7 @@ impl Mlp {
     /// Ranges of y and of ∂y/∂x_k over a box whose features lie in `fb` (interval
     /// arithmetic in centre–radius form through each affine layer; σ and σ′ are
     /// increasing, so an interval maps to the interval of its ends).
-    pub fn bounds(&self, params: &[f32], fb: &FeatureBounds) -> (Interval, [Interval; 3]) {
+    pub fn bounds(&self, params: &[f32], fb: &FeatureBounds, spectral: &[f64]) -> (Interval, [Interval; 3]) {
         let d_in = self.layers[0].inputs;
         let mut a = [Interval::point(0.0); MAX_WIDTH];
         let mut da = [[Interval::point(0.0); MAX_WIDTH]; 3];
@@ -290,6 +406,11 @@ impl Mlp {
         for k in 0..3 {
             da[k][..d_in].copy_from_slice(&fb.d[k][..d_in]);
         }
+        // A second bound on the tangents, by norms: ‖∂a/∂x_k‖₂ after each layer. Interval
+        // sums of |w| ignore that the inputs move together; norms do not, and the meet of
+        // both is kept (docs/math.md (M52)).
+        let norm = |xs: &[Interval]| xs.iter().map(|x| x.mag().powi(2)).sum::<f64>().sqrt();
+        let mut nk = [0, 1, 2].map(|k| norm(&da[k][..d_in]));
         let beta = self.beta;
         let affine = |row: &[f32], xs: &[Interval], bias: f64| -> Interval {
             let (mut c, mut r) = (bias, 0.0);
@@ -302,6 +423,7 @@ impl Mlp {
             let pad = 1e-12 * (c.abs() + r);
             Interval::centered(c, r + pad)
         };
+        let pad = 1.0 + 1e-12;
         let hidden = self.hidden();
         for l in 0..hidden {
             let layer = &self.layers[l];
@@ -310,15 +432,22 @@ impl Mlp {
             let b = &params[layer.offset + ni * no..layer.offset + no * (ni + 1)];
             let mut na = [Interval::point(0.0); MAX_WIDTH];
             let mut nda = [[Interval::point(0.0); MAX_WIDTH]; 3];
+            let mut s1max: f64 = 0.0;
             for i in 0..no {
                 let row = &w[i * ni..(i + 1) * ni];
                 let z = affine(row, &a[..ni], b[i] as f64);
                 let (lo, hi) = (softplus(z.lo, beta), softplus(z.hi, beta));
                 na[i] = Interval::new(lo.0, hi.0);
                 let s1 = Interval::new(lo.1, hi.1);
+                s1max = s1max.max(hi.1);
+                let row_norm = row.iter().map(|&v| (v as f64).powi(2)).sum::<f64>().sqrt() * pad;
                 for k in 0..3 {
-                    nda[k][i] = s1 * affine(row, &da[k][..ni], 0.0);
+                    let m = row_norm * nk[k];
+                    nda[k][i] = s1 * affine(row, &da[k][..ni], 0.0).meet(&Interval::new(-m, m));
                 }
+            }
+            for k in 0..3 {
+                nk[k] = norm(&nda[k][..no]).min(s1max * spectral[l] * nk[k]) * pad;
             }
             a = na;
             da = nda;
@@ -326,8 +455,51 @@ impl Mlp {
         let out = &self.layers[hidden];
         let ni = out.inputs;
         let w = &params[out.offset..out.offset + ni];
+        let w_norm = w.iter().map(|&v| (v as f64).powi(2)).sum::<f64>().sqrt() * pad;
         let y = affine(w, &a[..ni], params[out.offset + ni] as f64);
-        let dy = [0, 1, 2].map(|k| affine(w, &da[k][..ni], 0.0));
+        let dy = [0, 1, 2].map(|k| affine(w, &da[k][..ni], 0.0).meet(&Interval::new(-w_norm * nk[k], w_norm * nk[k])));
         (y, dy)
+    }
+
+    /// Upper bounds of the spectral norm ‖W‖₂ of every layer's weight matrix: with
+    /// A = WᵀW, ‖W‖₂² = λ_max(A) ≤ ‖A⁸‖_∞^{1/8} (the spectral radius is below every
+    /// induced norm, and A⁸ is formed by three squarings).
+    pub fn spectral_bounds(&self, params: &[f32]) -> Vec<f64> {
+        self.layers
+            .iter()
+            .map(|layer| {
+                let (ni, no) = (layer.inputs, layer.outputs);
+                let w = &params[layer.offset..layer.offset + ni * no];
+                let mut a = vec![0.0f64; ni * ni];
+                for r in 0..no {
+                    let row = &w[r * ni..(r + 1) * ni];
+                    for i in 0..ni {
+                        for j in 0..ni {
+                            a[i * ni + j] += row[i] as f64 * row[j] as f64;
+                        }
+                    }
+                }
+                let inf_norm =
+                    |m: &[f64]| (0..ni).map(|i| m[i * ni..(i + 1) * ni].iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max);
+                let scale = inf_norm(&a);
+                if scale == 0.0 {
+                    return 0.0;
+                }
+                a.iter_mut().for_each(|v| *v /= scale);
+                for _ in 0..3 {
+                    let mut sq = vec![0.0f64; ni * ni];
+                    for i in 0..ni {
+                        for k in 0..ni {
+                            let aik = a[i * ni + k];
+                            for j in 0..ni {
+                                sq[i * ni + j] += aik * a[k * ni + j];
+                            }
+                        }
+                    }
+                    a = sq;
+                }
+                (scale * inf_norm(&a).powf(0.125)).sqrt() * (1.0 + 1e-9)
+            })
+            .collect()
     }
 }

@@ -99,6 +99,8 @@ pub struct NeuralSdf {
     mlp: Mlp,
     params: Vec<f32>,
     global: Vec<FeatureBounds1>,
+    /// Upper bounds of each layer's spectral norm (for the gradient bound).
+    spectral: Vec<f64>,
     bricks: Bricks,
     trace: TraceParams,
 }
@@ -156,6 +158,7 @@ impl NeuralSdf {
             return Err(format!("neural SDF: weight {i} is not finite"));
         }
         let global = global_bounds(&domain, &levels, config.features, &params);
+        let spectral = mlp.spectral_bounds(&params);
         let finest = *config.levels.iter().max().expect("levels");
         let h = domain.size().max_element() / finest as f64;
         let mut s = NeuralSdf {
@@ -166,6 +169,7 @@ impl NeuralSdf {
             mlp,
             params,
             global,
+            spectral,
             bricks: Bricks { n: 0, info: Vec::new() },
             trace: TraceParams::for_voxel(h),
         };
@@ -209,17 +213,27 @@ impl NeuralSdf {
         self.mlp.forward(&self.params, enc, order, tr)
     }
 
-    fn evaluate(&self, x: DVec3, order: u8) -> mlp::Output {
-        let mut enc = Encoded::default();
-        let mut tr = Trace::default();
-        self.residual(x, order, &mut enc, &mut tr)
+    fn evaluate<const ORDER: u8>(&self, x: DVec3) -> mlp::Output {
+        #[cfg(feature = "count-evals")]
+        crate::grid_trace::EVALS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        SCRATCH.with(|cell| {
+            let (enc, buf) = &mut *cell.borrow_mut();
+            encode(&self.domain, &self.levels, self.config.features, &self.params, x, ORDER, enc);
+            self.mlp.evaluate::<ORDER>(&self.params, enc, buf)
+        })
     }
 
     /// Ranges over `b` of the residual y and of its gradient components.
     fn residual_bounds(&self, b: &Aabb) -> (Interval, [Interval; 3]) {
         let fb = feature_bounds(&self.domain, &self.levels, self.config.features, &self.params, &self.global, b);
-        self.mlp.bounds(&self.params, &fb)
+        self.mlp.bounds(&self.params, &fb, &self.spectral)
     }
+}
+
+thread_local! {
+    /// Per-thread encoding and layer buffers of [`NeuralSdf::evaluate`]: reused, so an
+    /// evaluation neither allocates nor clears kilobytes of stack.
+    static SCRATCH: std::cell::RefCell<(Encoded, mlp::Buffers)> = std::cell::RefCell::new((Encoded::default(), mlp::Buffers::default()));
 }
 
 fn layout(config: &NeuralConfig) -> (Vec<Level>, Mlp, usize) {
@@ -252,18 +266,18 @@ fn hessian(dd: [f64; 6]) -> DMat3 {
 
 impl ImplicitSurface for NeuralSdf {
     fn value(&self, x: DVec3) -> f64 {
-        self.base.value(x) + self.evaluate(x, 0).y
+        self.base.value(x) + self.evaluate::<0>(x).y
     }
 
     fn value_grad(&self, x: DVec3) -> (f64, DVec3) {
         let (v, g) = self.base.value_grad(x);
-        let o = self.evaluate(x, 1);
+        let o = self.evaluate::<1>(x);
         (v + o.y, g + DVec3::from(o.d))
     }
 
     fn value_grad_hess(&self, x: DVec3) -> (f64, DVec3, DMat3) {
         let (v, g, h) = self.base.value_grad_hess(x);
-        let o = self.evaluate(x, 2);
+        let o = self.evaluate::<2>(x);
         (v + o.y, g + DVec3::from(o.d), h + hessian(o.dd))
     }
 

@@ -254,3 +254,48 @@ fn a_step_depends_only_on_the_shared_view_results_so_any_division_of_the_views_t
     let err = broken.step_shared(&Replaying { record: vec![vec![]], owned: usize::MAX, iteration: 0.into() }).unwrap_err();
     assert!(err.contains("do not match the batch"), "{err}");
 }
+
+/// A neural SDF optimized for a few iterations at 16² pixels: the loss drops, and a run
+/// interrupted by a checkpoint (through a file) and resumed ends bit for bit where the
+/// uninterrupted one does; a checkpoint of another network is refused.
+#[test]
+fn a_neural_optimization_descends_and_resumes_exactly() {
+    use isopath_estimators::optim::{NeuralOptimizer, NeuralSettings};
+    use isopath_sdf::{NeuralConfig, NeuralSdf, Sphere};
+    let j = job();
+    let studio = Studio { size: (16, 16), ..j.studio.clone() };
+    let domain = Aabb::cube(DVec3::ZERO, 0.5);
+    let config = NeuralConfig { levels: vec![4, 8], hidden: vec![8, 8], seed: 2, ..NeuralConfig::default() };
+    let net = NeuralSdf::new(domain, Arc::new(Sphere::new(DVec3::ZERO, 0.3)), config.clone()).unwrap();
+    let settings = Settings { iterations: 8, warmup: 2, ..j.settings.clone() };
+    let neural = NeuralSettings { lr: 2e-2, eikonal_points: 64, ..NeuralSettings::default() };
+    let views = || studio.views_of(j.reference.clone(), Arc::new(net.clone()), 32, 1);
+    let mut a = NeuralOptimizer::new(views(), 0, net.clone(), settings.clone(), neural.clone()).unwrap();
+    let loss0 = a.full_loss(32);
+    while !a.done() {
+        a.step();
+    }
+    let loss1 = a.full_loss(32);
+    println!("neural: loss {loss0:.4e} -> {loss1:.4e}");
+    assert!(loss1 < loss0, "loss {loss0} -> {loss1}");
+    assert!(a.network().params() != net.params());
+
+    let mut b = NeuralOptimizer::new(views(), 0, net.clone(), settings.clone(), neural.clone()).unwrap();
+    for _ in 0..3 {
+        b.step();
+    }
+    let dir = std::env::temp_dir().join(format!("isopath-neural-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("state.ckpt");
+    b.checkpoint().save(&path).unwrap();
+    let mut b =
+        NeuralOptimizer::resume(views(), 0, net.clone(), settings.clone(), neural.clone(), Checkpoint::load(&path).unwrap()).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    while !b.done() {
+        b.step();
+    }
+    assert_eq!(a.losses(), b.losses(), "resumed run's losses differ from the uninterrupted run");
+    assert!(a.network().params() == b.network().params(), "resumed run's weights differ");
+    let other = NeuralSdf::new(domain, Arc::new(Sphere::new(DVec3::ZERO, 0.3)), NeuralConfig { hidden: vec![8], ..config }).unwrap();
+    assert!(NeuralOptimizer::resume(views(), 0, other, settings, neural, a.checkpoint()).is_err());
+}

@@ -3,7 +3,9 @@
 //! Multi-view inverse rendering of a grid SDF. With no arguments it runs the built-in job:
 //! a sphere of radius 0.3 becomes the Stanford bunny, from 8 views at 64×64 of a diffuse
 //! object under a constant environment with a light at each camera. A job file holds
-//! `key = value` lines (`#` starts a comment); every key can also be given as a flag
+//! `key = value` lines (`#` starts a comment); `representation = neural` optimizes the
+//! weights of a neural SDF on top of the initial sphere instead (the `neural_*` keys;
+//! docs/reconstruction.md#neural-representation); every key can also be given as a flag
 //! `--key value`, which wins over the file. `optimize --help` lists the keys. An unknown
 //! key, a value that does not parse and a key the job would not use (e.g. `shape` without
 //! `scene`) are refused.

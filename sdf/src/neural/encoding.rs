@@ -48,9 +48,9 @@ impl Level {
 pub struct Encoded {
     /// Features e_d(x).
     pub e: [f64; MAX_INPUT],
-    /// ∂e_d/∂x_k, indexed [k][d].
+    /// ∂e_d/∂x_k, indexed `[k][d]`.
     pub d: [[f64; MAX_INPUT]; 3],
-    /// ∂²e_d/∂x_k∂x_m, indexed [pair][d] (pairs xx, yy, zz, xy, xz, yz).
+    /// ∂²e_d/∂x_k∂x_m, indexed `[pair][d]` (pairs xx, yy, zz, xy, xz, yz).
     pub dd: [[f64; MAX_INPUT]; 6],
 }
 
@@ -66,7 +66,7 @@ pub const PAIRS: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), 
 /// Where a point falls in a level: first tap per axis and fractional position in the
 /// cell, after clamping to the domain.
 #[inline]
-pub(crate) fn locate(domain: &Aabb, cells: usize, x: DVec3) -> ([usize; 3], [f64; 3], [f64; 3]) {
+pub fn locate(domain: &Aabb, cells: usize, x: DVec3) -> ([usize; 3], [f64; 3], [f64; 3]) {
     let size = domain.size();
     let mut first = [0usize; 3];
     let mut frac = [0.0; 3];
@@ -86,7 +86,7 @@ pub(crate) fn locate(domain: &Aabb, cells: usize, x: DVec3) -> ([usize; 3], [f64
 /// the six second derivatives of the weight, passed to `f`. Derivatives are zero where
 /// the point was clamped (outside the domain).
 #[inline]
-pub(crate) fn for_each_tap(domain: &Aabb, level: &Level, x: DVec3, order: u8, mut f: impl FnMut(usize, f64, [f64; 3], [f64; 6])) {
+pub fn for_each_tap(domain: &Aabb, level: &Level, x: DVec3, order: u8, mut f: impl FnMut(usize, f64, [f64; 3], [f64; 6])) {
     let (first, frac, inv_h) = locate(domain, level.cells, x);
     let inside = [0, 1, 2].map(|k| x[k] >= domain.min[k] && x[k] <= domain.max[k]);
     let mut w = [[0.0; 4]; 3];
@@ -129,7 +129,7 @@ pub(crate) fn for_each_tap(domain: &Aabb, level: &Level, x: DVec3, order: u8, mu
 
 /// Encode `x` into `out` (entries `0..levels.len()·features`), with derivatives up to
 /// `order` (0, 1 or 2; higher-order entries are left untouched).
-pub(crate) fn encode(domain: &Aabb, levels: &[Level], features: usize, params: &[f32], x: DVec3, order: u8, out: &mut Encoded) {
+pub fn encode(domain: &Aabb, levels: &[Level], features: usize, params: &[f32], x: DVec3, order: u8, out: &mut Encoded) {
     let dim = levels.len() * features;
     out.e[..dim].fill(0.0);
     if order >= 1 {
@@ -166,7 +166,7 @@ pub(crate) fn encode(domain: &Aabb, levels: &[Level], features: usize, params: &
 pub struct FeatureBounds {
     /// Range of e_d.
     pub e: [Interval; MAX_INPUT],
-    /// Range of ∂e_d/∂x_k, indexed [k][d].
+    /// Range of ∂e_d/∂x_k, indexed `[k][d]`.
     pub d: [[Interval; MAX_INPUT]; 3],
 }
 
@@ -175,7 +175,7 @@ pub struct FeatureBounds {
 const MAX_WINDOW: usize = 24;
 
 /// [`FeatureBounds`] of the points of `b` (clamped to the domain).
-pub(crate) fn feature_bounds(
+pub fn feature_bounds(
     domain: &Aabb,
     levels: &[Level],
     features: usize,
@@ -252,12 +252,12 @@ pub(crate) fn feature_bounds(
 pub struct FeatureBounds1 {
     /// Range of each feature's coefficients.
     pub e: Vec<Interval>,
-    /// Range of each feature's derivative along each axis, indexed [k][f].
+    /// Range of each feature's derivative along each axis, indexed `[k][f]`.
     pub d: [Vec<Interval>; 3],
 }
 
 /// [`FeatureBounds1`] of every level.
-pub(crate) fn global_bounds(domain: &Aabb, levels: &[Level], features: usize, params: &[f32]) -> Vec<FeatureBounds1> {
+pub fn global_bounds(domain: &Aabb, levels: &[Level], features: usize, params: &[f32]) -> Vec<FeatureBounds1> {
     let size = domain.size();
     levels
         .iter()

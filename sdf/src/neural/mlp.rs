@@ -52,14 +52,14 @@ pub struct Mlp {
 pub struct Trace {
     /// Activations: `act[0]` the encoding, `act[l + 1]` the output of hidden layer l.
     act: [[f64; MAX_WIDTH]; MAX_HIDDEN + 1],
-    /// Their x-derivatives, [layer][k][unit].
+    /// Their x-derivatives, `[layer][k][unit]`.
     dact: [[[f64; MAX_WIDTH]; 3]; MAX_HIDDEN + 1],
-    /// Pre-activation x-derivatives of hidden layers, [layer][k][unit].
+    /// Pre-activation x-derivatives of hidden layers, `[layer][k][unit]`.
     dz: [[[f64; MAX_WIDTH]; 3]; MAX_HIDDEN],
     /// σ′(z) and σ″(z) of hidden layers.
     s1: [[f64; MAX_WIDTH]; MAX_HIDDEN],
     s2: [[f64; MAX_WIDTH]; MAX_HIDDEN],
-    /// Second x-derivatives of the current layer's activations, [pair][unit].
+    /// Second x-derivatives of the current layer's activations, `[pair][unit]`.
     dd: [[f64; MAX_WIDTH]; 6],
 }
 

@@ -1,4 +1,4 @@
-//! Ray queries on a [`NeuralSdf`](super::NeuralSdf): the domain is cut into bricks, each
+//! Ray queries on a [`NeuralSdf`]: the domain is cut into bricks, each
 //! with sound bounds on φ and on |∇φ| from the network's interval pass (computed once per
 //! set of weights); a 3D-DDA walk skips the bricks whose φ bound excludes zero and sphere
 //! traces the others with the brick's own Lipschitz bound (the conservative search of

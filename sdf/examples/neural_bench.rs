@@ -50,14 +50,30 @@ fn main() {
         t.elapsed().as_secs_f64() * 1e3
     );
     let pts: Vec<DVec3> = (0..20000).map(|_| DVec3::new(r.range(-0.5, 0.5), r.range(-0.5, 0.5), r.range(-0.5, 0.5))).collect();
-    let v = per_second(pts.len(), || pts.iter().for_each(|&x| drop(black_box(n.value(x)))));
-    let g = per_second(pts.len(), || pts.iter().for_each(|&x| drop(black_box(n.value_grad(x)))));
-    let h = per_second(pts.len(), || pts.iter().for_each(|&x| drop(black_box(n.value_grad_hess(x)))));
+    let v = per_second(pts.len(), || {
+        pts.iter().for_each(|&x| {
+            black_box(n.value(x));
+        })
+    });
+    let g = per_second(pts.len(), || {
+        pts.iter().for_each(|&x| {
+            black_box(n.value_grad(x));
+        })
+    });
+    let h = per_second(pts.len(), || {
+        pts.iter().for_each(|&x| {
+            black_box(n.value_grad_hess(x));
+        })
+    });
     let mut st = Stencil::new();
     let s = per_second(pts.len() / 10, || pts[..pts.len() / 10].iter().for_each(|&x| n.param_stencil(x, &mut st)));
     println!("per second, one core: φ {v:.3e}, φ+∇φ {g:.3e}, φ+∇φ+H {h:.3e}, stencil {s:.3e}");
     let boxes: Vec<Aabb> = pts[..2000].iter().map(|&c| Aabb::cube(c, 0.03)).collect();
-    let b = per_second(boxes.len(), || boxes.iter().for_each(|b| drop(black_box(n.value_bounds(b)))));
+    let b = per_second(boxes.len(), || {
+        boxes.iter().for_each(|b| {
+            black_box(n.value_bounds(b));
+        })
+    });
     println!("value bounds over a box of side 0.06: {b:.3e} per second");
     let rays: Vec<Ray> = (0..4000)
         .map(|_| {

@@ -130,33 +130,91 @@ pub fn for_each_tap(domain: &Aabb, level: &Level, x: DVec3, order: u8, mut f: im
 /// Encode `x` into `out` (entries `0..levels.len()·features`), with derivatives up to
 /// `order` (0, 1 or 2; higher-order entries are left untouched).
 pub fn encode(domain: &Aabb, levels: &[Level], features: usize, params: &[f32], x: DVec3, order: u8, out: &mut Encoded) {
-    let dim = levels.len() * features;
-    out.e[..dim].fill(0.0);
-    if order >= 1 {
-        out.d.iter_mut().for_each(|r| r[..dim].fill(0.0));
+    match order {
+        0 => encode_separable::<0>(domain, levels, features, params, x, out),
+        1 => encode_separable::<1>(domain, levels, features, params, x, out),
+        _ => encode_separable::<2>(domain, levels, features, params, x, out),
     }
-    if order >= 2 {
-        out.dd.iter_mut().for_each(|r| r[..dim].fill(0.0));
-    }
+}
+
+/// [`encode`] by contracting the 4×4×4 taps one axis at a time (x, then y, then z), the
+/// derivatives alongside: about a third of the multiplications of a tap-by-tap sum.
+fn encode_separable<const ORDER: u8>(domain: &Aabb, levels: &[Level], features: usize, params: &[f32], x: DVec3, out: &mut Encoded) {
     for (l, level) in levels.iter().enumerate() {
+        let (first, frac, inv_h) = locate(domain, level.cells, x);
+        let inside = [0, 1, 2].map(|k| x[k] >= domain.min[k] && x[k] <= domain.max[k]);
+        let mut w = [[0.0; 4]; 3];
+        let mut dw = [[0.0; 4]; 3];
+        let mut ddw = [[0.0; 4]; 3];
+        for k in 0..3 {
+            w[k] = weights(frac[k]);
+            if ORDER >= 1 && inside[k] {
+                dw[k] = dweights(frac[k]).map(|v| v * inv_h[k]);
+                if ORDER >= 2 {
+                    ddw[k] = ddweights(frac[k]).map(|v| v * inv_h[k] * inv_h[k]);
+                }
+            }
+        }
         let coeffs = &params[level.offset..level.offset + level.len(features)];
-        let base = l * features;
-        for_each_tap(domain, level, x, order, |node, w, g, h| {
-            for f in 0..features {
-                let c = coeffs[node * features + f] as f64;
-                out.e[base + f] += c * w;
-                if order >= 1 {
-                    for k in 0..3 {
-                        out.d[k][base + f] += c * g[k];
+        let n = level.nodes();
+        for f in 0..features {
+            // Sums over z of (value, ∂x, ∂y, ∂z, ∂xx, ∂yy, ∂zz, ∂xy, ∂xz, ∂yz).
+            let mut acc = [0.0; 10];
+            for c in 0..4 {
+                // Over y of (v, x, y, xx, yy, xy).
+                let mut sy = [0.0; 6];
+                for b in 0..4 {
+                    let row = (((first[2] + c) * n + first[1] + b) * n + first[0]) * features + f;
+                    let t = [
+                        coeffs[row] as f64,
+                        coeffs[row + features] as f64,
+                        coeffs[row + 2 * features] as f64,
+                        coeffs[row + 3 * features] as f64,
+                    ];
+                    let r0 = w[0][0] * t[0] + w[0][1] * t[1] + w[0][2] * t[2] + w[0][3] * t[3];
+                    sy[0] += w[1][b] * r0;
+                    if ORDER >= 1 {
+                        let r1 = dw[0][0] * t[0] + dw[0][1] * t[1] + dw[0][2] * t[2] + dw[0][3] * t[3];
+                        sy[1] += w[1][b] * r1;
+                        sy[2] += dw[1][b] * r0;
+                        if ORDER >= 2 {
+                            let r2 = ddw[0][0] * t[0] + ddw[0][1] * t[1] + ddw[0][2] * t[2] + ddw[0][3] * t[3];
+                            sy[3] += w[1][b] * r2;
+                            sy[4] += ddw[1][b] * r0;
+                            sy[5] += dw[1][b] * r1;
+                        }
                     }
                 }
-                if order >= 2 {
-                    for p in 0..6 {
-                        out.dd[p][base + f] += c * h[p];
+                let (wz, dwz, ddwz) = (w[2][c], dw[2][c], ddw[2][c]);
+                acc[0] += wz * sy[0];
+                if ORDER >= 1 {
+                    acc[1] += wz * sy[1];
+                    acc[2] += wz * sy[2];
+                    acc[3] += dwz * sy[0];
+                    if ORDER >= 2 {
+                        acc[4] += wz * sy[3];
+                        acc[5] += wz * sy[4];
+                        acc[6] += ddwz * sy[0];
+                        acc[7] += wz * sy[5];
+                        acc[8] += dwz * sy[1];
+                        acc[9] += dwz * sy[2];
                     }
                 }
             }
-        });
+            let d = l * features + f;
+            out.e[d] = acc[0];
+            if ORDER >= 1 {
+                for k in 0..3 {
+                    out.d[k][d] = acc[1 + k];
+                }
+                if ORDER >= 2 {
+                    // Pair order xx, yy, zz, xy, xz, yz.
+                    for p in 0..6 {
+                        out.dd[p][d] = acc[4 + p];
+                    }
+                }
+            }
+        }
     }
 }
 

@@ -223,6 +223,19 @@ impl NeuralSdf {
         })
     }
 
+    /// φ and gradient bounds over the box `b` of a brick, from one pass of
+    /// [`NeuralSdf::residual_bounds`] (the same bounds as `value_bounds` and
+    /// `lipschitz_bound`, plus the per-axis ones of the residual).
+    pub(crate) fn brick_bounds(&self, b: &Aabb) -> trace::BrickBounds {
+        let (y, d) = self.residual_bounds(b);
+        let base_lip = self.base.lipschitz_bound(b);
+        let residual = d.map(|i| i.mag());
+        let lip = base_lip + DVec3::from(residual).length();
+        let centred = Interval::centered(self.value(b.center()), lip * b.radius() * (1.0 + 1e-12));
+        let v = (self.base.value_bounds(b) + y).meet(&centred);
+        trace::BrickBounds { vmin: v.lo, vmax: v.hi, lip, base_lip, residual }
+    }
+
     /// Ranges over `b` of the residual y and of its gradient components.
     fn residual_bounds(&self, b: &Aabb) -> (Interval, [Interval; 3]) {
         let fb = feature_bounds(&self.domain, &self.levels, self.config.features, &self.params, &self.global, b);

@@ -21,6 +21,20 @@ pub struct BrickBounds {
     pub vmax: f64,
     /// Upper bound of |∇φ|.
     pub lip: f64,
+    /// Upper bound of |∇φ_base| (part of `lip`).
+    pub base_lip: f64,
+    /// Upper bounds of the residual's |∂y/∂x_k|.
+    pub residual: [f64; 3],
+}
+
+impl BrickBounds {
+    /// A bound on |dφ/dt| along direction `d`: the smaller of |d|·L and
+    /// |d|·L_base + Σ_k |d_k|·max|∂y/∂x_k|.
+    pub fn lip_along(&self, d: DVec3) -> f64 {
+        let per_axis =
+            d.length() * self.base_lip + d.x.abs() * self.residual[0] + d.y.abs() * self.residual[1] + d.z.abs() * self.residual[2];
+        per_axis.min(d.length() * self.lip)
+    }
 }
 
 /// The bricks of a neural SDF's domain.
@@ -43,8 +57,7 @@ impl Bricks {
                 let (i, j, k) = (id % n, (id / n) % n, id / (n * n));
                 let lo = d.min + step * DVec3::new(i as f64, j as f64, k as f64);
                 let b = Aabb::new(lo, lo + step);
-                let v = s.value_bounds(&b);
-                BrickBounds { vmin: v.lo, vmax: v.hi, lip: s.lipschitz_bound(&b) }
+                s.brick_bounds(&b)
             })
             .collect();
         Bricks { n, info }
@@ -103,7 +116,7 @@ pub(crate) fn walk(s: &NeuralSdf, ray: &Ray, t0: f64, t1: f64, mut on_hit: impl 
     loop {
         let t_exit = tnext[0].min(tnext[1]).min(tnext[2]).min(tb).max(t_cur);
         let info = bricks.info[(b[2] as usize * n + b[1] as usize) * n + b[0] as usize];
-        let lip = info.lip * dir_len;
+        let lip = info.lip_along(d);
         let excludes = info.vmin > 0.0 || info.vmax < 0.0;
         let sign = if info.vmin > 0.0 { 1.0 } else { -1.0 };
         let skip = excludes

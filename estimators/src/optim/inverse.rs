@@ -262,6 +262,67 @@ pub fn redistance_far_field(g: &GridSdf, band: f64) -> GridSdf {
     r
 }
 
+/// View `v` rendered with `built` as shape `shape` (`spp` samples, a seed fixed per view
+/// for progress pictures and full losses) and its L2 loss against the view's target.
+pub(crate) fn render_against_target(views: &[View], shape: usize, built: &Shape, seed: u64, v: usize, spp: u32) -> (Image, f64) {
+    let scene = with_geometry_of(&views[v].scene, shape, built);
+    let opts = RenderOptions { spp: Some(spp), seed: Some(stream_seed(seed, usize::MAX, v, 2)), ..Default::default() };
+    let img = render(&scene, &opts).image;
+    let l = loss::l2(&img, &views[v].target).0;
+    (img, l)
+}
+
+/// The summed ∂Loss/∂θ of the views `batch` at iteration `i` with `surface` in place of
+/// shape `shape` (every parameter of the surface active), the summed loss and the count
+/// of dropped samples. Each view renders at its own seed, forms the pyramid L2 adjoint
+/// (scaled by 1/batch), and runs the settings' terms; the views this process owns go to
+/// `share`, and every view's gradient comes back and is summed in batch order in f64, so
+/// the result is the same for any division of the views among processes.
+pub(crate) fn batch_gradient(
+    views: &[View],
+    shape: usize,
+    surface: Arc<dyn ImplicitSurface>,
+    s: &Settings,
+    i: usize,
+    batch: &[usize],
+    share: &dyn ViewShare,
+) -> Result<(Vec<f64>, f64, u64), String> {
+    let n = surface.param_count();
+    let mut space = ParamSpace::new();
+    space.add_grid_values(shape, surface.as_ref());
+    let built = Shape::new(Geometry::Implicit { surface, sphere: None }, 0);
+    let inv_batch = 1.0 / batch.len() as f32;
+    let mut mine = Vec::new();
+    for (position, &v) in batch.iter().enumerate() {
+        if !share.owns(position, batch.len()) {
+            continue;
+        }
+        let scene = with_geometry_of(&views[v].scene, shape, &built);
+        let opts = RenderOptions { spp: Some(s.render_spp), seed: Some(stream_seed(s.seed, i, v, 0)), ..Default::default() };
+        let img = render(&scene, &opts).image;
+        let (loss, mut adjoint) = loss::multiscale_l2(&img, &views[v].target, s.loss_levels);
+        adjoint.iter_mut().flatten().for_each(|c| *c *= inv_batch);
+        let ctx = Context::new(&scene, &space, s.spp, stream_seed(s.seed, i, v, 1));
+        let mut buf = GradBuffer::<f32>::new(n, SHARDS);
+        let rejected = gradient(&ctx, &s.terms, &adjoint, &mut buf).iter().map(|r| r.rejected).sum::<u64>();
+        mine.push((position, ViewGradient { loss, gradient: buf.reduce(), rejected }));
+    }
+    let all = share.share(batch.len(), mine)?;
+    if all.len() != batch.len() || all.iter().any(|g| g.gradient.len() != n) {
+        return Err(format!("the shared gradients do not match the batch of {} views of {n} values", batch.len()));
+    }
+    let mut g = vec![0.0f64; n];
+    let (mut loss_sum, mut rejected) = (0.0, 0);
+    for view in &all {
+        loss_sum += view.loss;
+        rejected += view.rejected;
+        for (t, v) in g.iter_mut().zip(&view.gradient) {
+            *t += v;
+        }
+    }
+    Ok((g, loss_sum, rejected))
+}
+
 /// The settings are valid and every view has the optimized implicit shape and a target of
 /// its film's size.
 pub(crate) fn check_views(views: &[View], shape: usize, settings: &Settings) -> Result<(), String> {
@@ -399,14 +460,7 @@ impl Optimizer {
     }
 
     fn render_with(&self, v: usize, spp: u32, built: &Shape) -> (Image, f64) {
-        let scene = with_geometry_of(&self.views[v].scene, self.shape, built);
-        let img = render(
-            &scene,
-            &RenderOptions { spp: Some(spp), seed: Some(stream_seed(self.settings.seed, usize::MAX, v, 2)), ..Default::default() },
-        )
-        .image;
-        let l = loss::l2(&img, &self.views[v].target).0;
-        (img, l)
+        render_against_target(&self.views, self.shape, built, self.settings.seed, v, spp)
     }
 
     /// Render view `v` at the current grid with `spp` samples (seed fixed per view, for
@@ -447,44 +501,9 @@ impl Optimizer {
             self.adam = Self::fresh_adam(s, self.grid.data().len());
         }
         let batch = views::batch(self.views.len(), s.batch, i, s.seed);
-        let n = self.grid.data().len();
         let surface: Arc<dyn ImplicitSurface> = Arc::new(self.grid.clone());
-        let mut space = ParamSpace::new();
-        space.add_grid_values(self.shape, surface.as_ref());
-        let built = Shape::new(Geometry::Implicit { surface: surface.clone(), sphere: None }, 0);
-        let inv_batch = 1.0 / batch.len() as f32;
-        let mut mine = Vec::new();
-        for (position, &v) in batch.iter().enumerate() {
-            if !share.owns(position, batch.len()) {
-                continue;
-            }
-            let scene = with_geometry_of(&self.views[v].scene, self.shape, &built);
-            let opts = RenderOptions { spp: Some(s.render_spp), seed: Some(stream_seed(s.seed, i, v, 0)), ..Default::default() };
-            let img = render(&scene, &opts).image;
-            let (loss, mut adjoint) = loss::multiscale_l2(&img, &self.views[v].target, s.loss_levels);
-            for a in adjoint.iter_mut() {
-                for c in a.iter_mut() {
-                    *c *= inv_batch;
-                }
-            }
-            let ctx = Context::new(&scene, &space, s.spp, stream_seed(s.seed, i, v, 1));
-            let mut buf = GradBuffer::<f32>::new(n, SHARDS);
-            let rejected = gradient(&ctx, &s.terms, &adjoint, &mut buf).iter().map(|r| r.rejected).sum::<u64>();
-            mine.push((position, ViewGradient { loss, gradient: buf.reduce(), rejected }));
-        }
-        let all = share.share(batch.len(), mine)?;
-        if all.len() != batch.len() || all.iter().any(|g| g.gradient.len() != n) {
-            return Err(format!("the shared gradients do not match the batch of {} views of {n} values", batch.len()));
-        }
-        let mut g = vec![0.0f64; n];
-        let (mut loss_sum, mut rejected) = (0.0, 0);
-        for view in &all {
-            loss_sum += view.loss;
-            rejected += view.rejected;
-            for (t, v) in g.iter_mut().zip(&view.gradient) {
-                *t += v;
-            }
-        }
+        let (mut g, loss_sum, rejected) = batch_gradient(&self.views, self.shape, surface, s, i, &batch, share)?;
+        let n = g.len();
         let dims = Dims(self.grid.res());
         smooth_gradient(&mut g, dims, s.gradient_smoothing);
         let mut regularizer = 0.0;

@@ -17,20 +17,16 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use glam::DVec3;
-use isopath_autodiff::GradBuffer;
 use isopath_render::sampler::mix64;
 use isopath_render::shape::{Geometry, Shape};
-use isopath_render::{render, Image, RenderOptions};
+use isopath_render::Image;
 use isopath_sdf::rng::SplitMix64;
 use isopath_sdf::{Aabb, ImplicitSurface, NeuralSdf, Stencil};
 
 use super::checkpoint::Checkpoint;
-use super::inverse::stream_seed;
-use super::share::{Alone, ViewGradient, ViewShare};
-use super::{loss, views, Adam, Settings, StepReport, View};
-use crate::driver::SHARDS;
-use crate::spec::with_geometry_of;
-use crate::{gradient, Context, ParamSpace};
+use super::inverse::{batch_gradient, render_against_target, stream_seed};
+use super::share::{Alone, ViewShare};
+use super::{views, Adam, Settings, StepReport, View};
 
 /// What steers a neural optimization beyond the shared [`Settings`] (of which it reads
 /// `iterations`, `batch`, `spp`, `render_spp`, `seed`, `lr.decay`, `warmup`, `terms`,
@@ -226,16 +222,7 @@ impl NeuralOptimizer {
     /// loss.
     pub fn render_views(&self, spp: u32) -> Vec<(Image, f64)> {
         let built = self.current_shape();
-        (0..self.views.len())
-            .map(|v| {
-                let scene = with_geometry_of(&self.views[v].scene, self.shape, &built);
-                let opts =
-                    RenderOptions { spp: Some(spp), seed: Some(stream_seed(self.settings.seed, usize::MAX, v, 2)), ..Default::default() };
-                let img = render(&scene, &opts).image;
-                let l = loss::l2(&img, &self.views[v].target).0;
-                (img, l)
-            })
-            .collect()
+        (0..self.views.len()).map(|v| render_against_target(&self.views, self.shape, &built, self.settings.seed, v, spp)).collect()
     }
 
     /// Mean L2 loss over all views.
@@ -255,40 +242,8 @@ impl NeuralOptimizer {
         let s = &self.settings;
         let i = self.iteration;
         let batch = views::batch(self.views.len(), s.batch, i, s.seed);
-        let n = self.net.param_count();
         let surface: Arc<dyn ImplicitSurface> = Arc::new(self.net.clone());
-        let mut space = ParamSpace::new();
-        space.add_grid_values(self.shape, surface.as_ref());
-        let built = Shape::new(Geometry::Implicit { surface: surface.clone(), sphere: None }, 0);
-        let inv_batch = 1.0 / batch.len() as f32;
-        let mut mine = Vec::new();
-        for (position, &v) in batch.iter().enumerate() {
-            if !share.owns(position, batch.len()) {
-                continue;
-            }
-            let scene = with_geometry_of(&self.views[v].scene, self.shape, &built);
-            let opts = RenderOptions { spp: Some(s.render_spp), seed: Some(stream_seed(s.seed, i, v, 0)), ..Default::default() };
-            let img = render(&scene, &opts).image;
-            let (loss, mut adjoint) = loss::multiscale_l2(&img, &self.views[v].target, s.loss_levels);
-            adjoint.iter_mut().flatten().for_each(|c| *c *= inv_batch);
-            let ctx = Context::new(&scene, &space, s.spp, stream_seed(s.seed, i, v, 1));
-            let mut buf = GradBuffer::<f32>::new(n, SHARDS);
-            let rejected = gradient(&ctx, &s.terms, &adjoint, &mut buf).iter().map(|r| r.rejected).sum::<u64>();
-            mine.push((position, ViewGradient { loss, gradient: buf.reduce(), rejected }));
-        }
-        let all = share.share(batch.len(), mine)?;
-        if all.len() != batch.len() || all.iter().any(|g| g.gradient.len() != n) {
-            return Err(format!("the shared gradients do not match the batch of {} views of {n} weights", batch.len()));
-        }
-        let mut g = vec![0.0f64; n];
-        let (mut loss_sum, mut rejected) = (0.0, 0);
-        for view in &all {
-            loss_sum += view.loss;
-            rejected += view.rejected;
-            for (t, v) in g.iter_mut().zip(&view.gradient) {
-                *t += v;
-            }
-        }
+        let (mut g, loss_sum, rejected) = batch_gradient(&self.views, self.shape, surface, s, i, &batch, share)?;
         let eik_seed = mix64(stream_seed(s.seed, i, usize::MAX, 4));
         let regularizer = eikonal_term(&self.net, self.neural.eikonal, self.neural.eikonal_points, eik_seed, &mut g);
         let lr = self.lr_at(i);

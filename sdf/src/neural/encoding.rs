@@ -82,25 +82,39 @@ pub fn locate(domain: &Aabb, cells: usize, x: DVec3) -> ([usize; 3], [f64; 3], [
     (first, frac, inv_h)
 }
 
+/// The per-axis B-spline weights of a point in a level: its first tap per axis and the
+/// four weights, first and second derivatives (world units) along each axis, `[axis][tap]`.
+struct AxisWeights {
+    first: [usize; 3],
+    w: [[f64; 4]; 3],
+    dw: [[f64; 4]; 3],
+    ddw: [[f64; 4]; 3],
+}
+
+/// [`AxisWeights`] up to `order` (higher ones zero); derivatives are zero along an axis
+/// where the point was clamped (outside the domain).
+#[inline]
+fn axis_weights(domain: &Aabb, cells: usize, x: DVec3, order: u8) -> AxisWeights {
+    let (first, frac, inv_h) = locate(domain, cells, x);
+    let mut a = AxisWeights { first, w: [[0.0; 4]; 3], dw: [[0.0; 4]; 3], ddw: [[0.0; 4]; 3] };
+    for k in 0..3 {
+        a.w[k] = weights(frac[k]);
+        if order >= 1 && x[k] >= domain.min[k] && x[k] <= domain.max[k] {
+            a.dw[k] = dweights(frac[k]).map(|v| v * inv_h[k]);
+            if order >= 2 {
+                a.ddw[k] = ddweights(frac[k]).map(|v| v * inv_h[k] * inv_h[k]);
+            }
+        }
+    }
+    a
+}
+
 /// The 64 taps of a level at a point: node index, weight, gradient and (with `order` 2)
 /// the six second derivatives of the weight, passed to `f`. Derivatives are zero where
 /// the point was clamped (outside the domain).
 #[inline]
 pub fn for_each_tap(domain: &Aabb, level: &Level, x: DVec3, order: u8, mut f: impl FnMut(usize, f64, [f64; 3], [f64; 6])) {
-    let (first, frac, inv_h) = locate(domain, level.cells, x);
-    let inside = [0, 1, 2].map(|k| x[k] >= domain.min[k] && x[k] <= domain.max[k]);
-    let mut w = [[0.0; 4]; 3];
-    let mut dw = [[0.0; 4]; 3];
-    let mut ddw = [[0.0; 4]; 3];
-    for k in 0..3 {
-        w[k] = weights(frac[k]);
-        if order >= 1 && inside[k] {
-            dw[k] = dweights(frac[k]).map(|v| v * inv_h[k]);
-            if order >= 2 {
-                ddw[k] = ddweights(frac[k]).map(|v| v * inv_h[k] * inv_h[k]);
-            }
-        }
-    }
+    let AxisWeights { first, w, dw, ddw } = axis_weights(domain, level.cells, x, order);
     let n = level.nodes();
     for c in 0..4 {
         for b in 0..4 {
@@ -141,20 +155,7 @@ pub fn encode(domain: &Aabb, levels: &[Level], features: usize, params: &[f32], 
 /// derivatives alongside: about a third of the multiplications of a tap-by-tap sum.
 fn encode_separable<const ORDER: u8>(domain: &Aabb, levels: &[Level], features: usize, params: &[f32], x: DVec3, out: &mut Encoded) {
     for (l, level) in levels.iter().enumerate() {
-        let (first, frac, inv_h) = locate(domain, level.cells, x);
-        let inside = [0, 1, 2].map(|k| x[k] >= domain.min[k] && x[k] <= domain.max[k]);
-        let mut w = [[0.0; 4]; 3];
-        let mut dw = [[0.0; 4]; 3];
-        let mut ddw = [[0.0; 4]; 3];
-        for k in 0..3 {
-            w[k] = weights(frac[k]);
-            if ORDER >= 1 && inside[k] {
-                dw[k] = dweights(frac[k]).map(|v| v * inv_h[k]);
-                if ORDER >= 2 {
-                    ddw[k] = ddweights(frac[k]).map(|v| v * inv_h[k] * inv_h[k]);
-                }
-            }
-        }
+        let AxisWeights { first, w, dw, ddw } = axis_weights(domain, level.cells, x, ORDER);
         let coeffs = &params[level.offset..level.offset + level.len(features)];
         let n = level.nodes();
         for f in 0..features {

@@ -48,7 +48,9 @@ pub struct Mlp {
     pub beta: f64,
 }
 
-/// Intermediate values of a forward pass, kept for the stencil's reverse pass.
+/// Intermediate values of a forward pass, kept for the stencil's reverse pass. About
+/// 20 kB: callers keep one per thread and reuse it (it is never read before written, so
+/// never cleared).
 pub struct Trace {
     /// Activations: `act[0]` the encoding, `act[l + 1]` the output of hidden layer l.
     act: [[f64; MAX_WIDTH]; MAX_HIDDEN + 1],
@@ -59,8 +61,9 @@ pub struct Trace {
     /// σ′(z) and σ″(z) of hidden layers.
     s1: [[f64; MAX_WIDTH]; MAX_HIDDEN],
     s2: [[f64; MAX_WIDTH]; MAX_HIDDEN],
-    /// Second x-derivatives of the current layer's activations, `[pair][unit]`.
-    dd: [[f64; MAX_WIDTH]; 6],
+    /// Second x-derivatives of the activations of two consecutive layers (alternating),
+    /// `[slot][pair][unit]`.
+    dd: [[[f64; MAX_WIDTH]; 6]; 2],
 }
 
 impl Default for Trace {
@@ -71,22 +74,8 @@ impl Default for Trace {
             dz: [[[0.0; MAX_WIDTH]; 3]; MAX_HIDDEN],
             s1: [[0.0; MAX_WIDTH]; MAX_HIDDEN],
             s2: [[0.0; MAX_WIDTH]; MAX_HIDDEN],
-            dd: [[0.0; MAX_WIDTH]; 6],
+            dd: [[[0.0; MAX_WIDTH]; 6]; 2],
         }
-    }
-}
-
-/// Two layers of values and x-derivatives for [`Mlp::evaluate`], kept per thread and
-/// reused (never read before written, so never cleared).
-pub struct Buffers {
-    a: [[f64; MAX_WIDTH]; 2],
-    da: [[[f64; MAX_WIDTH]; 3]; 2],
-    dd: [[[f64; MAX_WIDTH]; 6]; 2],
-}
-
-impl Default for Buffers {
-    fn default() -> Self {
-        Buffers { a: [[0.0; MAX_WIDTH]; 2], da: [[[0.0; MAX_WIDTH]; 3]; 2], dd: [[[0.0; MAX_WIDTH]; 6]; 2] }
     }
 }
 
@@ -129,19 +118,19 @@ impl Mlp {
     }
 
     /// Forward pass from `enc` (its first `layers[0].inputs` entries) with x-derivatives up
-    /// to `order`, recording what [`Mlp::backward_stencil`] needs in `tr`.
-    pub fn forward(&self, params: &[f32], enc: &Encoded, order: u8, tr: &mut Trace) -> Output {
+    /// to `ORDER` (0, 1 or 2), recording in `tr` what [`Mlp::backward_stencil`] needs
+    /// (which needs `ORDER` ≥ 1).
+    pub fn forward<const ORDER: u8>(&self, params: &[f32], enc: &Encoded, tr: &mut Trace) -> Output {
         let d_in = self.layers[0].inputs;
         tr.act[0][..d_in].copy_from_slice(&enc.e[..d_in]);
-        if order >= 1 {
+        if ORDER >= 1 {
             for k in 0..3 {
                 tr.dact[0][k][..d_in].copy_from_slice(&enc.d[k][..d_in]);
             }
         }
-        let mut dd_in = [[0.0; MAX_WIDTH]; 6];
-        if order >= 2 {
+        if ORDER >= 2 {
             for p in 0..6 {
-                dd_in[p][..d_in].copy_from_slice(&enc.dd[p][..d_in]);
+                tr.dd[0][p][..d_in].copy_from_slice(&enc.dd[p][..d_in]);
             }
         }
         let beta = self.beta;
@@ -155,6 +144,8 @@ impl Mlp {
             let (dprev, dnext) = tr.dact.split_at_mut(l + 1);
             let (a_in, a_out) = (&prev[l], &mut next[0]);
             let (da_in, da_out) = (&dprev[l], &mut dnext[0]);
+            let (dd_lo, dd_hi) = tr.dd.split_at_mut(1);
+            let (dd_in, dd_out) = if l % 2 == 0 { (&dd_lo[0], &mut dd_hi[0]) } else { (&dd_hi[0], &mut dd_lo[0]) };
             for i in 0..no {
                 let row = &w[i * ni..(i + 1) * ni];
                 let mut z = b[i] as f64;
@@ -163,155 +154,52 @@ impl Mlp {
                 for j in 0..ni {
                     let wij = row[j] as f64;
                     z += wij * a_in[j];
-                    if order >= 1 {
+                    if ORDER >= 1 {
                         for k in 0..3 {
                             dz[k] += wij * da_in[k][j];
                         }
                     }
-                    if order >= 2 {
+                    if ORDER >= 2 {
                         for p in 0..6 {
                             ddz[p] += wij * dd_in[p][j];
                         }
                     }
                 }
+                if ORDER == 0 {
+                    a_out[i] = softplus_value(z, beta);
+                    continue;
+                }
                 let (v, s1, s2) = softplus(z, beta);
                 a_out[i] = v;
                 tr.s1[l][i] = s1;
                 tr.s2[l][i] = s2;
-                if order >= 1 {
-                    for k in 0..3 {
-                        tr.dz[l][k][i] = dz[k];
-                        da_out[k][i] = s1 * dz[k];
-                    }
+                for k in 0..3 {
+                    tr.dz[l][k][i] = dz[k];
+                    da_out[k][i] = s1 * dz[k];
                 }
-                if order >= 2 {
+                if ORDER >= 2 {
                     for (p, &(k, m)) in PAIRS.iter().enumerate() {
-                        tr.dd[p][i] = s2 * dz[k] * dz[m] + s1 * ddz[p];
+                        dd_out[p][i] = s2 * dz[k] * dz[m] + s1 * ddz[p];
                     }
-                }
-            }
-            if order >= 2 {
-                for p in 0..6 {
-                    dd_in[p][..no].copy_from_slice(&tr.dd[p][..no]);
                 }
             }
         }
         let out = &self.layers[hidden];
         let ni = out.inputs;
         let w = &params[out.offset..out.offset + ni];
+        let dd_last = &tr.dd[hidden % 2];
         let mut o = Output { y: params[out.offset + ni] as f64, ..Default::default() };
         for j in 0..ni {
             let wj = w[j] as f64;
             o.y += wj * tr.act[hidden][j];
-            if order >= 1 {
+            if ORDER >= 1 {
                 for k in 0..3 {
                     o.d[k] += wj * tr.dact[hidden][k][j];
                 }
             }
-            if order >= 2 {
-                for p in 0..6 {
-                    o.dd[p] += wj * dd_in[p][j];
-                }
-            }
-        }
-        o
-    }
-
-    /// [`Mlp::forward`] without recording: only two layers' values are kept, in the
-    /// caller's reusable `buf` (what ray queries and shading need; `ORDER` 0, 1 or 2).
-    pub fn evaluate<const ORDER: u8>(&self, params: &[f32], enc: &Encoded, buf: &mut Buffers) -> Output {
-        let d_in = self.layers[0].inputs;
-        let Buffers { a, da, dd } = buf;
-        a[0][..d_in].copy_from_slice(&enc.e[..d_in]);
-        if ORDER >= 1 {
-            for k in 0..3 {
-                da[0][k][..d_in].copy_from_slice(&enc.d[k][..d_in]);
-            }
-        }
-        if ORDER >= 2 {
-            for p in 0..6 {
-                dd[0][p][..d_in].copy_from_slice(&enc.dd[p][..d_in]);
-            }
-        }
-        let beta = self.beta;
-        let hidden = self.hidden();
-        let mut cur = 0;
-        for layer in &self.layers[..hidden] {
-            let (ni, no) = (layer.inputs, layer.outputs);
-            let w = &params[layer.offset..layer.offset + ni * no];
-            let b = &params[layer.offset + ni * no..layer.offset + no * (ni + 1)];
-            let (src, dst) = if cur == 0 {
-                let (x, y) = a.split_at_mut(1);
-                (&x[0], &mut y[0])
-            } else {
-                let (x, y) = a.split_at_mut(1);
-                (&y[0], &mut x[0])
-            };
-            let (dsrc, ddst) = if cur == 0 {
-                let (x, y) = da.split_at_mut(1);
-                (&x[0], &mut y[0])
-            } else {
-                let (x, y) = da.split_at_mut(1);
-                (&y[0], &mut x[0])
-            };
-            let (ddsrc, dddst) = if cur == 0 {
-                let (x, y) = dd.split_at_mut(1);
-                (&x[0], &mut y[0])
-            } else {
-                let (x, y) = dd.split_at_mut(1);
-                (&y[0], &mut x[0])
-            };
-            for i in 0..no {
-                let row = &w[i * ni..(i + 1) * ni];
-                let mut z = b[i] as f64;
-                let mut dz = [0.0; 3];
-                let mut ddz = [0.0; 6];
-                for j in 0..ni {
-                    let wij = row[j] as f64;
-                    z += wij * src[j];
-                    if ORDER >= 1 {
-                        for k in 0..3 {
-                            dz[k] += wij * dsrc[k][j];
-                        }
-                    }
-                    if ORDER >= 2 {
-                        for p in 0..6 {
-                            ddz[p] += wij * ddsrc[p][j];
-                        }
-                    }
-                }
-                if ORDER == 0 {
-                    dst[i] = softplus_value(z, beta);
-                    continue;
-                }
-                let (v, s1, s2) = softplus(z, beta);
-                dst[i] = v;
-                for k in 0..3 {
-                    ddst[k][i] = s1 * dz[k];
-                }
-                if ORDER >= 2 {
-                    for (p, &(k, m)) in PAIRS.iter().enumerate() {
-                        dddst[p][i] = s2 * dz[k] * dz[m] + s1 * ddz[p];
-                    }
-                }
-            }
-            cur = 1 - cur;
-        }
-        let out = &self.layers[hidden];
-        let ni = out.inputs;
-        let w = &params[out.offset..out.offset + ni];
-        let mut o = Output { y: params[out.offset + ni] as f64, ..Default::default() };
-        for j in 0..ni {
-            let wj = w[j] as f64;
-            o.y += wj * a[cur][j];
-            if ORDER >= 1 {
-                for k in 0..3 {
-                    o.d[k] += wj * da[cur][k][j];
-                }
-            }
             if ORDER >= 2 {
                 for p in 0..6 {
-                    o.dd[p] += wj * dd[cur][p][j];
+                    o.dd[p] += wj * dd_last[p][j];
                 }
             }
         }

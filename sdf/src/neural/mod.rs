@@ -81,11 +81,7 @@ impl NeuralConfig {
 
     /// Number of parameters of this architecture.
     pub fn param_count(&self) -> usize {
-        let feats: usize = self.levels.iter().map(|&n| (n + 3).pow(3) * self.features).sum();
-        let mut widths = vec![self.levels.len() * self.features];
-        widths.extend(&self.hidden);
-        widths.push(1);
-        feats + widths.windows(2).map(|w| w[1] * (w[0] + 1)).sum::<usize>()
+        layout(self).2
     }
 }
 
@@ -207,25 +203,20 @@ impl NeuralSdf {
         &self.bricks
     }
 
-    /// The network's residual y and its x-derivatives up to `order` at `x`.
-    fn residual(&self, x: DVec3, order: u8, enc: &mut Encoded, tr: &mut Trace) -> mlp::Output {
-        encode(&self.domain, &self.levels, self.config.features, &self.params, x, order, enc);
-        self.mlp.forward(&self.params, enc, order, tr)
-    }
-
     fn evaluate<const ORDER: u8>(&self, x: DVec3) -> mlp::Output {
         #[cfg(feature = "count-evals")]
         crate::grid_trace::EVALS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         SCRATCH.with(|cell| {
-            let (enc, buf) = &mut *cell.borrow_mut();
+            let (enc, tr) = &mut *cell.borrow_mut();
             encode(&self.domain, &self.levels, self.config.features, &self.params, x, ORDER, enc);
-            self.mlp.evaluate::<ORDER>(&self.params, enc, buf)
+            self.mlp.forward::<ORDER>(&self.params, enc, tr)
         })
     }
 
-    /// φ and gradient bounds over the box `b` of a brick, from one pass of
-    /// [`NeuralSdf::residual_bounds`] (the same bounds as `value_bounds` and
-    /// `lipschitz_bound`, plus the per-axis ones of the residual).
+    /// φ and gradient bounds over the box `b`, from one pass of
+    /// [`NeuralSdf::residual_bounds`]: `value_bounds` (the interval form met with the
+    /// centred form φ(m) ± L·r), `lipschitz_bound`, and the residual's per-axis bounds the
+    /// bricks trace with.
     pub(crate) fn brick_bounds(&self, b: &Aabb) -> trace::BrickBounds {
         let (y, d) = self.residual_bounds(b);
         let base_lip = self.base.lipschitz_bound(b);
@@ -244,9 +235,9 @@ impl NeuralSdf {
 }
 
 thread_local! {
-    /// Per-thread encoding and layer buffers of [`NeuralSdf::evaluate`]: reused, so an
-    /// evaluation neither allocates nor clears kilobytes of stack.
-    static SCRATCH: std::cell::RefCell<(Encoded, mlp::Buffers)> = std::cell::RefCell::new((Encoded::default(), mlp::Buffers::default()));
+    /// Per-thread encoding and forward trace of every evaluation and stencil: reused, so
+    /// neither allocates nor clears kilobytes of stack.
+    static SCRATCH: std::cell::RefCell<(Encoded, Trace)> = std::cell::RefCell::new((Encoded::default(), Trace::default()));
 }
 
 fn layout(config: &NeuralConfig) -> (Vec<Level>, Mlp, usize) {
@@ -306,11 +297,13 @@ impl ImplicitSurface for NeuralSdf {
     /// (∂φ/∂w, ∂∇φ/∂w) (docs/math.md (M51)).
     fn param_stencil(&self, x: DVec3, out: &mut Stencil) {
         out.clear();
-        let mut enc = Encoded::default();
-        let mut tr = Trace::default();
-        self.residual(x, 1, &mut enc, &mut tr);
-        let (fa, fg) = self.mlp.backward_stencil(&self.params, &tr, |index, d| {
-            out.push(StencilEntry { index, weight: d[0], grad: DVec3::new(d[1], d[2], d[3]) })
+        let (fa, fg) = SCRATCH.with(|cell| {
+            let (enc, tr) = &mut *cell.borrow_mut();
+            encode(&self.domain, &self.levels, self.config.features, &self.params, x, 1, enc);
+            self.mlp.forward::<1>(&self.params, enc, tr);
+            self.mlp.backward_stencil(&self.params, tr, |index, d| {
+                out.push(StencilEntry { index, weight: d[0], grad: DVec3::new(d[1], d[2], d[3]) })
+            })
         });
         let features = self.config.features;
         for (l, level) in self.levels.iter().enumerate() {
@@ -334,15 +327,12 @@ impl ImplicitSurface for NeuralSdf {
 
     fn lipschitz_bound(&self, b: &Aabb) -> f64 {
         let (_, d) = self.residual_bounds(b);
-        self.base.lipschitz_bound(b) + (d[0].mag().powi(2) + d[1].mag().powi(2) + d[2].mag().powi(2)).sqrt()
+        self.base.lipschitz_bound(b) + DVec3::from(d.map(|i| i.mag())).length()
     }
 
     fn value_bounds(&self, b: &Aabb) -> Interval {
-        let (y, d) = self.residual_bounds(b);
-        let interval = self.base.value_bounds(b) + y;
-        let lip = self.base.lipschitz_bound(b) + (d[0].mag().powi(2) + d[1].mag().powi(2) + d[2].mag().powi(2)).sqrt();
-        let centred = Interval::centered(self.value(b.center()), lip * b.radius() * (1.0 + 1e-12));
-        interval.meet(&centred)
+        let bb = self.brick_bounds(b);
+        Interval::new(bb.vmin, bb.vmax)
     }
 
     /// ψ_c = ψ_base + ∇y·(c − x), the second bounded by Σ_d [∂_d y]·[c_d − x_d].

@@ -61,6 +61,7 @@ fn help_exits_zero_and_lists_the_flags() {
         (env!("CARGO_BIN_EXE_secondary_bench"), &["--quick", "--res", "--bidir-only"]),
         (env!("CARGO_BIN_EXE_mesh_to_vol"), &["--res", "--fill", "[default: 32]"]),
         (env!("CARGO_BIN_EXE_exr_diff"), &["-o"]),
+        (env!("CARGO_BIN_EXE_neural_fit"), &["--iterations", "--points", "--lr", "--feature-lr", "--levels", "--hidden"]),
     ];
     for (exe, flags) in binaries {
         let out = run(exe, &["--help"]);
@@ -93,6 +94,23 @@ fn keys_that_would_have_no_effect_are_refused() {
     assert_mentions(&refused(optimize, &["--shape", "neural"]), &["shape", "neural", "scene", "id"]);
     assert_mentions(&refused(optimize, &["--scene", "s.xml", "--width", "32"]), &["width", "studio", "scene"]);
     assert_mentions(&refused(optimize, &["--view", "origin=0,0,2 target=0,0,0", "--views", "4"]), &["views", "view"]);
+    assert_mentions(&refused(optimize, &["--neural_base", "base.vol"]), &["neural_base", "representation = grid"]);
+}
+
+#[test]
+fn a_corrupt_neural_base_is_refused_before_any_work() {
+    let dir = temp_dir("neural-base");
+    let base = dir.join("base.vol");
+    std::fs::write(&base, b"VOL\x03 not a grid").unwrap();
+    let out = run(
+        env!("CARGO_BIN_EXE_optimize"),
+        &["--representation", "neural", "--neural_base", base.to_str().unwrap(), "--out", dir.join("out").to_str().unwrap()],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "a corrupt base was accepted:\n{stderr}");
+    assert_mentions(&stderr, &["neural_base", "base.vol"]);
+    assert!(!dir.join("out").exists(), "nothing is written for a refused job");
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

@@ -1,6 +1,6 @@
 //! Single-core throughput of a neural SDF's hot paths (not a timed test).
 //!
-//! Run: `cargo run --release -p isopath-sdf --example neural_bench [-- --hidden 32,32 --levels 4,8,16,32]`
+//! Run: `cargo run --release -p isopath-sdf --example neural_bench [-- --hidden 32,32 --levels 4,8,16,32 --bricks 0]`
 //!
 //! Prints evaluations per second of φ, φ+∇φ, φ+∇φ+H and of the parameter stencil at random
 //! points of the domain, the cost of the range bounds over a box, and first-hit ray queries
@@ -23,6 +23,9 @@ struct Args {
     /// Cells per axis of each feature level.
     #[arg(long, default_value = "4,8,16,32", value_delimiter = ',')]
     levels: Vec<usize>,
+    /// Bricks per axis of the ray-query bounds (0: automatic).
+    #[arg(long, default_value = "0")]
+    bricks: usize,
 }
 
 fn per_second(n: usize, f: impl FnOnce()) -> f64 {
@@ -34,7 +37,7 @@ fn per_second(n: usize, f: impl FnOnce()) -> f64 {
 fn main() {
     let a = Args::parse();
     let domain = Aabb::cube(DVec3::ZERO, 0.5);
-    let config = NeuralConfig { levels: a.levels, hidden: a.hidden, ..NeuralConfig::default() };
+    let config = NeuralConfig { levels: a.levels, hidden: a.hidden, bricks: a.bricks, ..NeuralConfig::default() };
     let n = NeuralSdf::new(domain, Arc::new(Sphere::new(DVec3::ZERO, 0.3)), config.clone()).unwrap();
     let mut p = n.params().to_vec();
     let mut r = SplitMix64::new(4);

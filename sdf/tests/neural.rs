@@ -13,7 +13,7 @@ use proptest::prelude::*;
 fn network(seed: u64, hidden: Vec<usize>) -> NeuralSdf {
     let domain = Aabb::cube(DVec3::ZERO, 0.5);
     let base: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.02, -0.01, 0.03), 0.3));
-    let config = NeuralConfig { levels: vec![3, 7], features: 2, hidden, beta: 6.0, feature_init: 0.5, seed };
+    let config = NeuralConfig { levels: vec![3, 7], features: 2, hidden, beta: 6.0, feature_init: 0.5, seed, bricks: 0 };
     let n = NeuralSdf::new(domain, base, config).unwrap();
     let mut p = n.params().to_vec();
     let mut r = SplitMix64::new(seed + 100);
@@ -163,7 +163,17 @@ fn bounds_are_tight_enough_to_skip_space() {
 
 #[test]
 fn ray_queries_find_every_crossing_of_a_dense_scan() {
-    let n = network(5, vec![12, 8]);
+    // The automatic bricks (4 per axis here), and 16 per axis bounded coarse to fine
+    // (fine bricks inside a coarse brick that excludes zero inherit its bounds).
+    for bricks in [0, 16] {
+        let base = network(5, vec![12, 8]);
+        let config = NeuralConfig { bricks, ..base.config().clone() };
+        let n = NeuralSdf::new(base.domain(), base.base().clone(), config).unwrap().with_params(base.params().to_vec()).unwrap();
+        crossings_match_a_dense_scan(&n);
+    }
+}
+
+fn crossings_match_a_dense_scan(n: &NeuralSdf) {
     let mut r = SplitMix64::new(3);
     let mut crossings = Vec::new();
     let mut found = 0;

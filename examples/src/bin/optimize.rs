@@ -207,6 +207,12 @@ struct Keys {
     /// Neural: features per grid node.
     #[arg(long, value_name = "F", default_value = "2", value_parser = at_least(1usize))]
     neural_features: usize,
+    /// Neural: the initial features are uniform in ±this.
+    #[arg(long, value_name = "A", default_value = "0.1")]
+    neural_feature_init: f64,
+    /// Neural: a grid SDF (`.vol`, e.g. the `result.vol` of a grid run) the network is a residual of, in place of the initial sphere [default: the sphere].
+    #[arg(long, value_name = "PATH.vol")]
+    neural_base: Option<String>,
     /// Neural: widths of the hidden layers.
     #[arg(long, value_name = "W,..", default_value = "32,32", value_parser = size_list)]
     neural_hidden: ::std::vec::Vec<usize>,
@@ -404,7 +410,7 @@ impl Job {
         let images = every_view("image");
         let neural = self.get("representation") == "neural";
         let rules: [(&[&str], bool, &str); 8] = [
-            (&["neural_levels", "neural_features", "neural_hidden", "neural_beta", "neural_lr", "neural_feature_lr", "neural_eikonal", "neural_eikonal_points"], !neural, "has no effect with representation = grid (the neural_* keys shape a network: set representation = neural)"),
+            (&["neural_levels", "neural_features", "neural_feature_init", "neural_base", "neural_hidden", "neural_beta", "neural_lr", "neural_feature_lr", "neural_eikonal", "neural_eikonal_points"], !neural, "has no effect with representation = grid (the neural_* keys shape a network: set representation = neural)"),
             (&["stages", "lr", "lr_reference_res", "redistance_every", "redistance_band", "laplacian", "eikonal", "gradient_smoothing", "box_margin"], neural, "has no effect with representation = neural (it steers the grid; the network's keys are neural_*)"),
             (&["shape", "scene_args"], !has("scene"), "has no effect without `scene`: the built-in studio's one shape is the optimized grid (set scene = FILE.xml; shape is then the id of one of its implicit shapes)"),
             (&["width", "height", "environment", "headlight", "albedo", "max_depth"], has("scene"), "has no effect with `scene`: the scene file sets the film, lights, materials and depth (this key is the built-in studio's)"),
@@ -435,6 +441,17 @@ impl Job {
         }
         s
     }
+    /// What a neural SDF is a residual of: the grid of `neural_base`, or the initial sphere.
+    fn neural_base(&self) -> Result<Arc<dyn ImplicitSurface>, String> {
+        let k = &self.k;
+        Ok(match self.path("neural_base") {
+            Some(p) => {
+                let vol = isopath_sdf::read_vol(&p).map_err(|e| format!("neural_base: {}: {e}", p.display()))?;
+                Arc::new(vol.to_grid(isopath_sdf::Interp::Cubic).map_err(|e| format!("neural_base: {}: {e}", p.display()))?)
+            }
+            None => Arc::new(Sphere::new(k.grid_center, k.init_radius * 2.0 * k.grid_half)),
+        })
+    }
     /// The network and its settings when the job optimizes a neural SDF.
     fn neural(&self) -> Result<Option<(NeuralConfig, NeuralSettings)>, String> {
         let k = &self.k;
@@ -446,6 +463,7 @@ impl Job {
             features: k.neural_features,
             hidden: k.neural_hidden.clone(),
             beta: k.neural_beta,
+            feature_init: k.neural_feature_init,
             seed: k.seed ^ 0x6e65_7572,
             ..NeuralConfig::default()
         };
@@ -569,6 +587,7 @@ fn build_problem(job: &Job, settings: &Settings) -> Result<Problem, String> {
     }
     let mut inputs: Vec<PathBuf> = job.file.iter().cloned().collect();
     inputs.extend(cameras.iter().filter_map(|c| c.image.clone()));
+    inputs.extend(job.path("neural_base"));
     let mesh_path = job.path("target_mesh").or_else(|| (with_images == 0).then(|| PathBuf::from(DEFAULT_MESH)));
     let reference = match &mesh_path {
         Some(p) => {
@@ -719,6 +738,8 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
     let t0 = Instant::now();
     let root = cluster.is_root();
     let settings = job.settings()?;
+    // Read before the targets are rendered, so that a bad file is refused at once.
+    let neural_base = job.neural_base()?;
     let out = job.path("out").ok_or("out: no output directory given")?;
     let checkpoint_every = job.k.checkpoint_every;
     let preview_every = job.k.preview_every;
@@ -755,8 +776,11 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
     };
     // Every rank has decided before rank 0 writes anything.
     cluster.barrier();
-    let initial_chamfer = problem.reference.as_ref().filter(|_| root).map(|r| chamfer(&problem.initial, r));
     let neural = job.neural()?;
+    let initial_chamfer = problem.reference.as_ref().filter(|_| root).map(|r| match (&neural, job.path("neural_base")) {
+        (Some(_), Some(_)) => neural_base.as_grid().map_or(f64::INFINITY, |g| chamfer(g, r)),
+        _ => chamfer(&problem.initial, r),
+    });
     // A fresh optimization of this job, or one resumed from `ckpt`.
     let make = |views: Vec<View>, ckpt: Option<Checkpoint>| -> Result<Box<dyn Reconstruction>, String> {
         Ok(match &neural {
@@ -765,9 +789,7 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
                 None => Box::new(Optimizer::new(views, problem.shape, problem.initial.clone(), settings.clone())?),
             },
             Some((config, ns)) => {
-                let (center, half) = (job.k.grid_center, job.k.grid_half);
-                let sphere = Sphere::new(center, job.k.init_radius * 2.0 * half);
-                let net = NeuralSdf::new(isopath_sdf::Aabb::cube(center, half), Arc::new(sphere), config.clone())?;
+                let net = NeuralSdf::new(isopath_sdf::Aabb::cube(job.k.grid_center, job.k.grid_half), neural_base.clone(), config.clone())?;
                 match ckpt {
                     Some(ck) => Box::new(NeuralOptimizer::resume(views, problem.shape, net, settings.clone(), ns.clone(), ck)?),
                     None => Box::new(NeuralOptimizer::new(views, problem.shape, net, settings.clone(), ns.clone())?),

@@ -52,12 +52,16 @@ pub struct NeuralConfig {
     pub feature_init: f64,
     /// Seed of the initial weights.
     pub seed: u64,
+    /// Bricks per axis of the ray-query bounds (0: automatic, half the finest level's cells,
+    /// 4 to 32). More bricks give tighter bounds and fewer evaluations per ray, at the cost
+    /// of one interval pass per brick whenever the weights change.
+    pub bricks: usize,
 }
 
 impl Default for NeuralConfig {
     /// Four levels of 4…32 cells with 2 features, two hidden layers of 32, β = 8.
     fn default() -> Self {
-        NeuralConfig { levels: vec![4, 8, 16, 32], features: 2, hidden: vec![32, 32], beta: 8.0, feature_init: 0.1, seed: 1 }
+        NeuralConfig { levels: vec![4, 8, 16, 32], features: 2, hidden: vec![32, 32], beta: 8.0, feature_init: 0.1, seed: 1, bricks: 0 }
     }
 }
 
@@ -72,6 +76,9 @@ impl NeuralConfig {
         }
         if self.hidden.is_empty() || self.hidden.len() > MAX_HIDDEN || self.hidden.iter().any(|&w| w == 0 || w > MAX_WIDTH) {
             return Err(format!("neural SDF: 1 to {MAX_HIDDEN} hidden layers of 1 to {MAX_WIDTH} units"));
+        }
+        if self.bricks > 256 {
+            return Err("neural SDF: at most 256 bricks per axis".into());
         }
         if !(self.beta > 0.0 && self.beta.is_finite()) || !(self.feature_init >= 0.0 && self.feature_init.is_finite()) {
             return Err("neural SDF: beta must be positive and feature_init non-negative".into());
@@ -169,7 +176,8 @@ impl NeuralSdf {
             bricks: Bricks { n: 0, info: Vec::new() },
             trace: TraceParams::for_voxel(h),
         };
-        s.bricks = Bricks::build(&s, (finest / 2).clamp(4, 32));
+        let n = if s.config.bricks == 0 { (finest / 2).clamp(4, 32) } else { s.config.bricks };
+        s.bricks = Bricks::build(&s, n);
         Ok(s)
     }
 

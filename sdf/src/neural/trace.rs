@@ -47,14 +47,29 @@ pub struct Bricks {
 }
 
 impl Bricks {
-    /// Bounds of the n³ bricks of `s`'s domain.
+    /// Bounds of the n³ bricks of `s`'s domain. Bricks are bounded coarse first (a
+    /// quarter of the resolution, when that divides it): a fine brick inside a coarse one
+    /// whose φ bound excludes zero takes the coarse bounds (they hold on every part of the
+    /// box), so only the bricks near the surface pay for an interval pass of their own.
     pub fn build(s: &NeuralSdf, n: usize) -> Bricks {
+        let coarse = if n >= 16 && n % 4 == 0 { Some(Self::uniform(s, n / 4, None)) } else { None };
+        Self::uniform(s, n, coarse.as_ref())
+    }
+
+    fn uniform(s: &NeuralSdf, n: usize, coarse: Option<&Bricks>) -> Bricks {
         let d = s.domain();
         let step = d.size() / n as f64;
         let info = (0..n * n * n)
             .into_par_iter()
             .map(|id| {
                 let (i, j, k) = (id % n, (id / n) % n, id / (n * n));
+                if let Some(c) = coarse {
+                    let r = n / c.n;
+                    let parent = c.info[((k / r) * c.n + j / r) * c.n + i / r];
+                    if parent.vmin > 0.0 || parent.vmax < 0.0 {
+                        return parent;
+                    }
+                }
                 let lo = d.min + step * DVec3::new(i as f64, j as f64, k as f64);
                 let b = Aabb::new(lo, lo + step);
                 s.brick_bounds(&b)

@@ -93,14 +93,14 @@ pub struct Output {
 /// σ(z) = ln(1 + e^{βz})/β = max(z, 0) + ln(1 + e^{−β|z|})/β, without overflow.
 #[inline]
 fn softplus_value(z: f64, beta: f64) -> f64 {
-    z.max(0.0) + (-beta * z.abs()).exp().ln_1p() / beta
+    z.max(0.0) + (1.0 + (-beta * z.abs()).exp()).ln() / beta
 }
 
 /// (σ, σ′ = logistic(βz), σ″ = β σ′(1 − σ′)) from one exponential.
 #[inline]
 fn softplus(z: f64, beta: f64) -> (f64, f64, f64) {
     let e = (-beta * z.abs()).exp();
-    let v = z.max(0.0) + e.ln_1p() / beta;
+    let v = z.max(0.0) + (1.0 + e).ln() / beta;
     let r = 1.0 / (1.0 + e);
     let s = if z >= 0.0 { r } else { e * r };
     (v, s, beta * s * (1.0 - s))

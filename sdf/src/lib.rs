@@ -73,7 +73,9 @@ pub use interval::Interval;
 pub use marching::extract_mesh;
 pub use mesh::{MeshError, TriMesh};
 pub use mesh_to_sdf::{mesh_to_sdf, MeshToSdfOptions};
-pub use metrics::{grid_surface_mesh, surface_metrics, topology, SurfaceMetrics, METRIC_POINTS, METRIC_SEED};
+pub use metrics::{
+    grid_surface_mesh, surface_mesh, surface_metrics, topology, SurfaceMetrics, METRIC_POINTS, METRIC_SEED, SURFACE_MESH_CELLS,
+};
 pub use neural::{NeuralConfig, NeuralSdf};
 pub use prefilter::Prefilter;
 pub use redistance::{redistance, upsample};

@@ -32,6 +32,19 @@ pub fn grid_surface_mesh(g: &crate::GridSdf) -> TriMesh {
     crate::extract_mesh(g, &crate::ImplicitSurface::bounding_box(g), [n; 3])
 }
 
+/// Cells per axis of the mesh a surface other than a grid (a neural SDF) is measured on.
+pub const SURFACE_MESH_CELLS: usize = 64;
+
+/// The zero set of any surface as the mesh a reconstruction is measured on: a grid's by
+/// [`grid_surface_mesh`], any other's by marching tetrahedra over
+/// [`SURFACE_MESH_CELLS`]³ cells of its bounding box.
+pub fn surface_mesh(s: &dyn crate::ImplicitSurface) -> TriMesh {
+    match s.as_grid() {
+        Some(g) => grid_surface_mesh(g),
+        None => crate::extract_mesh(s, &s.bounding_box(), [SURFACE_MESH_CELLS; 3]),
+    }
+}
+
 use glam::DVec3;
 use rayon::prelude::*;
 

@@ -23,8 +23,8 @@ use isopath_estimators::optim::Adam;
 use isopath_examples::cli::at_least;
 use isopath_sdf::rng::SplitMix64;
 use isopath_sdf::{
-    extract_mesh, mesh_chamfer, mesh_to_sdf, sample_surface_points, Aabb, ImplicitSurface, MeshToSdfOptions, NeuralConfig, NeuralSdf,
-    Sphere, Stencil, TriMesh,
+    mesh_chamfer, mesh_to_sdf, sample_surface_points, surface_mesh, Aabb, ImplicitSurface, MeshToSdfOptions, NeuralConfig, NeuralSdf,
+    Sphere, Stencil, TriMesh, METRIC_POINTS, METRIC_SEED,
 };
 
 /// Fits a neural SDF to a mesh's signed distance and prints the Chamfer distance per
@@ -73,12 +73,13 @@ fn run(a: Args) -> Result<(), String> {
     let near = sample_surface_points(&mesh, 4096, 7);
     let mut rng = SplitMix64::new(3);
     let mut stencil = Stencil::new();
+    // Measured as `optimize` measures a network (the same mesh resolution and points).
     let chamfer = |n: &NeuralSdf| {
-        let m = extract_mesh(n, &domain, [48; 3]);
+        let m = surface_mesh(n);
         if m.triangles.is_empty() {
-            f64::NAN
+            f64::INFINITY
         } else {
-            mesh_chamfer(&m, &mesh, 20000, 1)
+            mesh_chamfer(&m, &mesh, METRIC_POINTS, METRIC_SEED)
         }
     };
     println!("{config:?}: {} weights; Chamfer at the start {:.4}", net.param_count(), chamfer(&net));

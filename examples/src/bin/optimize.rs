@@ -47,7 +47,7 @@ use isopath_render::image_io::{read_exr, write_exr, write_png};
 use isopath_render::scene::look_at;
 use isopath_render::{render, xml, Color, Image, RenderOptions, Scene};
 use isopath_sdf::{
-    extract_mesh, grid_surface_mesh, mesh_chamfer, mesh_to_sdf, surface_metrics, write_vol, GridSdf, ImplicitSurface, MeshToSdfOptions,
+    grid_surface_mesh, mesh_chamfer, mesh_to_sdf, surface_mesh, surface_metrics, write_vol, GridSdf, ImplicitSurface, MeshToSdfOptions,
     NeuralConfig, NeuralSdf, Sphere, TriMesh, VolGrid, METRIC_POINTS, METRIC_SEED,
 };
 
@@ -723,11 +723,8 @@ fn montage(rows: &[Vec<Image>]) -> Image {
 /// Under MPI, the ranks compare parameter checksums this often (and at the end).
 const CHECKSUM_EVERY: usize = 10;
 
-/// Cells per axis of the mesh a neural result is measured on (a grid's is max(N, 48)).
-const NEURAL_MESH_CELLS: usize = 64;
-
-fn chamfer(g: &GridSdf, reference: &TriMesh) -> f64 {
-    let m = grid_surface_mesh(g);
+fn chamfer(s: &dyn ImplicitSurface, reference: &TriMesh) -> f64 {
+    let m = surface_mesh(s);
     if m.triangles.is_empty() {
         return f64::INFINITY;
     }
@@ -777,10 +774,12 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
     // Every rank has decided before rank 0 writes anything.
     cluster.barrier();
     let neural = job.neural()?;
-    let initial_chamfer = problem.reference.as_ref().filter(|_| root).map(|r| match (&neural, job.path("neural_base")) {
-        (Some(_), Some(_)) => neural_base.as_grid().map_or(f64::INFINITY, |g| chamfer(g, r)),
-        _ => chamfer(&problem.initial, r),
-    });
+    // A network starts as its base (a sphere's initial Chamfer is that of the sphere grid).
+    let start: &dyn ImplicitSurface = match neural_base.as_grid() {
+        Some(base) if neural.is_some() => base,
+        _ => &problem.initial,
+    };
+    let initial_chamfer = problem.reference.as_ref().filter(|_| root).map(|r| chamfer(start, r));
     // A fresh optimization of this job, or one resumed from `ckpt`.
     let make = |views: Vec<View>, ckpt: Option<Checkpoint>| -> Result<Box<dyn Reconstruction>, String> {
         Ok(match &neural {
@@ -886,7 +885,7 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
             atomic(&out.join("result.vol"), |p| write_vol(p, &vol).map_err(|e| e.to_string()))?;
             grid_surface_mesh(grid)
         }
-        None => extract_mesh(surface.as_ref(), &surface.bounding_box(), [NEURAL_MESH_CELLS; 3]),
+        None => surface_mesh(surface.as_ref()),
     };
     atomic(&out.join("result.obj"), |p| mesh.write_obj(p).map_err(|e| e.to_string()))?;
     let final_loss = opt.full_loss(16);

@@ -377,7 +377,7 @@ impl PreparedSecondary<'_> {
         }
         // The radiance the line brings from the source side, by path length.
         let source = scene.intersect(o, w, f64::INFINITY);
-        scratch.bg.trace(&self.side, scene, o, w, stream);
+        scratch.bg.trace(&self.side, scene, o, w, Some(source), stream);
         let max_depth = scene.integrator.path_max_depth();
         let bg = &scratch.bg;
         scratch.conns.retain_mut(|c| {

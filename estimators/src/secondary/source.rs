@@ -31,6 +31,7 @@ use isopath_render::integrator::{
     StrategyEvent,
 };
 use isopath_render::sampler::SampleStream;
+use isopath_render::shape::Hit;
 use isopath_render::{Color, Scene};
 
 /// Radiance contributions by segment count (bin k: k + 1 segments from the origin),
@@ -77,14 +78,24 @@ impl DepthRadiance {
 
     /// Trace the radiance arriving at `origin` along `dir` with `tracer` and bin it. A
     /// non-finite estimate is dropped whole, as the forward render does.
-    pub fn trace(&mut self, tracer: &SourceTracer, scene: &Scene, origin: DVec3, dir: DVec3, stream: &mut SampleStream) {
+    /// `first`: the first hit along the ray when the caller has traced it already
+    /// (`Some(scene.intersect(origin, dir, ∞))`), saving that ray query for path tracing.
+    pub fn trace(
+        &mut self,
+        tracer: &SourceTracer,
+        scene: &Scene,
+        origin: DVec3,
+        dir: DVec3,
+        first: Option<Option<Hit>>,
+        stream: &mut SampleStream,
+    ) {
         self.bins.iter_mut().for_each(|b| *b = [0.0; 3]);
         self.vertices = 0;
         let total = match tracer {
             SourceTracer::Path(p) => {
                 let start =
                     PathStart { origin, dir, tmax: f64::INFINITY, depth: 1, pdf_dir: 1.0, delta: true, throughput: Color::splat(1.0) };
-                p.trace_from(scene, &start, stream, self)
+                p.trace_from_known(scene, &start, first, stream, self)
             }
             SourceTracer::Bdpt(b) => {
                 let ray = CameraSample { pixel: [0, 0], film: [0.5, 0.5], origin, dir, tmin: 0.0, tmax: f64::INFINITY, weight: 1.0 };

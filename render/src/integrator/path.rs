@@ -263,6 +263,22 @@ impl PathIntegrator {
     /// `rec.begin` is not called.
     #[inline]
     pub fn trace_from<R: PathRecorder>(&self, scene: &Scene, start: &PathStart, stream: &mut SampleStream, rec: &mut R) -> Color {
+        self.trace_from_known(scene, start, None, stream, rec)
+    }
+
+    /// [`PathIntegrator::trace_from`] when the caller has already traced the start ray:
+    /// `first` is `Some(scene.intersect(start.origin, start.dir, start.tmax))`, used in
+    /// place of that trace (the same path, one ray query fewer); `None` traces it.
+    #[inline]
+    pub fn trace_from_known<R: PathRecorder>(
+        &self,
+        scene: &Scene,
+        start: &PathStart,
+        first: Option<Option<crate::shape::Hit>>,
+        stream: &mut SampleStream,
+        rec: &mut R,
+    ) -> Color {
+        let mut first = first;
         let max_depth = if self.max_depth < 0 { u32::MAX } else { self.max_depth as u32 };
         let mut result = Color::zero();
         let mut throughput = start.throughput;
@@ -278,7 +294,10 @@ impl PathIntegrator {
             return result;
         }
         loop {
-            let hit = scene.intersect(o, d, tmax);
+            let hit = match first.take() {
+                Some(known) => known,
+                None => scene.intersect(o, d, tmax),
+            };
             let Some(hit) = hit else {
                 if let Some(ei) = scene.environment {
                     if !(self.hide_emitters && depth == 0) {

@@ -57,7 +57,7 @@ fn run_terms(
 }
 
 /// `total += image`, pixel by pixel and channel by channel.
-fn add_image(total: &mut [[f64; 3]], image: &[[f64; 3]]) {
+pub(crate) fn add_image(total: &mut [[f64; 3]], image: &[[f64; 3]]) {
     for (t, p) in total.iter_mut().zip(image) {
         for c in 0..3 {
             t[c] += p[c];
@@ -107,7 +107,7 @@ fn derivative_image_of(ctx: &Context<'_>, terms: &[Arc<dyn DerivativeTerm>], dir
     DerivativeImage { width: w, height: h, pixels: total, per_term, reports }
 }
 
-fn run_image(term: &dyn PreparedTerm, pixels: usize, direction: &(dyn Fn(u32) -> f64 + Sync)) -> (Vec<[f64; 3]>, u64) {
+pub(crate) fn run_image(term: &dyn PreparedTerm, pixels: usize, direction: &(dyn Fn(u32) -> f64 + Sync)) -> (Vec<[f64; 3]>, u64) {
     let blocks = term.blocks();
     let shards: Vec<(Vec<[f64; 3]>, u64)> = (0..SHARDS)
         .into_par_iter()

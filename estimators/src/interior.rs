@@ -256,6 +256,10 @@ impl crate::term::DerivativeTerm for InteriorTerm {
         "interior"
     }
 
+    fn honours_pixel_spp(&self) -> bool {
+        true
+    }
+
     fn prepare<'a>(&self, ctx: &'a crate::term::Context<'a>) -> Option<Box<dyn crate::term::PreparedTerm + 'a>> {
         let moves_implicit = ctx.scene.shapes.iter().enumerate().any(|(i, s)| s.is_implicit() && ctx.space.moves(i));
         if !moves_implicit {
@@ -265,7 +269,8 @@ impl crate::term::DerivativeTerm for InteriorTerm {
             return Some(Box::new(crate::interior_bdpt::PreparedInteriorBdpt::new(ctx)));
         }
         let integrator = isopath_render::integrator::PathIntegrator::from_settings(&ctx.scene.integrator);
-        let forward = ctx.forward.filter(|f| f.matches(ctx.scene, ctx.space, ctx.spp, ctx.seed));
+        // The record holds `spp` paths per pixel: it cannot serve a per-pixel budget.
+        let forward = ctx.forward.filter(|f| ctx.pixel_spp.is_none() && f.matches(ctx.scene, ctx.space, ctx.spp, ctx.seed));
         Some(Box::new(PreparedInterior { ctx, integrator, forward }))
     }
 }
@@ -280,11 +285,11 @@ impl crate::term::PreparedTerm for PreparedInterior<'_> {
         use isopath_render::sampler::SampleStream;
         let scene = self.ctx.scene;
         let w = scene.film.width;
-        let spp = self.ctx.spp.max(1);
         let mut rec = PathRecord::new();
         let mut scratch = InteriorScratch::default();
         for x in 0..w {
             let pixel = y * w + x;
+            let spp = self.ctx.pixel_spp.map_or(self.ctx.spp, |m| m[pixel]).max(1);
             for s in 0..spp {
                 if self.forward.as_ref().is_some_and(|f| !f.touches(pixel, s)) {
                     continue;
@@ -303,6 +308,7 @@ impl crate::term::PreparedTerm for PreparedInterior<'_> {
     fn summary(&self) -> String {
         match &self.forward {
             Some(f) => format!("path replay, {} spp, {} of {} forward paths retraced", self.ctx.spp, f.flagged(), f.samples()),
+            None if self.ctx.pixel_spp.is_some() => "path replay, spp per pixel".to_string(),
             None => format!("path replay, {} spp", self.ctx.spp),
         }
     }

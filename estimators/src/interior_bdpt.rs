@@ -41,12 +41,18 @@ use crate::term::{Context, PreparedTerm};
 pub struct PreparedInteriorBdpt<'a> {
     ctx: &'a Context<'a>,
     integrator: BdptIntegrator,
+    /// Camera samples per pixel on average ([`Context::pixel_spp`] or `spp`).
+    mean_spp: f64,
 }
 
 impl<'a> PreparedInteriorBdpt<'a> {
     /// Prepare for `ctx` (the scene's integrator settings are used).
     pub fn new(ctx: &'a Context<'a>) -> Self {
-        PreparedInteriorBdpt { ctx, integrator: BdptIntegrator::from_settings(&ctx.scene.integrator) }
+        let mean_spp = match ctx.pixel_spp {
+            Some(m) => m.iter().map(|&n| n.max(1) as f64).sum::<f64>() / m.len().max(1) as f64,
+            None => ctx.spp.max(1) as f64,
+        };
+        PreparedInteriorBdpt { ctx, integrator: BdptIntegrator::from_settings(&ctx.scene.integrator), mean_spp }
     }
 }
 
@@ -189,13 +195,16 @@ impl PreparedTerm for PreparedInteriorBdpt<'_> {
         let scene = self.ctx.scene;
         let film = &scene.film;
         let w = film.width;
-        let spp = self.ctx.spp.max(1);
-        let inv = 1.0 / spp as f64;
+        // Light-tracing splats estimate the whole image from all camera samples: weight
+        // 1/(mean spp); the camera strategies weight by their own pixel's count.
+        let splat_inv = 1.0 / self.mean_spp;
         let mut rec = BdptRecord::default();
         let mut scratch = (Stencil::new(), Stencil::new());
         let mut pixels: SmallVec<[(usize, f64); 32]> = SmallVec::new();
         for x in 0..w {
             let pixel = y * w + x;
+            let spp = self.ctx.pixel_spp.map_or(self.ctx.spp, |m| m[pixel]).max(1);
+            let inv = 1.0 / spp as f64;
             for s in 0..spp {
                 let mut stream = SampleStream::new(self.ctx.seed, pixel as u64, s as u64, 0);
                 let cam = generate_camera_sample(scene, x as u32, y as u32, &mut stream);
@@ -205,7 +214,7 @@ impl PreparedTerm for PreparedInteriorBdpt<'_> {
                     let Some(rgb) = replay_strategy(tape, scene, self.ctx.space, &rec, e, &mut scratch) else { continue };
                     pixels.clear();
                     match e.splat {
-                        Some(pos) => film.footprint(pos, |j, fw| pixels.push((j, fw * inv))),
+                        Some(pos) => film.footprint(pos, |j, fw| pixels.push((j, fw * splat_inv))),
                         None => pixels.push((pixel, cam.weight * inv)),
                     }
                     out.add(tape, &pixels, rgb);

@@ -52,6 +52,7 @@
 
 #![deny(missing_docs)]
 
+pub mod allocate;
 pub mod attach;
 pub mod coefficients;
 pub mod colormap;
@@ -71,6 +72,7 @@ pub mod spec;
 pub mod term;
 pub mod validate;
 
+pub use allocate::{derivative_image_auto, Allocation, AllocationSettings, Goal};
 pub use driver::{derivative_image, gradient, gradient_after_forward, DerivativeImage, TermReport};
 pub use output::SampleOutput;
 pub use params::{ParamBlock, ParamKind, ParamSpace};

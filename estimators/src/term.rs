@@ -36,12 +36,16 @@ pub struct Context<'a> {
     /// rendered with this context's seed and spp: terms that re-trace camera paths may
     /// skip the others (their derivative is zero). `None`: trace everything.
     pub forward: Option<&'a ForwardPaths>,
+    /// Samples per pixel, pixel by pixel (row-major, ≥ 1 each), for the terms that honour
+    /// it ([`DerivativeTerm::honours_pixel_spp`]) in place of `spp`: adaptive sampling
+    /// ([`crate::allocate`]). `None`: `spp` everywhere.
+    pub pixel_spp: Option<&'a [u32]>,
 }
 
 impl<'a> Context<'a> {
     /// A context without a forward record.
     pub fn new(scene: &'a Scene, space: &'a ParamSpace, spp: u32, seed: u64) -> Context<'a> {
-        Context { scene, space, spp, seed, forward: None }
+        Context { scene, space, spp, seed, forward: None, pixel_spp: None }
     }
 }
 
@@ -75,6 +79,12 @@ pub trait DerivativeTerm: Send + Sync {
     /// Precompute what the term needs for this scene and these parameters, or `None` when
     /// the term cannot contribute (the planner: no silhouette on screen, nothing moves…).
     fn prepare<'a>(&self, ctx: &'a Context<'a>) -> Option<Box<dyn PreparedTerm + 'a>>;
+    /// Whether the term draws [`Context::pixel_spp`] samples in each pixel when given
+    /// (pixel-driven terms such as the interior): the budget allocation then spreads its
+    /// samples over pixels by their variance. Terms that ignore the map say `false`.
+    fn honours_pixel_spp(&self) -> bool {
+        false
+    }
 }
 
 impl fmt::Debug for dyn DerivativeTerm {
@@ -113,6 +123,10 @@ pub struct Scaled<T> {
 impl<T: DerivativeTerm> DerivativeTerm for Scaled<T> {
     fn name(&self) -> &str {
         self.term.name()
+    }
+
+    fn honours_pixel_spp(&self) -> bool {
+        self.term.honours_pixel_spp()
     }
 
     fn prepare<'a>(&self, ctx: &'a Context<'a>) -> Option<Box<dyn PreparedTerm + 'a>> {

@@ -39,7 +39,20 @@ fn help_exits_zero_and_lists_the_flags() {
         (env!("CARGO_BIN_EXE_render"), &["--spp", "--seed", "--threads", "-D", "-o", "[default: render.exr]"]),
         (
             env!("CARGO_BIN_EXE_derivative"),
-            &["--param", "--spp", "--terms", "--fd", "--compare", "--boundary-scale", "--integrator", "-D", "-o", "[default: all]"],
+            &[
+                "--param",
+                "--spp",
+                "--error",
+                "--budget",
+                "--terms",
+                "--fd",
+                "--compare",
+                "--boundary-scale",
+                "--integrator",
+                "-D",
+                "-o",
+                "[default: all]",
+            ],
         ),
         (
             env!("CARGO_BIN_EXE_optimize"),
@@ -81,6 +94,8 @@ fn bad_values_name_the_flag_and_the_accepted_values() {
         &["--terms", "boundary", "interior", "primary", "secondary"],
     );
     assert_mentions(&refused(derivative, &["s.xml", "--param", "offset:a", "--fd", "-1"]), &["--fd", "positive"]);
+    assert_mentions(&refused(derivative, &["s.xml", "--param", "offset:a", "--error", "0.05", "--spp", "4"]), &["--error", "--spp"]);
+    assert_mentions(&refused(derivative, &["s.xml", "--param", "offset:a", "--boundary-scale", "0.5"]), &["--boundary-scale", "--spp"]);
     assert_mentions(&refused(optimize, &["--terms", "interiro"]), &["--terms", "interiro", "interior", "primary", "secondary"]);
     assert_mentions(&refused(optimize, &["--stages", "0:16,x"]), &["--stages", "iteration:resolution"]);
     assert_mentions(&refused(optimize, &["--itertions", "3"]), &["--itertions", "--iterations"]);

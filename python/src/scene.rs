@@ -439,7 +439,7 @@ impl PyScene {
         let scene = &self.current;
         let start = Instant::now();
         let img = py.detach(|| {
-            let ctx = Context { scene, space: &space, spp, seed, forward: None };
+            let ctx = Context { scene, space: &space, spp, seed, forward: None, pixel_spp: None };
             derivative_image(&ctx, &terms, &|j| d[j as usize])
         });
         self.last_seconds = start.elapsed().as_secs_f64();

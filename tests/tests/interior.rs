@@ -236,7 +236,12 @@ fn direct_scenes_are_differentiated_as_direct_light() {
     unbounded.integrator.kind = IntegratorKind::Path;
     let space = isopath_tests::scalar_space(ParamKind::Offset);
     let image = |scene: &Scene| {
-        derivative_image(&Context { scene, space: &space, spp: 4, seed: 3, forward: None }, &terms("interior,primary"), &|_| 1.0).pixels
+        derivative_image(
+            &Context { scene, space: &space, spp: 4, seed: 3, forward: None, pixel_spp: None },
+            &terms("interior,primary"),
+            &|_| 1.0,
+        )
+        .pixels
     };
     let d = image(&direct);
     assert!(d.iter().flatten().any(|v| *v != 0.0), "the walls' offset moves nothing");

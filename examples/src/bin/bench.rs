@@ -174,14 +174,14 @@ fn main() {
         let mut space = ParamSpace::new();
         space.add_translation(shape, DVec3::X);
         for name in ["interior", "primary", "secondary"] {
-            let ctx = Context { scene, space: &space, spp: reference_spp, seed: 99, forward: None };
+            let ctx = Context { scene, space: &space, spp: reference_spp, seed: 99, forward: None, pixel_spp: None };
             let reference = derivative_image(&ctx, &only(name), &dir);
             if !reference.reports.iter().any(|r| r.ran) || reference.pixels.iter().all(|p| p.iter().all(|&c| c == 0.0)) {
                 println!("{scene_name:<14} {name:<10}   (no contribution on this scene)");
                 continue;
             }
             for &spp in budgets {
-                let ctx = Context { scene, space: &space, spp, seed: 1, forward: None };
+                let ctx = Context { scene, space: &space, spp, seed: 1, forward: None, pixel_spp: None };
                 let t0 = Instant::now();
                 let d = derivative_image(&ctx, &only(name), &dir);
                 let secs = t0.elapsed().as_secs_f64();
@@ -268,10 +268,10 @@ fn main() {
             let (t0, c0) = (Instant::now(), cpu_seconds());
             let mut grad: GradBuffer<f32> = GradBuffer::new(space.len(), isopath_estimators::driver::SHARDS);
             let reports = if reuse {
-                let ctx = Context { scene: &scene, space: &space, spp: 64, seed: scene.sampler.seed, forward: None };
+                let ctx = Context { scene: &scene, space: &space, spp: 64, seed: scene.sampler.seed, forward: None, pixel_spp: None };
                 gradient_after_forward(&ctx, &grad_terms, &paths, &adjoint, &mut grad)
             } else {
-                let ctx = Context { scene: &scene, space: &space, spp: 64, seed: 3, forward: None };
+                let ctx = Context { scene: &scene, space: &space, spp: 64, seed: 3, forward: None, pixel_spp: None };
                 gradient(&ctx, &grad_terms, &adjoint, &mut grad)
             };
             let total = grad.reduce();

@@ -1,4 +1,4 @@
-//! `derivative SCENE.xml --param SPEC [--spp N] [--seed S] [--terms interior,primary,...]
+//! `derivative SCENE.xml --param SPEC [--error E | --budget SECONDS | --spp N [--boundary-scale S]] [--seed S] [--terms interior,primary,...]
 //!  [--fd H] [--integrator path|bdpt] [-D name=value]... [-o OUT.exr]`
 //!
 //! Renders the derivative image of a scene with respect to one parameter — SPEC is
@@ -9,8 +9,13 @@
 //! Writes OUT.exr (signed f32 RGB) and, beside it, OUT.png in a diverging colour map
 //! (blue negative, red positive, scaled to the 99th percentile of |value|). Prints the
 //! image sum and the time taken; with `--compare REF.exr`, also the relative RMSE against
-//! a reference derivative image (e.g. one made with `--fd`). `--boundary-scale S` sets the
-//! boundary terms' samples per pixel to S × spp (default 1; the primary term takes half).
+//! a reference derivative image (e.g. one made with `--fd`).
+//!
+//! Budgets: by default each term's samples per pixel are chosen by a short pilot
+//! ([`isopath_estimators::allocate`], docs/math.md (M53)) for a predicted relative RMSE of
+//! 0.05 at the least time; `--error E` sets another target and `--budget SECONDS` spends
+//! a time instead. `--spp N` (and `--boundary-scale S`: the boundary terms' samples per
+//! pixel as S × spp, the primary term taking half; default 1) sets the budgets by hand.
 //! `--integrator path|bdpt` replaces the scene file's integrator (depth settings kept,
 //! [`isopath_render::Scene::set_integrator`]) for the derivative estimators and the
 //! `--fd` renders alike.
@@ -23,7 +28,7 @@ use clap::Parser;
 use isopath_estimators::colormap::{diverging, robust_scale};
 use isopath_estimators::spec::ParamSpec;
 use isopath_estimators::validate::image_sum;
-use isopath_estimators::{derivative_image, Context, TermOptions, TermRegistry};
+use isopath_estimators::{derivative_image, derivative_image_auto, AllocationSettings, Context, Goal, TermOptions, TermRegistry};
 use isopath_examples::cli::{at_least, define, positive, term_list, Integrator};
 use isopath_render::image_io::write_exr;
 use isopath_render::{render, xml, Image, RenderOptions};
@@ -40,9 +45,15 @@ struct Args {
     /// The parameter: translate:ID:x|y|z, rotate:ID:x|y|z, offset:ID or voxel:ID:i,j,k (ID: a shape's id).
     #[arg(long, value_name = "SPEC")]
     param: String,
-    /// Samples per pixel [default: the scene file's sampler].
+    /// Samples per pixel of every term, set by hand [default: chosen per term for --error; the scene file's sampler with --fd].
     #[arg(long, value_name = "N", value_parser = at_least(1u32))]
     spp: Option<u32>,
+    /// Target relative RMSE: each term's samples per pixel are chosen by a pilot to reach it in the least time [default: 0.05].
+    #[arg(long, value_name = "E", value_parser = positive, allow_negative_numbers = true, conflicts_with_all = ["spp", "budget", "boundary_scale", "fd"])]
+    error: Option<f64>,
+    /// Spend about this many seconds, split across the terms by a pilot for the least error.
+    #[arg(long, value_name = "SECONDS", value_parser = positive, allow_negative_numbers = true, conflicts_with_all = ["spp", "boundary_scale", "fd"])]
+    budget: Option<f64>,
     /// Seed of the random numbers [default: the scene file's sampler].
     #[arg(long, value_name = "S")]
     seed: Option<u64>,
@@ -61,9 +72,15 @@ struct Args {
     /// Print the relative RMSE against this reference derivative image (e.g. one made with --fd).
     #[arg(long, value_name = "REF.exr")]
     compare: Option<PathBuf>,
-    /// Boundary terms' samples per pixel as a multiple of spp (the primary term takes half).
-    #[arg(long, value_name = "S", value_parser = positive, allow_negative_numbers = true, default_value_t = TermOptions::images().boundary_scale)]
-    boundary_scale: f64,
+    /// Samples per pixel of each pilot batch per term, for --error and --budget.
+    #[arg(long, value_name = "N", value_parser = at_least(1u32), default_value_t = AllocationSettings::default().pilot_spp, conflicts_with = "spp")]
+    pilot_spp: u32,
+    /// Independent pilot batches per term (their spread is each term's variance), for --error and --budget.
+    #[arg(long, value_name = "B", value_parser = at_least(2u32), default_value_t = AllocationSettings::default().pilot_batches, conflicts_with = "spp")]
+    pilot_batches: u32,
+    /// With --spp: boundary terms' samples per pixel as a multiple of spp (the primary term takes half) [default: 1].
+    #[arg(long, value_name = "S", value_parser = positive, allow_negative_numbers = true, requires = "spp")]
+    boundary_scale: Option<f64>,
     /// Replace the scene file's integrator (depth settings kept) [default: the scene file's].
     #[arg(long, value_enum)]
     integrator: Option<Integrator>,
@@ -104,10 +121,34 @@ fn run(a: Args) -> Result<(), String> {
         }
         None => {
             let (space, index) = spec.space(&scene);
-            let ctx = Context { scene: &scene, space: &space, spp, seed, forward: None };
+            let ctx = Context { scene: &scene, space: &space, spp, seed, forward: None, pixel_spp: None };
             let direction = move |j: u32| if j == index { 1.0 } else { 0.0 };
-            let terms = TermRegistry::builtin().parse(&a.terms, &TermOptions::images().with_boundary_scale(a.boundary_scale))?;
-            let d = derivative_image(&ctx, &terms, &direction);
+            let options = TermOptions::images().with_boundary_scale(a.boundary_scale.unwrap_or(TermOptions::images().boundary_scale));
+            let terms = TermRegistry::builtin().parse(&a.terms, &options)?;
+            let d = match (a.spp, a.budget) {
+                (Some(_), _) => derivative_image(&ctx, &terms, &direction),
+                (None, budget) => {
+                    let goal = match budget {
+                        Some(seconds) => Goal::Seconds(seconds),
+                        None => Goal::RelativeError(a.error.unwrap_or(0.05)),
+                    };
+                    let settings = AllocationSettings {
+                        goal,
+                        pilot_spp: a.pilot_spp,
+                        pilot_batches: a.pilot_batches,
+                        ..AllocationSettings::default()
+                    };
+                    let (d, allocation) = derivative_image_auto(&ctx, &terms, &direction, &settings);
+                    eprintln!(
+                        "  budget split by a {:.2} s pilot; predicted relative RMSE {:.4}:",
+                        allocation.pilot_seconds, allocation.predicted_error
+                    );
+                    for line in allocation.lines() {
+                        eprintln!("    {line}");
+                    }
+                    d
+                }
+            };
             for r in &d.reports {
                 let state = if r.ran { format!("{:.3} s", r.time.as_secs_f64()) } else { "skipped".into() };
                 eprintln!(

@@ -13,7 +13,7 @@
 //!
 //! Within a pixel-driven term that honours [`Context::pixel_spp`] (the interior), the
 //! same rule holds across pixels: pixel k gets n̄ s_k samples with the shape s_k ∝ σ_k
-//! (the pilot's per-pixel spread, smoothed over 3×3 pixels and floored), which on a
+//! (the pilot's per-pixel spread, smoothed over 5×5 pixels and floored), which on a
 //! translated sphere puts the samples where the shading derivative is large: near the
 //! silhouette and on the lit side. The shape is fixed from the pilot, whose samples then
 //! serve only the estimate of σ (a pixel's weight must not depend on its own samples).
@@ -58,9 +58,9 @@ pub struct AllocationSettings {
 }
 
 impl Default for AllocationSettings {
-    /// A relative error of 0.05 from four pilot batches of 4 spp each, adaptive over pixels.
+    /// A relative error of 0.05 from four pilot batches of 2 spp each, adaptive over pixels.
     fn default() -> Self {
-        AllocationSettings { goal: Goal::RelativeError(0.05), pilot_spp: 4, pilot_batches: 4, max_spp: 1 << 16, adaptive_pixels: true }
+        AllocationSettings { goal: Goal::RelativeError(0.05), pilot_spp: 2, pilot_batches: 4, max_spp: 1 << 16, adaptive_pixels: true }
     }
 }
 
@@ -263,16 +263,17 @@ impl Batches {
     }
 }
 
-/// The per-pixel shape s_k ∝ σ_k (mean 1) from per-pixel variances: smoothed over 3×3
-/// pixels (a few batches see a rare large sample in one pixel only) and floored at a
-/// tenth of the mean σ, so that no pixel is starved.
+/// The per-pixel shape s_k ∝ σ_k (mean 1) from per-pixel variances: averaged over
+/// (2 [`SHAPE_RADIUS`] + 1)² pixels (a few batches see a rare large sample in one pixel
+/// only, and its neighbours are as likely to have one) and floored at [`SHAPE_FLOOR`] of
+/// the mean σ, so that no pixel is starved.
 fn pixel_shape(variances: &[f64], width: usize, height: usize) -> Vec<f64> {
     let mut smooth = vec![0.0; variances.len()];
     for y in 0..height {
         for x in 0..width {
             let (mut sum, mut n) = (0.0, 0.0);
-            for yy in y.saturating_sub(1)..(y + 2).min(height) {
-                for xx in x.saturating_sub(1)..(x + 2).min(width) {
+            for yy in y.saturating_sub(SHAPE_RADIUS)..(y + SHAPE_RADIUS + 1).min(height) {
+                for xx in x.saturating_sub(SHAPE_RADIUS)..(x + SHAPE_RADIUS + 1).min(width) {
                     sum += variances[yy * width + xx];
                     n += 1.0;
                 }
@@ -284,10 +285,20 @@ fn pixel_shape(variances: &[f64], width: usize, height: usize) -> Vec<f64> {
     if !(mean > 0.0 && mean.is_finite()) {
         return vec![1.0; variances.len()];
     }
-    let floored: Vec<f64> = smooth.iter().map(|s| s.max(0.1 * mean)).collect();
+    let floored: Vec<f64> = smooth.iter().map(|s| s.max(SHAPE_FLOOR * mean)).collect();
     let norm = floored.iter().sum::<f64>() / floored.len() as f64;
     floored.iter().map(|s| s / norm).collect()
 }
+
+/// The least σ a pixel's shape assumes, as a fraction of the mean: a pixel whose pilot saw
+/// no large sample still gets about this share of the mean budget, which bounds what a
+/// rare large sample there costs. On the translated grid sphere (4 seeds each, FD
+/// reference), floors of 0.1 / 0.15 / 0.25 took 2.1–8.4 / 2.1–4.9 / 2.2–3.8 s for the
+/// same error: lower floors win on average and lose badly when the pilot misses a tail.
+const SHAPE_FLOOR: f64 = 0.25;
+
+/// Half-width in pixels of the window the per-pixel variances are averaged over.
+const SHAPE_RADIUS: usize = 2;
 
 /// Samples per pixel for `mean_spp` on average spread by `shape` (≥ 1 each).
 fn pixel_map(shape: &[f64], mean_spp: u32) -> Vec<u32> {

@@ -88,7 +88,7 @@ impl TermRegistry {
         let mut r = TermRegistry::empty();
         r.register("interior", "material-form replay of sampled paths (docs/math.md, Interior term)", true, |_| Arc::new(InteriorTerm));
         r.register("primary", "camera silhouettes of moving implicit surfaces (docs/math.md, Primary boundary term)", true, |o| {
-            Arc::new(PrimaryTerm { budget: o.primary_budget() })
+            Arc::new(PrimaryTerm::with_budget(o.primary_budget()))
         });
         r.register(
             "secondary",

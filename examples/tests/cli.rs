@@ -69,7 +69,10 @@ fn help_exits_zero_and_lists_the_flags() {
                 "[default: 0:16,40:32,100:64]",
             ],
         ),
-        (env!("CARGO_BIN_EXE_bench"), &["--quick", "--gradient-only", "--grad-sizes", "--grad-terms", "--reference", "-o"]),
+        (
+            env!("CARGO_BIN_EXE_bench"),
+            &["--quick", "--gradient-only", "--grad-sizes", "--grad-terms", "--reference", "--targets", "--fd-sphere", "-o"],
+        ),
         (env!("CARGO_BIN_EXE_bidir_bench"), &["--quick", "--res", "--spp", "--seeds", "--ref-spp", "--ref-seeds", "--block", "--csv"]),
         (env!("CARGO_BIN_EXE_secondary_bench"), &["--quick", "--res", "--bidir-only"]),
         (env!("CARGO_BIN_EXE_mesh_to_vol"), &["--res", "--fill", "[default: 32]"]),

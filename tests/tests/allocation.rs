@@ -5,7 +5,9 @@
 
 use isopath_estimators::spec::ParamSpec;
 use isopath_estimators::validate::{relative_rmse, BatchStats};
-use isopath_estimators::{derivative_image, derivative_image_auto, AllocationSettings, Context, Goal, ParamSpace, TermOptions, TermRegistry};
+use isopath_estimators::{
+    derivative_image, derivative_image_auto, AllocationSettings, Context, Goal, ParamSpace, TermOptions, TermRegistry,
+};
 use isopath_render::{xml, Scene};
 
 /// The sphere-on-a-floor scene under its area light at `res`², with the parameter space

@@ -69,7 +69,7 @@ fn a_primary_term_off_by_fifteen_percent_fails() {
     use isopath_estimators::primary::PrimaryTerm;
     use isopath_estimators::{Scaled, TermOptions};
     let sphere: Arc<dyn ImplicitSurface> = Arc::new(Sphere::new(DVec3::new(0.1, 0.0, 0.0), 0.5));
-    let scaled = Scaled { term: PrimaryTerm { budget: TermOptions::images().primary_budget() }, factor: 0.85 };
+    let scaled = Scaled { term: PrimaryTerm::with_budget(TermOptions::images().primary_budget()), factor: 0.85 };
     let s = FdSettings { terms: vec![Arc::new(scaled)], ..primary(5e-3) };
     let r = measure_fd("sphere offset, primary × 0.85", &against_constant_background, sphere, ParamKind::Offset, &s);
     assert!(!r.passes(&s), "a 15% scale error must fail the harness: {r:?}");

@@ -15,6 +15,9 @@
 //! camera-side vertices with MIS over the strategies consistent with it). Points are drawn by [`Silhouette::sample`] (arc length per sample included);
 //! points hidden from the camera, behind it or off the film contribute nothing.
 
+use std::fmt;
+use std::sync::{Arc, Mutex};
+
 use isopath_autodiff::{Tape, Var};
 use isopath_render::sampler::SampleStream;
 use isopath_sdf::{ImplicitSurface, Stencil};
@@ -36,23 +39,64 @@ const MIN_SAMPLES: usize = 1024;
 const STREAM_TAG: u64 = 0x5052_494d_0000_0000; // "PRIM"
 
 /// The primary boundary term.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct PrimaryTerm {
     /// Silhouette samples per pixel of the image (the total budget is this times the
     /// pixel count).
     pub budget: Budget,
+    /// The silhouettes of the last preparation, reused while neither the surface nor the
+    /// camera changes (budget allocation prepares the term once per batch).
+    cache: SilhouetteCache,
+}
+
+impl PrimaryTerm {
+    /// The term with this budget.
+    pub fn with_budget(budget: Budget) -> PrimaryTerm {
+        PrimaryTerm { budget, cache: SilhouetteCache::default() }
+    }
 }
 
 impl Default for PrimaryTerm {
     /// Half as many silhouette samples per pixel as the interior's spp.
     fn default() -> Self {
-        PrimaryTerm { budget: Budget::PerSpp(0.5) }
+        PrimaryTerm::with_budget(Budget::PerSpp(0.5))
+    }
+}
+
+/// Silhouettes found by [`Silhouette::find`], keyed by the surface (by identity: the entry
+/// holds the surface, so it stays alive and unchanged while the entry does), the camera
+/// position and the leaf depth. Only the last preparation's entries are kept.
+#[derive(Clone, Default)]
+struct SilhouetteCache(Arc<Mutex<Vec<CacheEntry>>>);
+
+struct CacheEntry {
+    surface: Arc<dyn ImplicitSurface>,
+    camera: glam::DVec3,
+    depth: u32,
+    silhouette: Arc<Silhouette>,
+}
+
+impl fmt::Debug for SilhouetteCache {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let n = self.0.lock().map_or(0, |v| v.len());
+        write!(f, "SilhouetteCache({n} entries)")
+    }
+}
+
+impl SilhouetteCache {
+    /// The silhouette of `surface` seen from `camera`, from the cache or found now.
+    fn get(&self, previous: &[CacheEntry], surface: &Arc<dyn ImplicitSurface>, camera: glam::DVec3, depth: u32) -> Arc<Silhouette> {
+        previous
+            .iter()
+            .find(|e| Arc::ptr_eq(&e.surface, surface) && e.camera == camera && e.depth == depth)
+            .map(|e| e.silhouette.clone())
+            .unwrap_or_else(|| Arc::new(Silhouette::find(surface.as_ref(), camera, depth)))
     }
 }
 
 struct ShapeSilhouette {
     shape: usize,
-    silhouette: Silhouette,
+    silhouette: Arc<Silhouette>,
     /// Probability of choosing this shape for a sample.
     pick: f64,
 }
@@ -86,17 +130,23 @@ impl DerivativeTerm for PrimaryTerm {
     fn prepare<'a>(&self, ctx: &'a Context<'a>) -> Option<Box<dyn PreparedTerm + 'a>> {
         let camera = ctx.scene.camera.position();
         let mut shapes = Vec::new();
+        let mut cache = self.cache.0.lock().unwrap_or_else(|e| e.into_inner());
+        let mut entries = Vec::new();
         for (i, s) in ctx.scene.shapes.iter().enumerate() {
             let Some(surface) = s.implicit() else { continue };
             if !ctx.space.moves(i) {
                 continue;
             }
             let (extent, cell) = feature_size(surface.as_ref());
-            let silhouette = Silhouette::find(surface.as_ref(), camera, leaf_depth(extent, cell));
+            let depth = leaf_depth(extent, cell);
+            let silhouette = self.cache.get(&cache, surface, camera, depth);
+            entries.push(CacheEntry { surface: surface.clone(), camera, depth, silhouette: silhouette.clone() });
             if !silhouette.is_empty() {
                 shapes.push(ShapeSilhouette { shape: i, silhouette, pick: 0.0 });
             }
         }
+        *cache = entries;
+        drop(cache);
         if shapes.is_empty() {
             return None;
         }

@@ -1,5 +1,7 @@
 //! `bench [--quick] [--gradient-only] [--grad-sizes 64,128,256] [--grad-terms LIST] [--reference FD.exr] [--replot CSV] [-o DIR]`:
-//! the performance table of isopath.
+//! the performance table of isopath; `bench --targets [--fd-sphere FD.exr] [--fd-sphere-grid FD.exr] [--mitsuba-rate R] [--with-512]`:
+//! the figures of its targets beside their goals (forward speed, derivative images at the
+//! `derivative` binary's default budgets, the 256³ gradient against the forward render).
 //!
 //! Test scenes: the sphere-on-a-floor benchmark scene — a tricubic grid sphere (radius
 //! 0.3) on a diffuse floor under a 0.8 × 0.8 area light, 128 × 128, max depth 3
@@ -35,7 +37,10 @@ use isopath_estimators::driver::gradient_after_forward;
 use isopath_estimators::forward::render_recording;
 use isopath_estimators::spec::replace_surface;
 use isopath_estimators::validate::relative_rmse;
-use isopath_estimators::{builtin_terms, derivative_image, gradient, Context, ParamSpace, TermList, TermOptions, TermRegistry};
+use isopath_estimators::{
+    builtin_terms, derivative_image, derivative_image_auto, gradient, AllocationSettings, Context, ParamSpace, TermList, TermOptions,
+    TermRegistry,
+};
 use isopath_examples::cli::{positive_list, term_list};
 use isopath_examples::plot::{Chart, Scale, Series, PALETTE};
 use isopath_render::{render, xml, RenderOptions, Scene};
@@ -118,6 +123,23 @@ struct Args {
     /// Finite-difference derivative image of the sphere-on-a-floor scene to measure the full derivative against.
     #[arg(long, value_name = "FD.exr")]
     reference: Option<PathBuf>,
+    /// Measure only the targets of the performance table (forward speed, derivative images
+    /// of sphere_floor.xml and sphere_floor_grid.xml at the default budgets, the 256³
+    /// gradient) and print them beside their goals.
+    #[arg(long)]
+    targets: bool,
+    /// With --targets: FD reference of sphere_floor.xml (derivative ... --param translate:ball:x --fd 0.002).
+    #[arg(long, value_name = "FD.exr", requires = "targets")]
+    fd_sphere: Option<PathBuf>,
+    /// With --targets: FD reference of sphere_floor_grid.xml, made the same way.
+    #[arg(long, value_name = "FD.exr", requires = "targets")]
+    fd_sphere_grid: Option<PathBuf>,
+    /// With --targets: Mitsuba 3's forward samples per second on the 64³ grid scene, measured on this machine, for the ratio.
+    #[arg(long, value_name = "RATE", requires = "targets")]
+    mitsuba_rate: Option<f64>,
+    /// With --targets: also the 512³ gradient (about 3 GB).
+    #[arg(long, requires = "targets")]
+    with_512: bool,
     /// Output directory.
     #[arg(short = 'o', value_name = "DIR", default_value = "bench-out")]
     out: PathBuf,
@@ -141,6 +163,10 @@ fn main() {
     }
     let threads = rayon::current_num_threads();
     println!("isopath bench on {threads} threads{}", if quick { " (quick)" } else { "" });
+    if args.targets {
+        targets(&args);
+        return;
+    }
     let mut rows: Vec<Row> = Vec::new();
 
     let skip_terms = args.gradient_only;
@@ -245,49 +271,9 @@ fn main() {
     };
     let grad_terms = TermRegistry::builtin().parse(&args.grad_terms, &TermOptions::gradients()).expect("a list checked by term_list");
     for &n in &sizes {
-        let scene = grid_scene(n, 64);
-        let mut space = ParamSpace::new();
-        let surface = scene.shapes[ball].implicit().unwrap().clone();
-        space.add_grid_values(ball, surface.as_ref());
-        let (t0, c0) = (Instant::now(), cpu_seconds());
-        let img = render(&scene, &RenderOptions::default()).image;
-        let (fwd, fwd_cpu) = (t0.elapsed().as_secs_f64(), cpu_seconds() - c0);
-        let (t0, c0) = (Instant::now(), cpu_seconds());
-        let (recorded, paths) = render_recording(&scene, &space, &RenderOptions::default());
-        let (rec, rec_cpu) = (t0.elapsed().as_secs_f64(), cpu_seconds() - c0);
-        assert_eq!(recorded.image.data, img.data, "the recording render must give the forward image");
-        let paths = Arc::new(paths.expect("path integrator"));
-        println!(
-            "  {n}³ ({:.1} M values): forward {fwd:.2} s (CPU {fwd_cpu:.2} s); recording forward {rec:.2} s (CPU {rec_cpu:.2} s), {:.0}% of the paths touch the surface",
-            space.len() as f64 / 1e6,
-            100.0 * paths.flagged() as f64 / paths.samples() as f64
-        );
-        // Adjoint of ½‖I − T‖² against a target 10% darker: ∂L/∂I = I − T = 0.1 I.
-        let adjoint: Vec<[f32; 3]> = img.data.iter().map(|p| [0.1 * p[0], 0.1 * p[1], 0.1 * p[2]]).collect();
-        for reuse in [false, true] {
-            let (t0, c0) = (Instant::now(), cpu_seconds());
-            let mut grad: GradBuffer<f32> = GradBuffer::new(space.len(), isopath_estimators::driver::SHARDS);
-            let reports = if reuse {
-                let ctx = Context { scene: &scene, space: &space, spp: 64, seed: scene.sampler.seed, forward: None, pixel_spp: None };
-                gradient_after_forward(&ctx, &grad_terms, &paths, &adjoint, &mut grad)
-            } else {
-                let ctx = Context { scene: &scene, space: &space, spp: 64, seed: 3, forward: None, pixel_spp: None };
-                gradient(&ctx, &grad_terms, &adjoint, &mut grad)
-            };
-            let total = grad.reduce();
-            let split: Vec<String> = reports.iter().map(|r| format!("{} {:.2} s", r.name, r.time.as_secs_f64())).collect();
-            let (secs, cpu) = (t0.elapsed().as_secs_f64(), cpu_seconds() - c0);
-            let nonzero = total.iter().filter(|g| **g != 0.0).count();
-            let how = if reuse { "after the recording forward" } else { "independent seed, all paths retraced" };
-            println!(
-                "    gradient, {how}: {secs:.2} s = {:.2}× forward [{}]; CPU {cpu:.2} s = {:.2}× forward; {nonzero} non-zero; peak RSS so far {:.0} MiB",
-                secs / fwd,
-                split.join(", "),
-                cpu / fwd_cpu,
-                peak_rss_mib()
-            );
-            let what = format!("gradient {n}^3{}", if reuse { " reusing forward paths" } else { "" });
-            rows.push(Row { scene: SCENE_NAME, what, spp: 64, seconds: secs, cpu, error: f64::NAN, peak_mib: peak_rss_mib() });
+        for m in measure_gradient(n, &grad_terms) {
+            let what = format!("gradient {n}^3{}", if m.reuse { " reusing forward paths" } else { "" });
+            rows.push(Row { scene: SCENE_NAME, what, spp: 64, seconds: m.seconds, cpu: m.cpu, error: f64::NAN, peak_mib: m.peak_mib });
         }
     }
 
@@ -295,6 +281,162 @@ fn main() {
         eprintln!("bench: {e}");
         std::process::exit(1);
     }
+}
+
+/// Forward samples per second of the 64³ grid scene at `spp` (after a warm-up render).
+fn forward_rate(spp: u32) -> f64 {
+    let scene = grid_scene(64, spp);
+    render(&scene, &RenderOptions { spp: Some(4), ..Default::default() });
+    let t0 = Instant::now();
+    render(&scene, &RenderOptions::default());
+    (scene.film.pixel_count() * spp as usize) as f64 / t0.elapsed().as_secs_f64()
+}
+
+/// The derivative image of a translation of `ball` along x in the scene file `name` at the
+/// default budgets of the `derivative` binary, three seeds: (seconds, relative RMSE against
+/// `reference` if given, predicted error) per run.
+fn default_derivative(name: &str, reference: Option<&Path>) -> Vec<(f64, Option<f64>, f64)> {
+    let path = format!("{}/scenes/{name}", env!("CARGO_MANIFEST_DIR"));
+    let scene = xml::load_file(&path, &[]).expect("built-in scene");
+    let spec = isopath_estimators::spec::ParamSpec::parse("translate:ball:x", &scene).expect("shape id 'ball'");
+    let (space, index) = spec.space(&scene);
+    let direction = move |j: u32| if j == index { 1.0 } else { 0.0 };
+    let terms = TermRegistry::builtin().default_set(&TermOptions::images());
+    let reference = reference.map(|p| isopath_render::image_io::read_exr(p).unwrap_or_else(|e| panic!("{e}")).to_f64());
+    (1..=3u64)
+        .map(|seed| {
+            let t0 = Instant::now();
+            let ctx = Context::new(&scene, &space, 1, seed);
+            let (d, allocation) = derivative_image_auto(&ctx, &terms, &direction, &AllocationSettings::default());
+            let secs = t0.elapsed().as_secs_f64();
+            let error = reference.as_ref().map(|r| relative_rmse(&d.pixels, r));
+            println!(
+                "  {name}, seed {seed}: {secs:.2} s, predicted relative RMSE {:.4}{}",
+                allocation.predicted_error,
+                error.map_or(String::new(), |e| format!(", against the FD reference {e:.4}"))
+            );
+            (secs, error, allocation.predicted_error)
+        })
+        .collect()
+}
+
+/// `bench --targets`: each target's figure from this run, beside its goal.
+fn targets(args: &Args) {
+    let mut table: Vec<[String; 3]> = Vec::new();
+    let rate = forward_rate(64);
+    println!("forward, 64³ tricubic grid scene, 128², 64 spp: {:.2} M samples/s", rate / 1e6);
+    table.push([
+        "forward, 64³ grid scene".into(),
+        match args.mitsuba_rate {
+            Some(m) => format!("{:.2} M samples/s = {:.2}× Mitsuba's {:.2} M", rate / 1e6, rate / m, m / 1e6),
+            None => format!("{:.2} M samples/s (Mitsuba not given: --mitsuba-rate)", rate / 1e6),
+        },
+        "≥ 1.5× Mitsuba 3.9 LLVM".into(),
+    ]);
+    println!("\nderivative images of a translation at the default budgets (relative error 0.05):");
+    for (name, reference) in [("sphere_floor.xml", &args.fd_sphere), ("sphere_floor_grid.xml", &args.fd_sphere_grid)] {
+        let runs = default_derivative(name, reference.as_deref());
+        let mut secs: Vec<f64> = runs.iter().map(|r| r.0).collect();
+        secs.sort_by(f64::total_cmp);
+        let errors: Vec<String> = runs.iter().map(|r| r.1.map_or_else(|| format!("predicted {:.3}", r.2), |e| format!("{e:.3}"))).collect();
+        table.push([
+            format!("derivative image, {name}"),
+            format!("median {:.2} s; relative RMSE {}", secs[1], errors.join(", ")),
+            "≤ 2.5 s at ≤ 0.05".into(),
+        ]);
+    }
+    println!("\ngradient of an L2 loss w.r.t. every grid value, 128², 64 spp, all terms:");
+    let terms = TermRegistry::builtin().default_set(&TermOptions::gradients());
+    let sizes: &[(usize, &str)] =
+        if args.with_512 { &[(256, "≤ 2.0×, ≤ 1 GB"), (512, "≤ 2.5×, ≤ 3 GB")] } else { &[(256, "≤ 2.0×, ≤ 1 GB")] };
+    for &(n, goal) in sizes {
+        let runs = measure_gradient(n, &terms);
+        let r = runs.iter().find(|r| r.reuse).expect("a run after the recording forward");
+        table.push([
+            format!("{n}³ gradient after the recording forward"),
+            format!(
+                "{:.2} s = {:.2}× the forward render ({:.2} s); peak {:.0} MiB",
+                r.seconds,
+                r.seconds / r.forward,
+                r.forward,
+                r.peak_mib
+            ),
+            goal.into(),
+        ]);
+    }
+    table.push([
+        "main job (optimize, no arguments)".into(),
+        "not run here: cargo run --release -p isopath-examples --bin optimize".into(),
+        "≥ 15× Chamfer in ≤ 40 s".into(),
+    ]);
+    println!("\n| target | this run | goal |\n|---|---|---|");
+    for [what, figure, goal] in &table {
+        println!("| {what} | {figure} | {goal} |");
+    }
+}
+
+/// One gradient measurement of [`measure_gradient`].
+struct GradientRun {
+    /// Whether the interior term reused the recording forward render's paths.
+    reuse: bool,
+    /// Wall and CPU seconds of the gradient.
+    seconds: f64,
+    cpu: f64,
+    /// Wall seconds of the plain forward render.
+    forward: f64,
+    /// Peak resident memory of the process so far.
+    peak_mib: f64,
+}
+
+/// The gradient of an L2 loss w.r.t. every value of an n³ grid of the sphere-on-a-floor
+/// scene (128², 64 spp, `terms`), with an independent seed and after a recording forward
+/// render; prints both against the forward render.
+fn measure_gradient(n: usize, terms: &TermList) -> Vec<GradientRun> {
+    let scene = grid_scene(n, 64);
+    let ball = scene.shapes.iter().position(|s| s.name == "ball").expect("sphere id 'ball'");
+    let mut space = ParamSpace::new();
+    let surface = scene.shapes[ball].implicit().unwrap().clone();
+    space.add_grid_values(ball, surface.as_ref());
+    let (t0, c0) = (Instant::now(), cpu_seconds());
+    let img = render(&scene, &RenderOptions::default()).image;
+    let (fwd, fwd_cpu) = (t0.elapsed().as_secs_f64(), cpu_seconds() - c0);
+    let (t0, c0) = (Instant::now(), cpu_seconds());
+    let (recorded, paths) = render_recording(&scene, &space, &RenderOptions::default());
+    let (rec, rec_cpu) = (t0.elapsed().as_secs_f64(), cpu_seconds() - c0);
+    assert_eq!(recorded.image.data, img.data, "the recording render must give the forward image");
+    let paths = Arc::new(paths.expect("path integrator"));
+    println!(
+        "  {n}³ ({:.1} M values): forward {fwd:.2} s (CPU {fwd_cpu:.2} s); recording forward {rec:.2} s (CPU {rec_cpu:.2} s), {:.0}% of the paths touch the surface",
+        space.len() as f64 / 1e6,
+        100.0 * paths.flagged() as f64 / paths.samples() as f64
+    );
+    // Adjoint of ½‖I − T‖² against a target 10% darker: ∂L/∂I = I − T = 0.1 I.
+    let adjoint: Vec<[f32; 3]> = img.data.iter().map(|p| [0.1 * p[0], 0.1 * p[1], 0.1 * p[2]]).collect();
+    let mut runs = Vec::new();
+    for reuse in [false, true] {
+        let (t0, c0) = (Instant::now(), cpu_seconds());
+        let mut grad: GradBuffer<f32> = GradBuffer::new(space.len(), isopath_estimators::driver::SHARDS);
+        let reports = if reuse {
+            let ctx = Context::new(&scene, &space, 64, scene.sampler.seed);
+            gradient_after_forward(&ctx, terms, &paths, &adjoint, &mut grad)
+        } else {
+            gradient(&Context::new(&scene, &space, 64, 3), terms, &adjoint, &mut grad)
+        };
+        let total = grad.reduce();
+        let split: Vec<String> = reports.iter().map(|r| format!("{} {:.2} s", r.name, r.time.as_secs_f64())).collect();
+        let (secs, cpu) = (t0.elapsed().as_secs_f64(), cpu_seconds() - c0);
+        let nonzero = total.iter().filter(|g| **g != 0.0).count();
+        let how = if reuse { "after the recording forward" } else { "independent seed, all paths retraced" };
+        println!(
+            "    gradient, {how}: {secs:.2} s = {:.2}× forward [{}]; CPU {cpu:.2} s = {:.2}× forward; {nonzero} non-zero; peak RSS so far {:.0} MiB",
+            secs / fwd,
+            split.join(", "),
+            cpu / fwd_cpu,
+            peak_rss_mib()
+        );
+        runs.push(GradientRun { reuse, seconds: secs, cpu, forward: fwd, peak_mib: peak_rss_mib() });
+    }
+    runs
 }
 
 fn write_outputs(dir: &Path, rows: &[Row]) -> Result<(), String> {

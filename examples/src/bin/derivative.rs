@@ -78,6 +78,9 @@ struct Args {
     /// Independent pilot batches per term (their spread is each term's variance), for --error and --budget.
     #[arg(long, value_name = "B", value_parser = at_least(2u32), default_value_t = AllocationSettings::default().pilot_batches, conflicts_with = "spp")]
     pilot_batches: u32,
+    /// With --error or --budget: the same samples per pixel in every pixel (no adaptive sampling within the interior term).
+    #[arg(long, conflicts_with = "spp")]
+    uniform_pixels: bool,
     /// With --spp: boundary terms' samples per pixel as a multiple of spp (the primary term takes half) [default: 1].
     #[arg(long, value_name = "S", value_parser = positive, allow_negative_numbers = true, requires = "spp")]
     boundary_scale: Option<f64>,
@@ -136,6 +139,7 @@ fn run(a: Args) -> Result<(), String> {
                         goal,
                         pilot_spp: a.pilot_spp,
                         pilot_batches: a.pilot_batches,
+                        adaptive_pixels: !a.uniform_pixels,
                         ..AllocationSettings::default()
                     };
                     let (d, allocation) = derivative_image_auto(&ctx, &terms, &direction, &settings);

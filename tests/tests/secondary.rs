@@ -451,12 +451,16 @@ fn radiance_by_path_length_equals_truncated_traces() {
     };
     let scene = single_surface_scene(sphere, Color::splat(0.5), LOW_VIEW, 8, 7, &extra);
     let tracer = |max_depth| PathIntegrator { max_depth, rr_depth: 3, hide_emitters: false };
-    let mut bins = DepthRadiance::default();
+    let (mut bins, mut known) = (DepthRadiance::default(), DepthRadiance::default());
     let mut nonzero = [0usize; 6];
     for k in 0..400u64 {
         let u = ((k as f64 + 0.5) / 400.0, (k * 37 % 400) as f64 / 400.0);
         let (origin, dir) = (DVec3::new(u.0 * 2.0 - 1.0, 0.01, u.1 * 2.0 - 1.0), DVec3::new(0.3 * (u.1 - 0.5), 1.0, 0.2).normalize());
-        bins.trace(&SourceTracer::Path(tracer(7)), &scene, origin, dir, &mut SampleStream::new(3, k, 0, 9));
+        bins.trace(&SourceTracer::Path(tracer(7)), &scene, origin, dir, None, &mut SampleStream::new(3, k, 0, 9));
+        // Handing over the first hit (as the secondary term does) gives the same bins.
+        let first = Some(scene.intersect(origin, dir, f64::INFINITY));
+        known.trace(&SourceTracer::Path(tracer(7)), &scene, origin, dir, first, &mut SampleStream::new(3, k, 0, 9));
+        assert_eq!(known.up_to(None), bins.up_to(None), "ray {k}: a known first hit changes the source radiance");
         for segments in 1..=6usize {
             let start = PathStart { origin, dir, tmax: f64::INFINITY, depth: 1, pdf_dir: 1.0, delta: true, throughput: Color::splat(1.0) };
             let l = tracer(segments as i32 + 1).trace_from(&scene, &start, &mut SampleStream::new(3, k, 0, 9), &mut NoRecord);

@@ -72,7 +72,7 @@ pub mod spec;
 pub mod term;
 pub mod validate;
 
-pub use allocate::{derivative_image_auto, Allocation, AllocationSettings, Goal};
+pub use allocate::{derivative_image_auto, gradient_auto, Allocation, AllocationSettings, Goal};
 pub use driver::{derivative_image, gradient, gradient_after_forward, DerivativeImage, TermReport};
 pub use output::SampleOutput;
 pub use params::{ParamBlock, ParamKind, ParamSpace};

@@ -107,3 +107,47 @@ fn a_uniform_pixel_budget_is_the_plain_spp() {
     let mapped = derivative_image(&Context { pixel_spp: Some(&map), ..Context::new(&scene, &space, 1, 3) }, &terms, &direction);
     assert_eq!(plain.pixels, mapped.pixels);
 }
+
+#[test]
+fn the_allocated_gradient_agrees_with_the_fixed_budget_one() {
+    use isopath_autodiff::GradBuffer;
+    use isopath_estimators::driver::SHARDS;
+    use isopath_estimators::{gradient, gradient_auto};
+    use isopath_render::{render, RenderOptions};
+    let (scene, _, _) = translated_ball(24);
+    let ball = scene.shapes.iter().position(|s| s.name == "ball").unwrap();
+    let mut space = ParamSpace::new();
+    for axis in [glam::DVec3::X, glam::DVec3::Y, glam::DVec3::Z] {
+        space.add_translation(ball, axis);
+    }
+    // ½‖I − T‖² against a target 10% darker: ∂L/∂I = 0.1 I.
+    let image = render(&scene, &RenderOptions { spp: Some(64), seed: Some(1), ..Default::default() }).image;
+    let adjoint: Vec<[f32; 3]> = image.data.iter().map(|p| p.map(|c| 0.1 * c)).collect();
+    let terms = TermRegistry::builtin().default_set(&TermOptions::gradients());
+    let (mut auto, mut fixed) = (BatchStats::new(3), BatchStats::new(3));
+    let mut predicted = Vec::new();
+    for seed in 0..10u64 {
+        let ctx = Context::new(&scene, &space, 16, 300 + seed);
+        let mut g = GradBuffer::<f32>::new(3, SHARDS);
+        let allocation = gradient_auto(&ctx, &terms, &adjoint, &mut g, &settings());
+        predicted.push(allocation.predicted_error);
+        auto.push(&g.reduce().iter().map(|&v| [v, 0.0, 0.0]).collect::<Vec<_>>());
+        let mut g = GradBuffer::<f32>::new(3, SHARDS);
+        gradient(&ctx, &terms, &adjoint, &mut g);
+        fixed.push(&g.reduce().iter().map(|&v| [v, 0.0, 0.0]).collect::<Vec<_>>());
+    }
+    let (sa, sf) = (auto.standard_error(), fixed.standard_error());
+    for k in 0..3 {
+        let (a, f) = (auto.mean()[k][0], fixed.mean()[k][0]);
+        let z = (a - f) / (sa[k][0].powi(2) + sf[k][0].powi(2)).sqrt();
+        eprintln!("∂L/∂t[{k}]: allocated {a:.4e} ± {:.1e}, fixed {f:.4e} ± {:.1e} (z {z:.2})", sa[k][0], sf[k][0]);
+        assert!(z.abs() < 4.0, "component {k}: z = {z:.2}");
+    }
+    // The spread of the allocated gradients is what the allocation predicted (relative to
+    // the gradient's norm), within the noise of ten runs.
+    let norm = auto.mean().iter().map(|v| v[0] * v[0]).sum::<f64>().sqrt();
+    let spread = (sa.iter().map(|s| s[0] * s[0]).sum::<f64>() * 10.0).sqrt() / norm;
+    predicted.sort_by(f64::total_cmp);
+    eprintln!("relative spread of one allocated gradient {spread:.3}, predicted {:.3}", predicted[5]);
+    assert!(spread > 0.4 * predicted[5] && spread < 2.5 * predicted[5], "spread {spread:.3} against predicted {:.3}", predicted[5]);
+}

@@ -23,8 +23,12 @@
 //! A term whose budget ignores spp (a [`crate::Budget::PerPixel`]) gains nothing from more.
 //! The split depends on measured times, so two runs with one seed may split differently.
 
+mod gradient;
+
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+
+pub use gradient::gradient_auto;
 
 use crate::coefficients;
 use crate::driver::{add_image, run_image, DerivativeImage, TermReport};
@@ -138,7 +142,7 @@ impl Allocation {
 }
 
 /// The seed of batch `batch` (every batch has its own random numbers).
-fn batch_seed(seed: u64, batch: u32) -> u64 {
+pub(crate) fn batch_seed(seed: u64, batch: u32) -> u64 {
     seed ^ 0x9E37_79B9_7F4A_7C15u64.wrapping_mul(batch as u64 + 1).rotate_left(17)
 }
 
@@ -309,7 +313,7 @@ fn pixel_map(shape: &[f64], mean_spp: u32) -> Vec<u32> {
 /// n_i at least what it has drawn (those samples are spent) and at most `max_spp`.
 /// `sampling_seconds` is the time for samples when the goal is a time (samples drawn so
 /// far included, overheads excluded).
-fn split(plans: &[TermPlan], goal: Goal, signal: f64, sampling_seconds: f64, max_spp: u32) -> Vec<f64> {
+pub(crate) fn split(plans: &[TermPlan], goal: Goal, signal: f64, sampling_seconds: f64, max_spp: u32) -> Vec<f64> {
     let active: Vec<usize> = (0..plans.len()).filter(|&i| plans[i].ran && plans[i].variance_per_spp > 0.0).collect();
     let mut fixed = vec![false; plans.len()];
     let mut n: Vec<f64> = plans.iter().map(|p| p.spp).collect();
@@ -354,7 +358,7 @@ fn split(plans: &[TermPlan], goal: Goal, signal: f64, sampling_seconds: f64, max
 }
 
 /// Rounds after the pilot (see the module docs).
-const ROUNDS: u32 = 3;
+pub(crate) const ROUNDS: u32 = 3;
 
 /// The derivative image of [`crate::derivative_image`], with each term's samples per pixel
 /// (and, for terms that honour [`Context::pixel_spp`], each pixel's) chosen from batches

@@ -46,8 +46,12 @@ class Scene:
         seed: Optional[int] = None,
         terms: str = "all",
         boundary_scale: Optional[float] = None,
+        error: Optional[float] = None,
+        budget: Optional[float] = None,
     ) -> F32:
-        """The derivative image along one parameter, (height, width, 3) float32."""
+        """The derivative image along one parameter, (height, width, 3) float32; with
+        `error` (target relative RMSE) or `budget` (seconds) the samples per term and per
+        pixel are chosen by a pilot."""
     def gradient(
         self,
         adjoint: F32,

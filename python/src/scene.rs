@@ -23,7 +23,9 @@ use isopath_autodiff::GradBuffer;
 use isopath_estimators::driver::SHARDS;
 use isopath_estimators::perturb::Perturbed;
 use isopath_estimators::spec::{with_geometry_of, ParamSpec, SpecTarget};
-use isopath_estimators::{derivative_image, gradient, Context, ParamKind, ParamSpace, TermOptions, TermRegistry};
+use isopath_estimators::{
+    derivative_image, derivative_image_auto, gradient, AllocationSettings, Context, Goal, ParamKind, ParamSpace, TermOptions, TermRegistry,
+};
 use isopath_render::shape::{Geometry, Shape};
 use isopath_render::{render, xml, RenderOptions, Scene};
 use isopath_sdf::{GridSdf, ImplicitSurface, Interp};
@@ -401,8 +403,10 @@ impl PyScene {
     /// or `ID.grid` with `direction` (an array shaped like the grid) — as a
     /// (height, width, 3) float32 array. `terms`: "all" (those the scene needs) or a
     /// comma-separated list of interior, primary, secondary; `boundary_scale` as the
-    /// `derivative` tool's.
-    #[pyo3(signature = (param, direction=None, spp=None, seed=None, terms="all", boundary_scale=None))]
+    /// `derivative` tool's. `error` (a target relative RMSE) or `budget` (seconds) choose
+    /// each term's and each pixel's samples by a pilot, as the `derivative` tool does by
+    /// default ([`isopath_estimators::allocate`]); they exclude `spp` and `boundary_scale`.
+    #[pyo3(signature = (param, direction=None, spp=None, seed=None, terms="all", boundary_scale=None, error=None, budget=None))]
     #[allow(clippy::too_many_arguments)]
     fn derivative<'py>(
         &mut self,
@@ -413,7 +417,19 @@ impl PyScene {
         seed: Option<u64>,
         terms: &str,
         boundary_scale: Option<f64>,
+        error: Option<f64>,
+        budget: Option<f64>,
     ) -> PyResult<Bound<'py, PyArray3<f32>>> {
+        let goal = match (error, budget) {
+            (None, None) => None,
+            (Some(e), None) if e > 0.0 && e.is_finite() => Some(Goal::RelativeError(e)),
+            (None, Some(t)) if t > 0.0 && t.is_finite() => Some(Goal::Seconds(t)),
+            (Some(_), Some(_)) => return Err(value_error("give error or budget, not both")),
+            _ => return Err(value_error("error and budget must be positive")),
+        };
+        if goal.is_some() && (spp.is_some() || boundary_scale.is_some()) {
+            return Err(value_error("error and budget choose the samples: they exclude spp and boundary_scale"));
+        }
         let p = self.parse(param)?;
         self.refresh();
         let (space, blocks) = self.space_of(&[p])?;
@@ -440,7 +456,12 @@ impl PyScene {
         let start = Instant::now();
         let img = py.detach(|| {
             let ctx = Context { scene, space: &space, spp, seed, forward: None, pixel_spp: None };
-            derivative_image(&ctx, &terms, &|j| d[j as usize])
+            match goal {
+                Some(goal) => {
+                    derivative_image_auto(&ctx, &terms, &|j| d[j as usize], &AllocationSettings { goal, ..AllocationSettings::default() }).0
+                }
+                None => derivative_image(&ctx, &terms, &|j| d[j as usize]),
+            }
         });
         self.last_seconds = start.elapsed().as_secs_f64();
         let flat: Vec<f32> = img.pixels.iter().flat_map(|p| p.map(|v| v as f32)).collect();

@@ -147,3 +147,16 @@ def test_a_grid_survives_a_vol_file_and_a_corrupt_one_is_refused_whole(tmp_path)
         isopath.Grid.load(tmp_path / "cut.vol")
     with pytest.raises(ValueError, match="interpolation"):
         isopath.Grid.load(path, interpolation="quadratic")
+
+
+def test_derivative_with_a_target_error_agrees_with_a_fixed_budget(root):
+    scene = isopath.load(root / GRID_SCENE, res=16)
+    fixed = scene.derivative("translate:ball:x", spp=256, seed=3).astype(np.float64)
+    auto = scene.derivative("translate:ball:x", seed=4, error=0.1).astype(np.float64)
+    assert np.isfinite(auto).all()
+    # Two estimates of one image: their difference is noise of about the target error.
+    assert np.linalg.norm(auto - fixed) < 0.5 * np.linalg.norm(fixed)
+    with pytest.raises(ValueError, match="exclude spp"):
+        scene.derivative("translate:ball:x", spp=4, error=0.1)
+    with pytest.raises(ValueError, match="positive"):
+        scene.derivative("translate:ball:x", budget=-1.0)

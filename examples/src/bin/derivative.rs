@@ -11,10 +11,11 @@
 //! image sum and the time taken; with `--compare REF.exr`, also the relative RMSE against
 //! a reference derivative image (e.g. one made with `--fd`).
 //!
-//! Budgets: by default each term's samples per pixel are chosen by a short pilot
-//! ([`isopath_estimators::allocate`], docs/math.md (M53)) for a predicted relative RMSE of
-//! 0.05 at the least time; `--error E` sets another target and `--budget SECONDS` spends
-//! a time instead. `--spp N` (and `--boundary-scale S`: the boundary terms' samples per
+//! Budgets: by default each term's samples per pixel, and the interior term's per pixel,
+//! are chosen by a short pilot ([`isopath_estimators::allocate`], docs/math.md (M53)) for a
+//! predicted relative RMSE of 0.05 at the least time; `--error E` sets another target,
+//! `--budget SECONDS` spends a time instead, `--uniform-pixels` keeps every pixel's count
+//! equal, and `--pilot-spp`/`--pilot-batches` size the pilot. `--spp N` (and `--boundary-scale S`: the boundary terms' samples per
 //! pixel as S × spp, the primary term taking half; default 1) sets the budgets by hand.
 //! `--integrator path|bdpt` replaces the scene file's integrator (depth settings kept,
 //! [`isopath_render::Scene::set_integrator`]) for the derivative estimators and the

@@ -1,4 +1,4 @@
-"""The README's main job (a sphere becomes the Stanford bunny from 8 views at 64²), driven
+"""The README's main job (a sphere becomes the Stanford bunny from 8 views at 96²), driven
 by torch.optim.Adam through isopath.torch.render.
 
 Everything that decides the result follows the Rust `optimize` defaults, so the two can

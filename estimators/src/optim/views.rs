@@ -94,7 +94,7 @@ impl Default for Studio {
             center: DVec3::ZERO,
             distance: 2.0,
             fov: 40.0,
-            size: (64, 64),
+            size: (96, 96),
             albedo: Color::new(0.7, 0.6, 0.5),
             environment: 0.5,
             headlight: 2.0,

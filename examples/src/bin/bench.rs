@@ -367,7 +367,7 @@ fn targets(args: &Args) {
     table.push([
         "main job (optimize, no arguments)".into(),
         "not run here: cargo run --release -p isopath-examples --bin optimize".into(),
-        "≥ 15× Chamfer in ≤ 40 s".into(),
+        "≥ 15× Chamfer in ≤ 40 s of iterations".into(),
     ]);
     println!("\n| target | this run | goal |\n|---|---|---|");
     for [what, figure, goal] in &table {

@@ -1,7 +1,7 @@
 //! `optimize [JOB.cfg] [--KEY VALUE]... [--out DIR] [--resume | --fresh]`
 //!
 //! Multi-view inverse rendering of a grid SDF. With no arguments it runs the built-in job:
-//! a sphere of radius 0.3 becomes the Stanford bunny, from 8 views at 64×64 of a diffuse
+//! a sphere of radius 0.3 becomes the Stanford bunny, from 8 views at 96×96 of a diffuse
 //! object under a constant environment with a light at each camera. A job file holds
 //! `key = value` lines (`#` starts a comment); `representation = neural` optimizes the
 //! weights of a neural SDF on top of the initial sphere instead (the `neural_*` keys;
@@ -52,7 +52,7 @@ use isopath_sdf::{
 };
 
 /// Multi-view inverse rendering of a grid SDF. With no arguments it runs the built-in job
-/// (a sphere becomes the Stanford bunny, 8 views at 64×64 in the studio: a constant
+/// (a sphere becomes the Stanford bunny, 8 views at 96×96 in the studio: a constant
 /// environment and a light at each camera). Every key of a job file is also a flag
 /// `--key value`, which wins over the file.
 #[derive(Parser)]
@@ -100,10 +100,10 @@ struct Keys {
     #[arg(long, value_name = "DEG", default_value = "40", value_parser = positive)]
     fov: f64,
     /// Studio image width in pixels.
-    #[arg(long, value_name = "PX", default_value = "64", value_parser = at_least(1usize))]
+    #[arg(long, value_name = "PX", default_value = "96", value_parser = at_least(1usize))]
     width: usize,
     /// Studio image height in pixels.
-    #[arg(long, value_name = "PX", default_value = "64", value_parser = at_least(1usize))]
+    #[arg(long, value_name = "PX", default_value = "96", value_parser = at_least(1usize))]
     height: usize,
     /// Radiance of the studio's constant environment.
     #[arg(long, value_name = "L", default_value = "0.5")]

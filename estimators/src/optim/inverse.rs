@@ -293,6 +293,9 @@ pub(crate) fn batch_gradient(
     let built = Shape::new(Geometry::Implicit { surface, sphere: None }, 0);
     let inv_batch = 1.0 / batch.len() as f32;
     let mut mine = Vec::new();
+    // One buffer for every view: clearing visits only the spans a view wrote, while a fresh
+    // buffer maps its pages anew (8 shards of 67 MB at 256³).
+    let mut buf = GradBuffer::<f32>::new(n, SHARDS);
     for (position, &v) in batch.iter().enumerate() {
         if !share.owns(position, batch.len()) {
             continue;
@@ -303,7 +306,7 @@ pub(crate) fn batch_gradient(
         let (loss, mut adjoint) = loss::multiscale_l2(&img, &views[v].target, s.loss_levels);
         adjoint.iter_mut().flatten().for_each(|c| *c *= inv_batch);
         let ctx = Context::new(&scene, &space, s.spp, stream_seed(s.seed, i, v, 1));
-        let mut buf = GradBuffer::<f32>::new(n, SHARDS);
+        buf.clear();
         let rejected = gradient(&ctx, &s.terms, &adjoint, &mut buf).iter().map(|r| r.rejected).sum::<u64>();
         mine.push((position, ViewGradient { loss, gradient: buf.reduce(), rejected }));
     }

@@ -272,7 +272,11 @@ fn main() {
     let grad_terms = TermRegistry::builtin().parse(&args.grad_terms, &TermOptions::gradients()).expect("a list checked by term_list");
     for &n in &sizes {
         for m in measure_gradient(n, &grad_terms) {
-            let what = format!("gradient {n}^3{}", if m.reuse { " reusing forward paths" } else { "" });
+            let what = format!(
+                "gradient {n}^3{}{}",
+                if m.reuse { " reusing forward paths" } else { "" },
+                if m.steady { " into a cleared buffer" } else { "" }
+            );
             rows.push(Row { scene: SCENE_NAME, what, spp: 64, seconds: m.seconds, cpu: m.cpu, error: f64::NAN, peak_mib: m.peak_mib });
         }
     }
@@ -351,18 +355,19 @@ fn targets(args: &Args) {
         if args.with_512 { &[(256, "≤ 2.0×, ≤ 1 GB"), (512, "≤ 2.5×, ≤ 3 GB")] } else { &[(256, "≤ 2.0×, ≤ 1 GB")] };
     for &(n, goal) in sizes {
         let runs = measure_gradient(n, &terms);
-        let r = runs.iter().find(|r| r.reuse).expect("a run after the recording forward");
-        table.push([
-            format!("{n}³ gradient after the recording forward"),
-            format!(
-                "{:.2} s = {:.2}× the forward render ({:.2} s); peak {:.0} MiB",
-                r.seconds,
-                r.seconds / r.forward,
-                r.forward,
-                r.peak_mib
-            ),
-            goal.into(),
-        ]);
+        for r in runs.iter().filter(|r| r.reuse) {
+            table.push([
+                format!("{n}³ gradient after the recording forward, {}", if r.steady { "into a cleared buffer" } else { "new buffer" }),
+                format!(
+                    "{:.2} s = {:.2}× the forward render ({:.2} s); peak {:.0} MiB",
+                    r.seconds,
+                    r.seconds / r.forward,
+                    r.forward,
+                    r.peak_mib
+                ),
+                goal.into(),
+            ]);
+        }
     }
     table.push([
         "main job (optimize, no arguments)".into(),
@@ -379,6 +384,8 @@ fn targets(args: &Args) {
 struct GradientRun {
     /// Whether the interior term reused the recording forward render's paths.
     reuse: bool,
+    /// Whether the buffer was a cleared one (pages already mapped) instead of a new one.
+    steady: bool,
     /// Wall and CPU seconds of the gradient.
     seconds: f64,
     cpu: f64,
@@ -397,25 +404,44 @@ fn measure_gradient(n: usize, terms: &TermList) -> Vec<GradientRun> {
     let mut space = ParamSpace::new();
     let surface = scene.shapes[ball].implicit().unwrap().clone();
     space.add_grid_values(ball, surface.as_ref());
-    let (t0, c0) = (Instant::now(), cpu_seconds());
-    let img = render(&scene, &RenderOptions::default()).image;
-    let (fwd, fwd_cpu) = (t0.elapsed().as_secs_f64(), cpu_seconds() - c0);
+    // The forward render's time: the fastest of three (one render is often slowed by a
+    // page-cache or frequency hiccup, and every ratio below divides by it).
+    let (mut fwd, mut fwd_cpu) = (f64::INFINITY, f64::INFINITY);
+    let mut img = None;
+    for _ in 0..3 {
+        let (t0, c0) = (Instant::now(), cpu_seconds());
+        img = Some(render(&scene, &RenderOptions::default()).image);
+        let (w, c) = (t0.elapsed().as_secs_f64(), cpu_seconds() - c0);
+        if w < fwd {
+            (fwd, fwd_cpu) = (w, c);
+        }
+    }
+    let img = img.expect("three renders");
     let (t0, c0) = (Instant::now(), cpu_seconds());
     let (recorded, paths) = render_recording(&scene, &space, &RenderOptions::default());
     let (rec, rec_cpu) = (t0.elapsed().as_secs_f64(), cpu_seconds() - c0);
     assert_eq!(recorded.image.data, img.data, "the recording render must give the forward image");
     let paths = Arc::new(paths.expect("path integrator"));
     println!(
-        "  {n}³ ({:.1} M values): forward {fwd:.2} s (CPU {fwd_cpu:.2} s); recording forward {rec:.2} s (CPU {rec_cpu:.2} s), {:.0}% of the paths touch the surface",
+        "  {n}³ ({:.1} M values): forward {fwd:.2} s (CPU {fwd_cpu:.2} s; fastest of 3); recording forward {rec:.2} s (CPU {rec_cpu:.2} s), {:.0}% of the paths touch the surface",
         space.len() as f64 / 1e6,
         100.0 * paths.flagged() as f64 / paths.samples() as f64
     );
     // Adjoint of ½‖I − T‖² against a target 10% darker: ∂L/∂I = I − T = 0.1 I.
     let adjoint: Vec<[f32; 3]> = img.data.iter().map(|p| [0.1 * p[0], 0.1 * p[1], 0.1 * p[2]]).collect();
     let mut runs = Vec::new();
-    for reuse in [false, true] {
+    // The third run clears and refills the second's buffer, as an optimization loop does:
+    // its pages are mapped already.
+    let mut kept: Option<GradBuffer<f32>> = None;
+    for (reuse, steady) in [(false, false), (true, false), (true, true)] {
         let (t0, c0) = (Instant::now(), cpu_seconds());
-        let mut grad: GradBuffer<f32> = GradBuffer::new(space.len(), isopath_estimators::driver::SHARDS);
+        let mut grad = match kept.take() {
+            Some(mut g) if steady => {
+                g.clear();
+                g
+            }
+            _ => GradBuffer::new(space.len(), isopath_estimators::driver::SHARDS),
+        };
         let reports = if reuse {
             let ctx = Context::new(&scene, &space, 64, scene.sampler.seed);
             gradient_after_forward(&ctx, terms, &paths, &adjoint, &mut grad)
@@ -426,7 +452,11 @@ fn measure_gradient(n: usize, terms: &TermList) -> Vec<GradientRun> {
         let split: Vec<String> = reports.iter().map(|r| format!("{} {:.2} s", r.name, r.time.as_secs_f64())).collect();
         let (secs, cpu) = (t0.elapsed().as_secs_f64(), cpu_seconds() - c0);
         let nonzero = total.iter().filter(|g| **g != 0.0).count();
-        let how = if reuse { "after the recording forward" } else { "independent seed, all paths retraced" };
+        let how = match (reuse, steady) {
+            (true, true) => "after the recording forward, into a cleared buffer",
+            (true, false) => "after the recording forward",
+            _ => "independent seed, all paths retraced",
+        };
         println!(
             "    gradient, {how}: {secs:.2} s = {:.2}× forward [{}]; CPU {cpu:.2} s = {:.2}× forward; {nonzero} non-zero; peak RSS so far {:.0} MiB",
             secs / fwd,
@@ -434,7 +464,8 @@ fn measure_gradient(n: usize, terms: &TermList) -> Vec<GradientRun> {
             cpu / fwd_cpu,
             peak_rss_mib()
         );
-        runs.push(GradientRun { reuse, seconds: secs, cpu, forward: fwd, peak_mib: peak_rss_mib() });
+        runs.push(GradientRun { reuse, steady, seconds: secs, cpu, forward: fwd, peak_mib: peak_rss_mib() });
+        kept = Some(grad);
     }
     runs
 }

@@ -10,7 +10,8 @@
 //!   tape, so a path's tape holds a few hundred nodes whatever the grid size.
 //! - Backward: [`Tape::backward`] walks the tape once and scatters into any [`GradSink`]
 //!   (the sharded, deterministic [`GradBuffer`], or a [`DirectionalSink`] contracting with a
-//!   direction for derivative images); [`Tape::directional_k`] does K outputs in one walk.
+//!   direction for derivative images); [`Tape::directional_k`] does K outputs in one walk,
+//!   and [`Tape::tangent_k`] the same by one forward (tangent) sweep, a scalar per node.
 //! - [`Real`], implemented by `f32`, `f64`, [`Var`] and the forward-mode [`Dual`], so the
 //!   same generic code runs plain (fast) or recorded; [`Vector3`] on top of it.
 //!

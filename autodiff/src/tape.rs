@@ -66,7 +66,29 @@ struct Arena {
     param_index: Vec<u32>,
     param_weight: Vec<f64>,
     adjoint: Vec<f64>,
+    tangent: Vec<f64>,
     adjoint_k: Vec<f64>,
+}
+
+/// Each node's direct derivative along `direction` from parameter row `row` (indices and
+/// weights from the arena's `param_index`, `param_weight`): d_i = Σ_q dir(j_q) w_qi over
+/// the row's indices j_q, zero directions and weights skipped.
+fn row_direction(index: &[u32], weight: &[f64], row: &ParamRow, direction: &impl Fn(u32) -> f64) -> [f64; MAX_ROW_NODES] {
+    let k = row.k as usize;
+    let mut d = [0.0f64; MAX_ROW_NODES];
+    let weights = &weight[row.wstart as usize..];
+    for (q, &j) in index[row.start as usize..row.end as usize].iter().enumerate() {
+        let dir = direction(j);
+        if dir != 0.0 {
+            for i in 0..k {
+                let w = weights[q * k + i];
+                if w != 0.0 {
+                    d[i] += dir * w;
+                }
+            }
+        }
+    }
+    d
 }
 
 /// A reverse-mode tape for one sample at a time (one tape per worker thread).
@@ -349,19 +371,7 @@ impl Tape {
             if let Some(node) = row.nonfinite_used(used) {
                 return Err(NonFiniteGradient { node });
             }
-            let mut d = [0.0f64; MAX_ROW_NODES];
-            let weights = &a.param_weight[row.wstart as usize..];
-            for (q, &index) in a.param_index[row.start as usize..row.end as usize].iter().enumerate() {
-                let dir = direction(index);
-                if dir != 0.0 {
-                    for i in 0..k {
-                        let w = weights[q * k + i];
-                        if w != 0.0 {
-                            d[i] += dir * w;
-                        }
-                    }
-                }
-            }
+            let d = row_direction(&a.param_index, &a.param_weight, row, &direction);
             for i in 0..k {
                 let base = row.nodes[i] as usize * K;
                 for c in 0..K {
@@ -369,6 +379,55 @@ impl Tape {
                         result[c] += adj[base + c] * d[i];
                     }
                 }
+            }
+        }
+        Ok(result)
+    }
+
+    /// Derivatives of K outputs along one parameter direction by a forward (tangent) sweep:
+    /// the parameter rows seed each node's direct tangent Σ_q dir(j_q) w_q, then one walk
+    /// from the first node to the last carries one tangent per node, t_i = seed_i +
+    /// Σ_p w_p t_src(p), and the outputs' tangents are the result. The same value as
+    /// [`Tape::directional_k`] up to rounding, with a scalar per node instead of K adjoints.
+    ///
+    /// Non-finite partials follow the tangent form of the zero rule: a zero tangent
+    /// contributes nothing through an infinite or NaN weight, and a column's non-finite
+    /// weight matters only for a parameter the direction moves. A sample is refused when an
+    /// output's tangent is not finite, so this refuses no more than `directional_k` does.
+    pub fn tangent_k<const K: usize>(&self, outputs: [Var<'_>; K], direction: impl Fn(u32) -> f64) -> Result<[f64; K], NonFiniteGradient> {
+        let a = self.arena_mut();
+        let n = a.nodes.len();
+        a.tangent.clear();
+        a.tangent.resize(n, 0.0);
+        for row in &a.param_rows {
+            let d = row_direction(&a.param_index, &a.param_weight, row, &direction);
+            for i in 0..row.k as usize {
+                a.tangent[row.nodes[i] as usize] += d[i];
+            }
+        }
+        let tangent = &mut a.tangent;
+        for i in 0..n {
+            let node = a.nodes[i];
+            let mut t = tangent[i];
+            for p in 0..2 {
+                let (src, w) = (node.src[p] as usize, node.weight[p]);
+                if src != i {
+                    let ts = tangent[src];
+                    if ts != 0.0 {
+                        t += w * ts;
+                    }
+                }
+            }
+            tangent[i] = t;
+        }
+        let mut result = [0.0; K];
+        for (k, out) in outputs.iter().enumerate() {
+            if out.is_recorded() {
+                let t = tangent[out.index() as usize];
+                if !t.is_finite() {
+                    return Err(NonFiniteGradient { node: out.index() });
+                }
+                result[k] = t;
             }
         }
         Ok(result)

@@ -296,3 +296,30 @@ fn sparse_gradient_reduces_and_clears_like_a_dense_one() {
         dense.fill(0.0);
     }
 }
+
+#[test]
+fn the_tangent_sweep_matches_the_reverse_one() {
+    let tape = Tape::new();
+    let p = tape.param(0.3, &[(0, 1.0), (1, 0.5)]);
+    let q = tape.param(-0.7, &[(1, 2.0), (2, 1.0)]);
+    let c = Var::constant(1.5);
+    let rgb = [p * q * c, (p + q).exp() / (q * q + 1.0), p.atan2(q) + p.sqrt()];
+    let dir = |j: u32| [0.2, -1.0, 0.7][j as usize];
+    let reverse = tape.directional_k(rgb, dir).unwrap();
+    let forward = tape.tangent_k(rgb, dir).unwrap();
+    for k in 0..3 {
+        assert!((reverse[k] - forward[k]).abs() < 1e-14 * (1.0 + reverse[k].abs()), "{k}: {} vs {}", reverse[k], forward[k]);
+    }
+    // A constant output has no derivative.
+    assert_eq!(tape.tangent_k([c], dir).unwrap(), [0.0]);
+    // A non-finite column matters only where the direction moves its parameter and its
+    // node reaches the output; a zero tangent through an infinite weight contributes nothing.
+    let tape = Tape::new();
+    let (a, b) = (tape.input(1.0), tape.input(0.0));
+    tape.add_param_partials([a, b], [(0u32, [1.0, f64::NAN]), (1, [2.0, 0.5])]);
+    assert!(tape.tangent_k([a + b], |_| 1.0).is_err());
+    assert_eq!(tape.tangent_k([a * 3.0], |_| 1.0).unwrap(), [9.0]);
+    assert_eq!(tape.tangent_k([a + b], |j| if j == 1 { 1.0 } else { 0.0 }).unwrap(), [2.5]);
+    let z = tape.input(0.0);
+    assert_eq!(tape.tangent_k([z.sqrt() + a], |_| 1.0).unwrap(), [3.0]);
+}

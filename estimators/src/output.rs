@@ -56,7 +56,7 @@ impl<'a, 'g> SampleOutput<'a, 'g> {
         }
         let weight = self.weight;
         let result = match &mut self.sink {
-            Sink::Image { direction, image, .. } => tape.directional_k(rgb, |j| (**direction)(j)).map(|d| {
+            Sink::Image { direction, image, .. } => tape.tangent_k(rgb, |j| (**direction)(j)).map(|d| {
                 for &(p, w) in pixels {
                     for c in 0..3 {
                         image[p][c] += weight * w * d[c];

@@ -34,6 +34,22 @@ pub fn coefficient_direction(len: usize, blocks: &[(ParamBlock, Prefilter)], dir
     d
 }
 
+/// Run `f` with `direction` mapped onto the coefficients of `ctx`'s prefiltered blocks
+/// ([`coefficient_direction`]), or with `direction` itself when there are none: what a
+/// driver of derivative images does before its terms see the direction.
+pub fn with_coefficient_direction<R>(
+    ctx: &Context<'_>,
+    direction: &(dyn Fn(u32) -> f64 + Sync),
+    f: impl FnOnce(&(dyn Fn(u32) -> f64 + Sync)) -> R,
+) -> R {
+    let blocks = prefiltered_blocks(ctx);
+    if blocks.is_empty() {
+        return f(direction);
+    }
+    let d = coefficient_direction(ctx.space.len(), &blocks, direction);
+    f(&|j| d[j as usize])
+}
+
 /// Add Pᵀ applied to the coefficient gradient held by `coef` into `grad` (the
 /// gradient with respect to the parameters; other blocks are added unchanged).
 pub fn add_pulled_back(coef: &GradBuffer<f32>, blocks: &[(ParamBlock, Prefilter)], grad: &mut GradBuffer<f32>) {

@@ -86,12 +86,7 @@ pub struct DerivativeImage {
 /// Directions over the samples of interpolating grids are mapped onto their coefficients
 /// first ([`crate::coefficients`], docs/math.md (M5a)).
 pub fn derivative_image(ctx: &Context<'_>, terms: &[Arc<dyn DerivativeTerm>], direction: &(dyn Fn(u32) -> f64 + Sync)) -> DerivativeImage {
-    let blocks = coefficients::prefiltered_blocks(ctx);
-    if !blocks.is_empty() {
-        let d = coefficients::coefficient_direction(ctx.space.len(), &blocks, direction);
-        return derivative_image_of(ctx, terms, &|j| d[j as usize]);
-    }
-    derivative_image_of(ctx, terms, direction)
+    coefficients::with_coefficient_direction(ctx, direction, |d| derivative_image_of(ctx, terms, d))
 }
 
 fn derivative_image_of(ctx: &Context<'_>, terms: &[Arc<dyn DerivativeTerm>], direction: &(dyn Fn(u32) -> f64 + Sync)) -> DerivativeImage {

@@ -455,7 +455,7 @@ impl PyScene {
         let scene = &self.current;
         let start = Instant::now();
         let img = py.detach(|| {
-            let ctx = Context { scene, space: &space, spp, seed, forward: None, pixel_spp: None };
+            let ctx = Context::new(scene, &space, spp, seed);
             match goal {
                 Some(goal) => {
                     derivative_image_auto(&ctx, &terms, &|j| d[j as usize], &AllocationSettings { goal, ..AllocationSettings::default() }).0

@@ -35,7 +35,7 @@ pub fn render_derivative_gradient(
     let img = render(scene, &RenderOptions { spp: Some(spp), seed: Some(seed), ..RenderOptions::default() }).image;
     let image = img.to_f64();
     assert!(image.iter().flatten().all(|v| v.is_finite()), "{label}: non-finite pixel in the image");
-    let ctx = Context { scene, space, spp, seed, forward: None, pixel_spp: None };
+    let ctx = Context::new(scene, space, spp, seed);
     let derivative = derivative_image(&ctx, &crate::terms("all"), direction);
     assert!(derivative.pixels.iter().flatten().all(|v| v.is_finite()), "{label}: non-finite derivative pixel");
     for (name, p) in &derivative.per_term {

@@ -64,7 +64,7 @@ fn recording_render_and_reused_paths_reproduce_render_and_gradient() {
     let adjoint: Vec<[f32; 3]> = (0..n).map(|i| [((i * 7) % 13) as f32 / 13.0 - 0.4, 0.3, -0.2]).collect();
     let terms = terms("interior");
     let gradient = |seed: u64, reuse: bool| {
-        let ctx = Context { scene: &scene, space: &space, spp: 6, seed, forward: None, pixel_spp: None };
+        let ctx = Context::new(&scene, &space, 6, seed);
         let mut buf: GradBuffer<f32> = GradBuffer::new(space.len(), SHARDS);
         if reuse {
             gradient_after_forward(&ctx, &terms, &paths, &adjoint, &mut buf);

@@ -139,7 +139,7 @@ fn contraction_check(g: Arc<GridSdf>) {
     space.add_grid_values(0, g.as_ref());
     let n = scene.film.pixel_count();
     let adjoint: Vec<[f32; 3]> = (0..n).map(|i| [((i * 7) % 13) as f32 / 13.0 - 0.4, 0.3, -0.2]).collect();
-    let ctx = Context { scene: &scene, space: &space, spp: 8, seed: 5, forward: None, pixel_spp: None };
+    let ctx = Context::new(&scene, &space, 8, 5);
     let terms = terms("interior,primary");
     let mut grad: GradBuffer<f32> = GradBuffer::new(space.len(), isopath_estimators::driver::SHARDS);
     // The same boundary budget as derivative images, so that both see the same samples.

@@ -235,14 +235,7 @@ fn direct_scenes_are_differentiated_as_direct_light() {
     let mut unbounded = direct.clone();
     unbounded.integrator.kind = IntegratorKind::Path;
     let space = isopath_tests::scalar_space(ParamKind::Offset);
-    let image = |scene: &Scene| {
-        derivative_image(
-            &Context { scene, space: &space, spp: 4, seed: 3, forward: None, pixel_spp: None },
-            &terms("interior,primary"),
-            &|_| 1.0,
-        )
-        .pixels
-    };
+    let image = |scene: &Scene| derivative_image(&Context::new(scene, &space, 4, 3), &terms("interior,primary"), &|_| 1.0).pixels;
     let d = image(&direct);
     assert!(d.iter().flatten().any(|v| *v != 0.0), "the walls' offset moves nothing");
     assert_eq!(d, image(&two_segments), "a direct scene's derivative is not the direct image's");

@@ -150,7 +150,7 @@ fn gradient_over_all_weights_equals_derivative_image_contraction() {
     space.add_grid_values(0, n.as_ref());
     let pixels = scene.film.pixel_count();
     let adjoint: Vec<[f32; 3]> = (0..pixels).map(|i| [((i * 7) % 13) as f32 / 13.0 - 0.4, 0.3, -0.2]).collect();
-    let ctx = Context { scene: &scene, space: &space, spp: 4, seed: 5, forward: None, pixel_spp: None };
+    let ctx = Context::new(&scene, &space, 4, 5);
     let terms = terms("interior,primary");
     let mut grad: GradBuffer<f32> = GradBuffer::new(space.len(), isopath_estimators::driver::SHARDS);
     isopath_estimators::gradient(&ctx, &terms, &adjoint, &mut grad);

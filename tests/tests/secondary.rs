@@ -270,7 +270,7 @@ fn guided_unguided_and_reused_guide_agree() {
         vec![Arc::new(SecondaryTerm { budget: Budget::PerPixel(32.0), nee_fraction: 0.5, guiding, ..SecondaryTerm::default() })]
     };
     let guide = {
-        let ctx = Context { scene: &scene, space: &space, spp: 32, seed: 1000, forward: None, pixel_spp: None };
+        let ctx = Context::new(&scene, &space, 32, 1000);
         SecondaryTerm::default().build_guide(&ctx).expect("a guide")
     };
     assert!(guide.pilot_lines > 0 && guide.occluders() == 1);
@@ -280,7 +280,7 @@ fn guided_unguided_and_reused_guide_agree() {
         let terms = term(guiding);
         let v: Vec<f64> = (0..batches)
             .map(|seed| {
-                let ctx = Context { scene: &scene, space: &space, spp: 32, seed, forward: None, pixel_spp: None };
+                let ctx = Context::new(&scene, &space, 32, seed);
                 derivative_image(&ctx, &terms, &|_| 1.0).pixels.iter().map(|p| p[0] + p[1] + p[2]).sum()
             })
             .collect();
@@ -356,14 +356,7 @@ fn indirect_rotation_is_the_combination_of_translations() {
     let v = DVec3::Z.cross(DVec3::new(0.05, 0.9, 0.3) - DVec3::new(0.5, 0.7, 0.3));
     let t = terms("secondary");
     for seed in 0..2 {
-        let img = |kind| {
-            derivative_image(
-                &Context { scene: &scene, space: &scalar_space(kind), spp: 32, seed, forward: None, pixel_spp: None },
-                &t,
-                &|_| 1.0,
-            )
-            .pixels
-        };
+        let img = |kind| derivative_image(&Context::new(&scene, &scalar_space(kind), 32, seed), &t, &|_| 1.0).pixels;
         let (r, x, y) = (img(GRID_ROTATION), img(ParamKind::Translate(DVec3::X)), img(ParamKind::Translate(DVec3::Y)));
         let scale = r.iter().map(|p| p[0].abs()).fold(0.0, f64::max);
         assert!(scale > 0.0, "the rotation must have a derivative");
@@ -528,13 +521,7 @@ fn secondary_sum(scene: &Scene, kind: ParamKind, spp: u32, batches: u64) -> (f64
     let space = scalar_space(kind);
     let t = terms("secondary");
     let v: Vec<f64> = (0..batches)
-        .map(|seed| {
-            derivative_image(&Context { scene, space: &space, spp, seed, forward: None, pixel_spp: None }, &t, &|_| 1.0)
-                .pixels
-                .iter()
-                .map(|p| p[0] + p[1] + p[2])
-                .sum()
-        })
+        .map(|seed| derivative_image(&Context::new(scene, &space, spp, seed), &t, &|_| 1.0).pixels.iter().map(|p| p[0] + p[1] + p[2]).sum())
         .collect();
     let m = v.iter().sum::<f64>() / batches as f64;
     (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / ((batches - 1) * batches) as f64).sqrt())
@@ -582,7 +569,7 @@ fn environment_nee_agrees_with_uniform_directions_and_lowers_the_variance() {
         let start = std::time::Instant::now();
         let imgs: Vec<Vec<f64>> = (0..48)
             .map(|seed| {
-                let ctx = Context { scene: &scene, space: &space, spp: 4, seed, forward: None, pixel_spp: None };
+                let ctx = Context::new(&scene, &space, 4, seed);
                 derivative_image(&ctx, &terms, &|_| 1.0).pixels.iter().map(|p| p[0] + p[1] + p[2]).collect()
             })
             .collect();

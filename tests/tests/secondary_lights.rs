@@ -150,7 +150,7 @@ fn area_light_nee_lowers_the_variance() {
                 vec![Arc::new(SecondaryTerm { budget: Budget::PerPixel(16.0), nee_fraction, ..SecondaryTerm::default() })];
             let v: Vec<f64> = (0..8)
                 .map(|seed| {
-                    let ctx = Context { scene: &scene, space: &space, spp: 16, seed, forward: None, pixel_spp: None };
+                    let ctx = Context::new(&scene, &space, 16, seed);
                     derivative_image(&ctx, &terms, &|_| 1.0).pixels.iter().map(|p| p[0] + p[1] + p[2]).sum()
                 })
                 .collect();

@@ -71,9 +71,7 @@ fn all_finite(img: &[[f64; 3]]) -> bool {
 fn same_as_unit_scene(s: f64) {
     let base = scene(1.0, sphere_grid(1.0));
     let space = scalar_space(ParamKind::Translate(DVec3::X));
-    let deriv = |sc: &Scene, seed| {
-        derivative_image(&Context { scene: sc, space: &space, spp: 16, seed, forward: None, pixel_spp: None }, &terms("all"), &|_| 1.0)
-    };
+    let deriv = |sc: &Scene, seed| derivative_image(&Context::new(sc, &space, 16, seed), &terms("all"), &|_| 1.0);
     let (img1, d1) = (image_of(&base, 3), deriv(&base, 3));
     let sc = scene(s, sphere_grid(s));
     let img = image_of(&sc, 3);

@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use isopath_autodiff::{GradBuffer, GradSink};
 
-use super::{batch_seed, split, Allocation, AllocationSettings, Goal, TermPlan, ROUNDS};
+use super::{batch_seed, next_batch, round_targets, signal_less_noise, Allocation, AllocationSettings, TermPlan, ROUNDS};
 use crate::driver::{gradient, SHARDS};
 use crate::term::{Context, DerivativeTerm};
 
@@ -110,16 +110,7 @@ pub fn gradient_auto(
             .zip(states)
             .map(|(t, s)| match s {
                 Some(b) => b.plan(t.name()),
-                None => TermPlan {
-                    name: t.name().to_string(),
-                    ran: false,
-                    adaptive: false,
-                    prepare_seconds: 0.0,
-                    seconds_per_spp: 0.0,
-                    variance_per_spp: 0.0,
-                    pilot_spp: 0,
-                    spp: 0.0,
-                },
+                None => TermPlan::skipped(t.name()),
             })
             .collect()
     };
@@ -131,27 +122,18 @@ pub fn gradient_auto(
             total.iter_mut().zip(&b.weighted).for_each(|(t, w)| *t += w * inv);
         }
         let raw: f64 = total.iter().map(|v| v * v).sum();
-        let noise: f64 = plans.iter().map(TermPlan::predicted_variance).sum();
-        (raw - noise).max(0.1 * raw)
+        signal_less_noise(raw, plans.iter().map(TermPlan::predicted_variance).sum())
     };
 
     for round in 0..ROUNDS {
         let plans = plans_of(&states);
         let signal = signal_of(&states, &plans);
-        let sampling_seconds = match settings.goal {
-            Goal::Seconds(t) => t - (start.elapsed().as_secs_f64() - plans.iter().map(|p| p.seconds_per_spp * p.spp).sum::<f64>()),
-            Goal::RelativeError(_) => 0.0,
-        };
-        let target = split(&plans, settings.goal, signal, sampling_seconds, settings.max_spp);
+        let target = round_targets(&plans, settings, signal, start.elapsed().as_secs_f64());
         let last = round + 1 == ROUNDS;
         let mut ran_any = false;
         for ((term, st), (plan, want)) in terms.iter().zip(states.iter_mut()).zip(plans.iter().zip(&target)) {
             let Some(b) = st else { continue };
-            let missing = (want - plan.spp).max(0.0);
-            if missing < 0.5 || (!last && missing < plan.spp / 8.0) {
-                continue;
-            }
-            let spp = if last { missing.round() as u32 } else { ((missing / 2.0).ceil() as u32).max(pilot_spp) }.max(1);
+            let Some(spp) = next_batch(*want, plan.spp, last, pilot_spp) else { continue };
             if let Some((g, secs)) = run_batch(term, spp) {
                 b.add(&g, spp, secs);
                 ran_any = true;

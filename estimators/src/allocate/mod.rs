@@ -91,6 +91,20 @@ pub struct TermPlan {
 }
 
 impl TermPlan {
+    /// The plan of a term the planner skipped: no samples, no error.
+    pub(crate) fn skipped(name: &str) -> TermPlan {
+        TermPlan {
+            name: name.to_string(),
+            ran: false,
+            adaptive: false,
+            prepare_seconds: 0.0,
+            seconds_per_spp: 0.0,
+            variance_per_spp: 0.0,
+            pilot_spp: 0,
+            spp: 0.0,
+        }
+    }
+
     /// The term's predicted squared error at its allocated spp.
     pub fn predicted_variance(&self) -> f64 {
         if self.ran && self.spp > 0.0 {
@@ -313,7 +327,7 @@ fn pixel_map(shape: &[f64], mean_spp: u32) -> Vec<u32> {
 /// n_i at least what it has drawn (those samples are spent) and at most `max_spp`.
 /// `sampling_seconds` is the time for samples when the goal is a time (samples drawn so
 /// far included, overheads excluded).
-pub(crate) fn split(plans: &[TermPlan], goal: Goal, signal: f64, sampling_seconds: f64, max_spp: u32) -> Vec<f64> {
+fn split(plans: &[TermPlan], goal: Goal, signal: f64, sampling_seconds: f64, max_spp: u32) -> Vec<f64> {
     let active: Vec<usize> = (0..plans.len()).filter(|&i| plans[i].ran && plans[i].variance_per_spp > 0.0).collect();
     let mut fixed = vec![false; plans.len()];
     let mut n: Vec<f64> = plans.iter().map(|p| p.spp).collect();
@@ -357,6 +371,38 @@ pub(crate) fn split(plans: &[TermPlan], goal: Goal, signal: f64, sampling_second
     n
 }
 
+/// The samples per pixel each term should reach, by (M53), after `elapsed` seconds of the
+/// call: for a time goal, what is left of it goes to samples (the samples drawn so far count,
+/// the overheads and one more preparation per term that still samples do not).
+pub(crate) fn round_targets(plans: &[TermPlan], settings: &AllocationSettings, signal: f64, elapsed: f64) -> Vec<f64> {
+    let sampling_seconds = match settings.goal {
+        Goal::Seconds(t) => {
+            let drawn: f64 = plans.iter().map(|p| p.seconds_per_spp * p.spp).sum();
+            let prepares: f64 = plans.iter().filter(|p| p.ran && p.variance_per_spp > 0.0).map(|p| p.prepare_seconds).sum();
+            t - (elapsed - drawn) - prepares
+        }
+        Goal::RelativeError(_) => 0.0,
+    };
+    split(plans, settings.goal, signal, sampling_seconds, settings.max_spp)
+}
+
+/// The size of a term's next batch in a round: half of what it still misses (at least
+/// `pilot_spp`), all of it in the last round, or `None` when the remainder is not worth
+/// another preparation and another round.
+pub(crate) fn next_batch(target: f64, drawn: f64, last: bool, pilot_spp: u32) -> Option<u32> {
+    let missing = (target - drawn).max(0.0);
+    if missing < 0.5 || (!last && missing < drawn / 8.0) {
+        return None;
+    }
+    Some(if last { missing.round() as u32 } else { ((missing / 2.0).ceil() as u32).max(pilot_spp) }.max(1))
+}
+
+/// Σ |D_true|² from the squared norm `raw` of the estimated mean and the mean's own noise
+/// (kept at least a tenth of `raw`, so a noisy pilot cannot make it vanish).
+pub(crate) fn signal_less_noise(raw: f64, noise: f64) -> f64 {
+    (raw - noise).max(0.1 * raw)
+}
+
 /// Rounds after the pilot (see the module docs).
 pub(crate) const ROUNDS: u32 = 3;
 
@@ -371,12 +417,7 @@ pub fn derivative_image_auto(
     direction: &(dyn Fn(u32) -> f64 + Sync),
     settings: &AllocationSettings,
 ) -> (DerivativeImage, Allocation) {
-    let blocks = coefficients::prefiltered_blocks(ctx);
-    if !blocks.is_empty() {
-        let d = coefficients::coefficient_direction(ctx.space.len(), &blocks, direction);
-        return derivative_image_auto_of(ctx, terms, &|j| d[j as usize], settings);
-    }
-    derivative_image_auto_of(ctx, terms, direction, settings)
+    coefficients::with_coefficient_direction(ctx, direction, |d| derivative_image_auto_of(ctx, terms, d, settings))
 }
 
 /// A term's batches and, for an adaptive term, its pixel shape and the pilot's σ².
@@ -409,16 +450,7 @@ fn plans_of(terms: &[Arc<dyn DerivativeTerm>], states: &[Option<TermState>]) -> 
         .zip(states)
         .map(|(term, st)| match st {
             Some(st) => st.plan(term.name()),
-            None => TermPlan {
-                name: term.name().to_string(),
-                ran: false,
-                adaptive: false,
-                prepare_seconds: 0.0,
-                seconds_per_spp: 0.0,
-                variance_per_spp: 0.0,
-                pilot_spp: 0,
-                spp: 0.0,
-            },
+            None => TermPlan::skipped(term.name()),
         })
         .collect()
 }
@@ -439,7 +471,7 @@ fn signal_of(states: &[Option<TermState>], plans: &[TermPlan], pixels: usize, pi
         }
     }
     let raw: f64 = total.iter().map(|p| p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sum();
-    (raw - noise).max(0.1 * raw)
+    signal_less_noise(raw, noise)
 }
 
 fn derivative_image_auto_of(
@@ -494,26 +526,12 @@ fn derivative_image_auto_of(
     for round in 0..ROUNDS {
         let plans = plans_of(terms, &states);
         let signal = signal_of(&states, &plans, pixels, &pilot_means);
-        let sampling_seconds = match settings.goal {
-            Goal::Seconds(t) => {
-                let drawn: f64 = plans.iter().map(|p| p.seconds_per_spp * p.spp).sum();
-                let overhead = start.elapsed().as_secs_f64() - drawn;
-                let prepares: f64 = plans.iter().filter(|p| p.ran && p.variance_per_spp > 0.0).map(|p| p.prepare_seconds).sum();
-                t - overhead - prepares
-            }
-            Goal::RelativeError(_) => 0.0,
-        };
-        let target = split(&plans, settings.goal, signal, sampling_seconds, settings.max_spp);
+        let target = round_targets(&plans, settings, signal, start.elapsed().as_secs_f64());
         let last = round + 1 == ROUNDS;
         let mut ran_any = false;
         for ((term, st), (plan, n)) in terms.iter().zip(states.iter_mut()).zip(plans.iter().zip(&target)) {
             let Some(st) = st else { continue };
-            let missing = (n - plan.spp).max(0.0);
-            // Small remainders are not worth another preparation and another round.
-            if missing < 0.5 || (!last && missing < plan.spp / 8.0) {
-                continue;
-            }
-            let spp = if last { missing.round() as u32 } else { ((missing / 2.0).ceil() as u32).max(pilot_spp) }.max(1);
+            let Some(spp) = next_batch(*n, plan.spp, last, pilot_spp) else { continue };
             let map = st.shape.as_ref().map(|s| pixel_map(s, spp));
             if let Some(run) = run_batch(term.as_ref(), spp, map.as_deref()) {
                 st.batches.add(run, spp, map.as_deref());

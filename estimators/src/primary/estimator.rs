@@ -83,15 +83,14 @@ impl fmt::Debug for SilhouetteCache {
     }
 }
 
-impl SilhouetteCache {
-    /// The silhouette of `surface` seen from `camera`, from the cache or found now.
-    fn get(&self, previous: &[CacheEntry], surface: &Arc<dyn ImplicitSurface>, camera: glam::DVec3, depth: u32) -> Arc<Silhouette> {
-        previous
-            .iter()
-            .find(|e| Arc::ptr_eq(&e.surface, surface) && e.camera == camera && e.depth == depth)
-            .map(|e| e.silhouette.clone())
-            .unwrap_or_else(|| Arc::new(Silhouette::find(surface.as_ref(), camera, depth)))
-    }
+/// The silhouette of `surface` seen from `camera`, from the entries of the last
+/// preparation or found now.
+fn cached_silhouette(previous: &[CacheEntry], surface: &Arc<dyn ImplicitSurface>, camera: glam::DVec3, depth: u32) -> Arc<Silhouette> {
+    previous
+        .iter()
+        .find(|e| Arc::ptr_eq(&e.surface, surface) && e.camera == camera && e.depth == depth)
+        .map(|e| e.silhouette.clone())
+        .unwrap_or_else(|| Arc::new(Silhouette::find(surface.as_ref(), camera, depth)))
 }
 
 struct ShapeSilhouette {
@@ -139,7 +138,7 @@ impl DerivativeTerm for PrimaryTerm {
             }
             let (extent, cell) = feature_size(surface.as_ref());
             let depth = leaf_depth(extent, cell);
-            let silhouette = self.cache.get(&cache, surface, camera, depth);
+            let silhouette = cached_silhouette(&cache, surface, camera, depth);
             entries.push(CacheEntry { surface: surface.clone(), camera, depth, silhouette: silhouette.clone() });
             if !silhouette.is_empty() {
                 shapes.push(ShapeSilhouette { shape: i, silhouette, pick: 0.0 });

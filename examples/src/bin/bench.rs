@@ -173,16 +173,12 @@ fn main() {
     // Forward.
     let spp_fwd = if quick { 16 } else { 64 };
     let scene = grid_scene(64, spp_fwd);
-    render(&scene, &RenderOptions { spp: Some(4), ..Default::default() });
-    let t0 = Instant::now();
-    let out = render(&scene, &RenderOptions::default());
-    let fwd = t0.elapsed().as_secs_f64();
+    let (fwd, nonfinite) = timed_forward(&scene);
     let samples = (scene.film.pixel_count() * spp_fwd as usize) as f64;
     println!(
-        "forward, 64³ tricubic grid, 128², depth 3: {:.2} M samples/s ({spp_fwd} spp in {:.2} s, {} non-finite)",
+        "forward, 64³ tricubic grid, 128², depth 3: {:.2} M samples/s ({spp_fwd} spp in {:.2} s, {nonfinite} non-finite)",
         samples / fwd / 1e6,
-        fwd,
-        out.stats.nonfinite
+        fwd
     );
 
     // Derivative terms: error against the same term at a large budget, per test scene.
@@ -200,14 +196,14 @@ fn main() {
         let mut space = ParamSpace::new();
         space.add_translation(shape, DVec3::X);
         for name in ["interior", "primary", "secondary"] {
-            let ctx = Context { scene, space: &space, spp: reference_spp, seed: 99, forward: None, pixel_spp: None };
+            let ctx = Context::new(scene, &space, reference_spp, 99);
             let reference = derivative_image(&ctx, &only(name), &dir);
             if !reference.reports.iter().any(|r| r.ran) || reference.pixels.iter().all(|p| p.iter().all(|&c| c == 0.0)) {
                 println!("{scene_name:<14} {name:<10}   (no contribution on this scene)");
                 continue;
             }
             for &spp in budgets {
-                let ctx = Context { scene, space: &space, spp, seed: 1, forward: None, pixel_spp: None };
+                let ctx = Context::new(scene, &space, spp, 1);
                 let t0 = Instant::now();
                 let d = derivative_image(&ctx, &only(name), &dir);
                 let secs = t0.elapsed().as_secs_f64();
@@ -287,13 +283,13 @@ fn main() {
     }
 }
 
-/// Forward samples per second of the 64³ grid scene at `spp` (after a warm-up render).
-fn forward_rate(spp: u32) -> f64 {
-    let scene = grid_scene(64, spp);
-    render(&scene, &RenderOptions { spp: Some(4), ..Default::default() });
+/// Seconds of one forward render of `scene` at its sampler's spp, after a 4-spp warm-up,
+/// and its count of non-finite samples.
+fn timed_forward(scene: &Scene) -> (f64, u64) {
+    render(scene, &RenderOptions { spp: Some(4), ..Default::default() });
     let t0 = Instant::now();
-    render(&scene, &RenderOptions::default());
-    (scene.film.pixel_count() * spp as usize) as f64 / t0.elapsed().as_secs_f64()
+    let out = render(scene, &RenderOptions::default());
+    (t0.elapsed().as_secs_f64(), out.stats.nonfinite)
 }
 
 /// The derivative image of a translation of `ball` along x in the scene file `name` at the
@@ -327,7 +323,8 @@ fn default_derivative(name: &str, reference: Option<&Path>) -> Vec<(f64, Option<
 /// `bench --targets`: each target's figure from this run, beside its goal.
 fn targets(args: &Args) {
     let mut table: Vec<[String; 3]> = Vec::new();
-    let rate = forward_rate(64);
+    let scene = grid_scene(64, 64);
+    let rate = (scene.film.pixel_count() * 64) as f64 / timed_forward(&scene).0;
     println!("forward, 64³ tricubic grid scene, 128², 64 spp: {:.2} M samples/s", rate / 1e6);
     table.push([
         "forward, 64³ grid scene".into(),

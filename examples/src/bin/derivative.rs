@@ -125,16 +125,17 @@ fn run(a: Args) -> Result<(), String> {
         }
         None => {
             let (space, index) = spec.space(&scene);
-            let ctx = Context { scene: &scene, space: &space, spp, seed, forward: None, pixel_spp: None };
+            let ctx = Context::new(&scene, &space, spp, seed);
             let direction = move |j: u32| if j == index { 1.0 } else { 0.0 };
             let options = TermOptions::images().with_boundary_scale(a.boundary_scale.unwrap_or(TermOptions::images().boundary_scale));
             let terms = TermRegistry::builtin().parse(&a.terms, &options)?;
             let d = match (a.spp, a.budget) {
                 (Some(_), _) => derivative_image(&ctx, &terms, &direction),
                 (None, budget) => {
-                    let goal = match budget {
-                        Some(seconds) => Goal::Seconds(seconds),
-                        None => Goal::RelativeError(a.error.unwrap_or(0.05)),
+                    let goal = match (budget, a.error) {
+                        (Some(seconds), _) => Goal::Seconds(seconds),
+                        (None, Some(e)) => Goal::RelativeError(e),
+                        (None, None) => AllocationSettings::default().goal,
                     };
                     let settings = AllocationSettings {
                         goal,

@@ -135,7 +135,7 @@ fn main() {
         space.add_translation(0, DVec3::X);
         let dir = |_: u32| 1.0;
         let eval = |terms: &[Arc<dyn DerivativeTerm>], seed: u64| {
-            let ctx = Context { scene: &scene, space: &space, spp: 1, seed, forward: None, pixel_spp: None };
+            let ctx = Context::new(&scene, &space, 1, seed);
             let (t, c) = (Instant::now(), cpu_seconds());
             let img = derivative_image(&ctx, terms, &dir);
             (img.pixels, t.elapsed().as_secs_f64(), cpu_seconds() - c)
@@ -148,7 +148,7 @@ fn main() {
         // A guide built once (64 lines/pixel, not timed) and reused, as across optimisation
         // iterations.
         let reused = {
-            let ctx = Context { scene: &scene, space: &space, spp: 1, seed: 2_000_000, forward: None, pixel_spp: None };
+            let ctx = Context::new(&scene, &space, 1, 2_000_000);
             SecondaryTerm { budget: Budget::PerPixel(64.0), ..SecondaryTerm::default() }.build_guide(&ctx).expect("guide")
         };
         println!(
@@ -206,7 +206,7 @@ fn delta_light_rows(res: usize, budgets: &[f64], ref_lines: f64, ref_seeds: u64,
     let mut space = ParamSpace::new();
     space.add_translation(0, DVec3::X);
     let eval = |lines: f64, seed: u64| {
-        let ctx = Context { scene: &scene, space: &space, spp: 1, seed, forward: None, pixel_spp: None };
+        let ctx = Context::new(&scene, &space, 1, seed);
         let (t, c) = (Instant::now(), cpu_seconds());
         let img = derivative_image(&ctx, &term(0.5, Guiding::pilot(), lines), &|_| 1.0);
         (img.pixels, t.elapsed().as_secs_f64(), cpu_seconds() - c)
@@ -251,7 +251,7 @@ fn bidirectional_rows(res: usize, budgets: &[f64], ref_lines: f64, ref_seeds: u6
         let mut space = ParamSpace::new();
         space.add_translation(0, DVec3::X);
         let eval = |scene: &Scene, lines: f64, seed: u64| {
-            let ctx = Context { scene, space: &space, spp: 1, seed, forward: None, pixel_spp: None };
+            let ctx = Context::new(scene, &space, 1, seed);
             let terms: TermList = vec![Arc::new(SecondaryTerm { budget: Budget::PerPixel(lines), ..SecondaryTerm::default() })];
             let (t, c) = (Instant::now(), cpu_seconds());
             let img = derivative_image(&ctx, &terms, &|_| 1.0);

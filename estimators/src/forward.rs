@@ -40,13 +40,15 @@ pub struct ForwardPaths {
 
 impl ForwardPaths {
     /// Whether these paths can stand in for the interior term's own traces: same seed,
-    /// samples per pixel, film and moving shapes.
+    /// samples per pixel, film and moving shapes, and no appearance parameter (the flags
+    /// record moving surfaces only).
     pub fn matches(&self, scene: &Scene, space: &ParamSpace, spp: u32, seed: u64) -> bool {
         self.seed == seed
             && self.spp == spp.max(1)
             && self.width == scene.film.width
             && self.height == scene.film.height
             && self.moving == moving_shapes(scene, space)
+            && !space.has_appearance()
     }
 
     /// Whether sample `s` of pixel `pixel` touched a moving surface.

@@ -27,6 +27,7 @@
 
 use glam::DVec3;
 use isopath_autodiff::{Real, Tape, Var, Vector3};
+use isopath_render::bsdf::TransportMode;
 use isopath_render::emitter::{area_radiance, Emitter};
 use isopath_render::integrator::{PathRecord, PathVertex};
 use isopath_render::math::to_local_frame as to_local;
@@ -35,6 +36,7 @@ use isopath_render::spectrum::{Color, Rgb};
 use isopath_sdf::Stencil;
 use smallvec::SmallVec;
 
+use crate::appearance::{bsdf_eval, emission_factor, emitted, touches_appearance};
 use crate::attach::{attach_material_point, attach_ray_point, constant, AttachedVertex};
 use crate::forward::ForwardPaths;
 use crate::params::ParamSpace;
@@ -53,6 +55,17 @@ fn rgb_const<'t>(c: Color) -> Rgb<Var<'t>> {
 /// Whether any vertex of the record lies on a surface the parameters move.
 pub fn touches_moving_surface(rec: &PathRecord, space: &ParamSpace) -> bool {
     rec.vertices.iter().any(|v| v.implicit && space.moves(v.shape as usize))
+}
+
+/// Whether the record depends on the parameters at all: a vertex on a moving surface,
+/// or a differentiated material or emitter along it.
+pub fn depends_on_parameters(rec: &PathRecord, space: &ParamSpace) -> bool {
+    touches_moving_surface(rec, space)
+        || touches_appearance(
+            space,
+            rec.vertices.iter().map(|v| v.bsdf),
+            rec.emissions.iter().map(|e| e.emitter).chain(rec.connections.iter().map(|c| c.emitter)),
+        )
 }
 
 /// Whether the vertex is static in the replay (not on a surface the parameters move).
@@ -109,7 +122,8 @@ fn cos_over_r2<'t>(n: Vector3<Var<'t>>, d: Vector3<Var<'t>>) -> Var<'t> {
 }
 
 /// Replay `rec` on `tape`; returns the RGB contribution (radiance estimate, before the
-/// camera filter weight), or `None` when no vertex moves (nothing to differentiate).
+/// camera filter weight), or `None` when the path does not depend on the parameters
+/// (nothing to differentiate).
 pub fn replay_path<'t>(
     tape: &'t Tape,
     scene: &Scene,
@@ -117,7 +131,7 @@ pub fn replay_path<'t>(
     rec: &PathRecord,
     scratch: &mut InteriorScratch,
 ) -> Option<[Var<'t>; 3]> {
-    if !touches_moving_surface(rec, space) {
+    if !depends_on_parameters(rec, space) {
         return None;
     }
     let cam = rec.camera.as_ref()?;
@@ -147,8 +161,7 @@ pub fn replay_path<'t>(
                 let wo = d.normalize();
                 let wi = (pos(i as isize - 2) - xa).normalize();
                 let na = verts[i - 1].shading;
-                let bsdf = scene.bsdf(prev.bsdf, prev.uv);
-                let f = bsdf.eval(to_local(na, wi), to_local(na, wo));
+                let f = bsdf_eval(tape, scene, space, prev.bsdf, prev.uv, to_local(na, wi), to_local(na, wo), TransportMode::Radiance);
                 let cos_a = na.dot(wo).abs();
                 let area = cos_over_r2(verts[i].normal, d);
                 let weight = cos_a * area * verts[i].jacobian / (area.detach() * v.pdf_dir * prev.rr_continue);
@@ -164,13 +177,20 @@ pub fn replay_path<'t>(
             Some(k) => {
                 let k = k as usize;
                 let wi = (pos(k as isize - 1) - pos(k as isize)).normalize();
-                let le = area_radiance(e.radiance, verts[k].normal, wi);
+                let mut le = area_radiance(e.radiance, verts[k].normal, wi);
+                if !le.value().is_black() {
+                    le = emitted(tape, space, e.emitter, e.radiance, 1.0);
+                }
                 total += throughput[k] * le * Var::constant(e.mis_weight);
             }
             None => {
                 // Escape to the environment after the last vertex: direction measure, the
-                // direction is the integration variable and stays fixed.
-                let Some(m) = rec.vertices.len().checked_sub(1) else { continue };
+                // direction is the integration variable and stays fixed. A camera ray
+                // that escapes at once sees the environment itself.
+                let Some(m) = rec.vertices.len().checked_sub(1) else {
+                    total += emitted(tape, space, e.emitter, e.radiance, 1.0) * Var::constant(e.mis_weight);
+                    continue;
+                };
                 let last = &rec.vertices[m];
                 let wi = (pos(m as isize - 1) - pos(m as isize)).normalize();
                 let n = verts[m].shading;
@@ -181,9 +201,9 @@ pub fn replay_path<'t>(
                 if pdf <= 0.0 {
                     continue;
                 }
-                let f = bsdf.eval(to_local(n, wi), to_local(n, wo));
+                let f = bsdf_eval(tape, scene, space, last.bsdf, last.uv, to_local(n, wi), to_local(n, wo), TransportMode::Radiance);
                 let w = n.dot(wo).abs() * Var::constant(e.mis_weight / (pdf * last.rr_continue));
-                total += throughput[m] * f * rgb_const(e.radiance) * w;
+                total += throughput[m] * f * emitted(tape, space, e.emitter, e.radiance, 1.0) * w;
             }
         }
     }
@@ -192,7 +212,7 @@ pub fn replay_path<'t>(
         let x = pos(k as isize);
         let n = verts[k].shading;
         let wi = (pos(k as isize - 1) - x).normalize();
-        let bsdf = scene.bsdf(rec.vertices[k].bsdf, rec.vertices[k].uv);
+        let vk = &rec.vertices[k];
         let (wo, geometric) = if c.dist.is_finite() {
             let d = constant(c.p) - x;
             let wo = d.normalize();
@@ -220,9 +240,10 @@ pub fn replay_path<'t>(
         } else {
             (constant(c.wi), Var::constant(1.0))
         };
-        let f = bsdf.eval(to_local(n, wi), to_local(n, wo));
+        let f = bsdf_eval(tape, scene, space, vk.bsdf, vk.uv, to_local(n, wi), to_local(n, wo), TransportMode::Radiance);
         let w = n.dot(wo).abs() * geometric * Var::constant(c.mis_weight / c.pdf_emitter);
-        total += throughput[k] * f * rgb_const(c.value) * w;
+        let g = emission_factor(&scene.emitters[c.emitter as usize], vk.p, c.dist);
+        total += throughput[k] * f * emitted(tape, space, c.emitter, c.value, g) * w;
     }
     Some([total.r, total.g, total.b])
 }
@@ -262,7 +283,7 @@ impl crate::term::DerivativeTerm for InteriorTerm {
 
     fn prepare<'a>(&self, ctx: &'a crate::term::Context<'a>) -> Option<Box<dyn crate::term::PreparedTerm + 'a>> {
         let moves_implicit = ctx.scene.shapes.iter().enumerate().any(|(i, s)| s.is_implicit() && ctx.space.moves(i));
-        if !moves_implicit {
+        if !moves_implicit && !ctx.space.has_appearance() {
             return None;
         }
         if ctx.scene.integrator.kind == isopath_render::scene::IntegratorKind::Bdpt {

@@ -18,7 +18,9 @@
 //! G = |cos||cos|/r² (|cos| alone toward an environment direction, |cos|/r² toward a point
 //! light), and a spot light's falloff f(θ) toward the vertex it lights. Factors that do not depend on π (W_e, the emitted radiance of static
 //! emitters) cancel in the ratio and are left out. Strategies through delta lobes (f = 0
-//! without them) keep their recorded value and carry no derivative.
+//! without them) keep their recorded value and carry no derivative. Appearance
+//! parameters enter f the same way: a differentiated BSDF through its evaluation, a
+//! differentiated emission as L/detach(L) (module [`crate::appearance`]).
 
 use glam::DVec3;
 use isopath_autodiff::{Real, Tape, Var, Vector3};
@@ -32,6 +34,7 @@ use isopath_render::Scene;
 use isopath_sdf::Stencil;
 use smallvec::SmallVec;
 
+use crate::appearance::{bsdf_eval, emission_of, touches_appearance};
 use crate::attach::{attach_material_point, attach_ray_point, constant, AttachedVertex};
 use crate::output::SampleOutput;
 use crate::params::ParamSpace;
@@ -94,7 +97,12 @@ fn replay_strategy<'t>(
     scratch: &mut (Stencil, Stencil),
 ) -> Option<[Var<'t>; 3]> {
     let path = strategy_path(rec, e);
-    if path.len() < 2 || !path.iter().any(|p| moving_shape(&p.v, space).is_some()) {
+    let materials = path.iter().filter_map(|p| match p.v.kind {
+        BdptVertexKind::Surface { bsdf, .. } => Some(bsdf),
+        _ => None,
+    });
+    let source = path.last().and_then(|p| strategy_emitter(&p.v));
+    if path.len() < 2 || !(path.iter().any(|p| moving_shape(&p.v, space).is_some()) || touches_appearance(space, materials, source)) {
         return None;
     }
     let camera = path[0].v.p;
@@ -139,7 +147,7 @@ fn replay_strategy<'t>(
             }
         };
         let (wi, wo) = (toward(k - 1), toward(k + 1));
-        f = f * scene.bsdf(bsdf, path[k].v.uv).eval_mode(to_local_frame(n, wi), to_local_frame(n, wo), path[k].v.mode);
+        f = f * bsdf_eval(tape, scene, space, bsdf, path[k].v.uv, to_local_frame(n, wi), to_local_frame(n, wo), path[k].v.mode);
     }
     // Geometry terms between consecutive vertices after the first surface vertex, and
     // area factors of the material-form vertices. Whatever the subpath's transport
@@ -168,10 +176,27 @@ fn replay_strategy<'t>(
             f = f * spot.falloff(verts[m - 1].position - constant(spot.position));
         }
     }
+    // A differentiated emission enters as L/detach(L) per channel (M55); a channel
+    // emitting nothing has C = 0 and no derivative here (the CLI refuses it for bdpt).
+    if let Some(b) = source.and_then(|k| space.emission_block(k)) {
+        if let Some(l) = emission_of(&scene.emitters[source.expect("has a block") as usize]) {
+            let leaf = |c: f64, j: u32| if c != 0.0 { tape.param(1.0, &[(b.first + j, 1.0 / c)]) } else { Var::constant(1.0) };
+            f = f * Rgb::new(leaf(l.r, 0), leaf(l.g, 1), leaf(l.b, 2));
+        }
+    }
     let fv = f.value();
     let c = e.contribution;
     let ratio = |fc: Var<'t>, fd: f64, cc: f64| if fd != 0.0 && fd.is_finite() { fc * (cc / fd) } else { Var::constant(cc) };
     Some([ratio(f.r, fv.r, c.r), ratio(f.g, fv.g, c.g), ratio(f.b, fv.b, c.b)])
+}
+
+/// The emitter at the light end of a strategy's path, if its last vertex is one.
+fn strategy_emitter(v: &BdptVertex) -> Option<u32> {
+    match v.kind {
+        BdptVertexKind::Light { emitter } | BdptVertexKind::Environment { emitter } => Some(emitter),
+        BdptVertexKind::Surface { emitter, .. } => emitter,
+        BdptVertexKind::Camera => None,
+    }
 }
 
 trait InfiniteDir {

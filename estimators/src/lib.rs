@@ -13,7 +13,9 @@
 //!   `primary` and `secondary` terms are registered there like any program's own, and
 //!   [`TermOptions`] is the budget policy (boundary samples per interior sample).
 //! - The parameters are a [`ParamSpace`]: every value of a grid, or a shape's
-//!   translation, rotation or offset.
+//!   translation, rotation or offset; and appearance parameters that move nothing (a
+//!   BSDF's reflectance, specular reflectance or roughness, an emitter's emission),
+//!   which have an interior term only.
 //!
 //! ## Example: the gradient of an image loss with respect to a grid's values
 //!
@@ -53,6 +55,7 @@
 #![deny(missing_docs)]
 
 pub mod allocate;
+pub mod appearance;
 pub mod attach;
 pub mod coefficients;
 pub mod colormap;
@@ -75,6 +78,6 @@ pub mod validate;
 pub use allocate::{derivative_image_auto, gradient_auto, Allocation, AllocationSettings, Goal};
 pub use driver::{derivative_image, gradient, gradient_after_forward, DerivativeImage, TermReport};
 pub use output::SampleOutput;
-pub use params::{ParamBlock, ParamKind, ParamSpace};
+pub use params::{AppearanceBlock, AppearanceKind, ParamBlock, ParamKind, ParamSpace};
 pub use registry::{builtin_terms, TermOptions, TermRegistry};
 pub use term::{Budget, Context, DerivativeTerm, PreparedTerm, Scaled, TermList};

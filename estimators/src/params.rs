@@ -15,8 +15,15 @@
 //! | offset r (φ − r, dilation) | −1 | 0 | 1/\|∇φ\| (1 for an SDF) |
 //!
 //! A shape with no active parameter is static: the estimators record no tape for it.
+//!
+//! **Appearance parameters** ([`AppearanceBlock`]: a BSDF's reflectance, specular
+//! reflectance or roughness, an emitter's radiance) move nothing: they change the values
+//! a path carries, not where its vertices or the scene's discontinuities are. They have
+//! an interior term only (docs/math.md "Appearance parameters"); the boundary terms'
+//! planners, which ask [`ParamSpace::moves`], skip them.
 
 use glam::{DMat3, DVec3};
+use isopath_render::bsdf::BsdfParam;
 use isopath_sdf::{ImplicitSurface, Stencil, StencilEntry};
 
 /// What a scalar or vector parameter does to its shape.
@@ -51,11 +58,42 @@ pub struct ParamBlock {
     pub len: u32,
 }
 
+/// What an appearance parameter is: a value carried along paths, nothing that moves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AppearanceKind {
+    /// A BSDF parameter of material `material` (an index into `Scene::materials`,
+    /// shared by every shape using that BSDF), constant over the surface.
+    Bsdf {
+        /// The material.
+        material: u32,
+        /// Which of its parameters.
+        param: BsdfParam,
+    },
+    /// What emitter `emitter` emits, RGB: `radiance` (area, constant), `intensity`
+    /// (point, spot) or `irradiance` (directional).
+    Emission {
+        /// The emitter.
+        emitter: u32,
+    },
+}
+
+/// One block of appearance parameters and where its values sit in the global vector.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AppearanceBlock {
+    /// What the block is.
+    pub kind: AppearanceKind,
+    /// Index of its first value in the global parameter vector.
+    pub first: u32,
+    /// Number of values (3 for a colour, 1 for a roughness).
+    pub len: u32,
+}
+
 /// The active parameters of one derivative computation, laid out in one flat vector
 /// (the layout of the `GradBuffer` and of directions for derivative images).
 #[derive(Clone, Debug, Default)]
 pub struct ParamSpace {
     blocks: Vec<ParamBlock>,
+    appearance: Vec<AppearanceBlock>,
     len: u32,
 }
 
@@ -65,12 +103,66 @@ impl ParamSpace {
         Self::default()
     }
 
-    fn push(&mut self, shape: usize, kind: ParamKind, len: usize) -> ParamBlock {
+    fn reserve(&mut self, len: usize) -> u32 {
         assert!(self.len as usize + len <= u32::MAX as usize, "parameter space exceeds u32 indices");
-        let block = ParamBlock { shape, kind, first: self.len, len: len as u32 };
+        let first = self.len;
         self.len += len as u32;
+        first
+    }
+
+    fn push(&mut self, shape: usize, kind: ParamKind, len: usize) -> ParamBlock {
+        let block = ParamBlock { shape, kind, first: self.reserve(len), len: len as u32 };
         self.blocks.push(block);
         block
+    }
+
+    fn push_appearance(&mut self, kind: AppearanceKind, len: usize) -> AppearanceBlock {
+        if let Some(b) = self.appearance.iter().find(|b| b.kind == kind) {
+            return *b;
+        }
+        let block = AppearanceBlock { kind, first: self.reserve(len), len: len as u32 };
+        self.appearance.push(block);
+        block
+    }
+
+    /// Make BSDF parameter `param` of material `material` a parameter (3 values for a
+    /// colour, R, G, B; 1 for the roughness); returns the block (the existing one if it
+    /// was added before). Check the model has it with `Bsdf::supports_param`.
+    pub fn add_bsdf_param(&mut self, material: u32, param: BsdfParam) -> AppearanceBlock {
+        self.push_appearance(AppearanceKind::Bsdf { material, param }, param.len())
+    }
+
+    /// Make what emitter `emitter` emits a parameter (R, G, B); returns the block.
+    pub fn add_emission(&mut self, emitter: u32) -> AppearanceBlock {
+        self.push_appearance(AppearanceKind::Emission { emitter }, 3)
+    }
+
+    /// The appearance blocks, in the order they were added.
+    pub fn appearance(&self) -> &[AppearanceBlock] {
+        &self.appearance
+    }
+
+    /// Whether any appearance parameter is active.
+    pub fn has_appearance(&self) -> bool {
+        !self.appearance.is_empty()
+    }
+
+    /// The block of BSDF parameter `param` of `material`, if differentiated.
+    #[inline]
+    pub fn bsdf_block(&self, material: u32, param: BsdfParam) -> Option<&AppearanceBlock> {
+        self.appearance.iter().find(|b| b.kind == AppearanceKind::Bsdf { material, param })
+    }
+
+    /// Whether any parameter of `material` is differentiated.
+    #[inline]
+    pub fn differentiates_material(&self, material: u32) -> bool {
+        self.appearance.iter().any(|b| matches!(b.kind, AppearanceKind::Bsdf { material: m, .. } if m == material))
+    }
+
+    /// The block of emitter `emitter`'s emission, if differentiated.
+    #[inline]
+    pub fn emission_block(&self, emitter: u32) -> Option<&AppearanceBlock> {
+        self.appearance.iter().find(|b| b.kind == AppearanceKind::Emission { emitter })
     }
 
     /// Make every grid value of `shape` a parameter; returns the block.
@@ -103,7 +195,7 @@ impl ParamSpace {
         self.len == 0
     }
 
-    /// The blocks, in layout order.
+    /// The geometric blocks, in layout order.
     pub fn blocks(&self) -> &[ParamBlock] {
         &self.blocks
     }

@@ -130,7 +130,15 @@ impl PyScene {
             }
             return Ok(Param::Grid(shape));
         }
-        let spec = ParamSpec::parse(name, &self.base).map_err(|e| value_error(format!("{e}; or ID.grid for every value of a grid")))?;
+        let spec =
+            match ParamSpec::parse(name, &self.base).map_err(|e| value_error(format!("{e}; or ID.grid for every value of a grid")))? {
+                ParamSpec::Geometry(g) => g,
+                ParamSpec::Appearance(_) => {
+                    return Err(value_error(format!(
+                        "{name}: appearance parameters are not exposed to Python yet (use the derivative command)"
+                    )))
+                }
+            };
         Ok(match spec.target {
             SpecTarget::Voxel(j) => Param::Voxel(spec.shape, j),
             SpecTarget::Scalar(kind) => {

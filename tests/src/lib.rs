@@ -9,7 +9,9 @@ pub mod stress;
 use std::sync::Arc;
 
 use glam::DVec3;
-pub use isopath_estimators::validate::fd::{check_fd, check_voxel_fd, compare, measure_fd, scalar_space, FdReport, FdSettings};
+pub use isopath_estimators::validate::fd::{
+    check_fd, check_spec_fd, check_voxel_fd, compare, measure_fd, scalar_space, FdReport, FdSettings,
+};
 use isopath_estimators::{builtin_terms, TermList, TermOptions};
 use isopath_render::bsdf::Bsdf;
 use isopath_render::film::Filter;

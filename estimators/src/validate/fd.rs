@@ -19,7 +19,7 @@ use isopath_sdf::{GridSdf, ImplicitSurface};
 
 use super::{relative_rmse, BatchStats};
 use crate::perturb::Perturbed;
-use crate::spec::replace_surface;
+use crate::spec::{replace_surface, ParamSpec};
 use crate::{derivative_image, Context, ParamKind, ParamSpace, TermList, TermOptions, TermRegistry};
 
 /// A parameter space with one scalar parameter of shape 0.
@@ -256,5 +256,27 @@ pub fn check_voxel_fd(label: &str, scene: &Scene, g: Arc<GridSdf>, j: usize, set
         r.sum_diff.0,
         r.sum_diff.1
     );
+    r
+}
+
+/// Compare the derivative along any named parameter `spec` of `scene` (its direction
+/// selects every channel it names) with finite differences of the scenes
+/// [`ParamSpec::perturbed_scene`] builds at ±`settings.h`, print the figures, and assert
+/// as [`check_fd`] does. The one check for parameters that are not a shape's motion
+/// (appearance parameters: BSDF values, emission).
+pub fn check_spec_fd(label: &str, scene: &Scene, spec: &ParamSpec, settings: &FdSettings) -> FdReport {
+    spec.check_differentiable(scene).unwrap_or_else(|e| panic!("{label}: {e}"));
+    let (space, selected) = spec.space(scene);
+    let dir = move |k: u32| if selected.contains(&k) { 1.0 } else { 0.0 };
+    let plus = spec.perturbed_scene(scene, settings.h);
+    let minus = spec.perturbed_scene(scene, -settings.h);
+    let r = compare(scene, &space, &dir, &plus, &minus, settings);
+    println!(
+        "{label}: z² mean {:.2} median {:.2}, image sum {:.4} vs FD {:.4} (difference {:.4} ± {:.4}), relative RMSE {:.4}",
+        r.mean_z2, r.median_z2, r.sum, r.fd_sum, r.sum_diff.0, r.sum_diff.1, r.relative_rmse
+    );
+    assert!(r.fd_sum.abs() > 5.0 * r.sum_diff.1.max(1e-6), "{label}: the parameter must change the image measurably");
+    assert!(r.mean_z2 < settings.max_z2, "{label}: per-pixel mean z² = {}", r.mean_z2);
+    assert!(r.sums_agree(settings), "{label}: image sums differ by {} ± {}", r.sum_diff.0, r.sum_diff.1);
     r
 }

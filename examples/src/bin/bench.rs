@@ -300,7 +300,7 @@ fn default_derivative(name: &str, reference: Option<&Path>) -> Vec<(f64, Option<
     let scene = xml::load_file(&path, &[]).expect("built-in scene");
     let spec = isopath_estimators::spec::ParamSpec::parse("translate:ball:x", &scene).expect("shape id 'ball'");
     let (space, index) = spec.space(&scene);
-    let direction = move |j: u32| if j == index { 1.0 } else { 0.0 };
+    let direction = move |j: u32| if index.contains(&j) { 1.0 } else { 0.0 };
     let terms = TermRegistry::builtin().default_set(&TermOptions::images());
     let reference = reference.map(|p| isopath_render::image_io::read_exr(p).unwrap_or_else(|e| panic!("{e}")).to_f64());
     (1..=3u64)

@@ -94,7 +94,7 @@ fn parse() -> Options {
 fn evaluate(scene: &Scene, spec: &ParamSpec, spp: u32, seed: u64) -> Vec<(Vec<[f64; 3]>, f64)> {
     let (space, index) = spec.space(scene);
     let ctx = Context::new(scene, &space, spp, seed);
-    let direction = move |j: u32| if j == index { 1.0 } else { 0.0 };
+    let direction = move |j: u32| if index.contains(&j) { 1.0 } else { 0.0 };
     let d = derivative_image(&ctx, &TermRegistry::builtin().default_set(&TermOptions::images()), &direction);
     let blank = vec![[0.0; 3]; d.pixels.len()];
     TERMS

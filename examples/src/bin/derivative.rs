@@ -3,7 +3,10 @@
 //!
 //! Renders the derivative image of a scene with respect to one parameter — SPEC is
 //! `translate:ID:x|y|z`, `rotate:ID:x|y|z` (about the shape's bounding-box centre),
-//! `offset:ID` or `voxel:ID:i,j,k`, ID a shape's `id` in the scene file — with the
+//! `offset:ID` or `voxel:ID:i,j,k`, ID a shape's `id` in the scene file; or an appearance
+//! parameter, which moves nothing and has only an interior term: `albedo:ID[:r|g|b]`,
+//! `specular:ID[:r|g|b]`, `roughness:ID` (of shape ID's BSDF) or `emitter:ID[:r|g|b]`
+//! (an emitter's `id`, or the area emitter on shape ID) — with the
 //! selected terms (default: all the scene needs), or with `--fd H` the central finite
 //! difference (I(π + H) − I(π − H)) / 2H of two renders with the same random numbers.
 //! Writes OUT.exr (signed f32 RGB) and, beside it, OUT.png in a diverging colour map
@@ -43,7 +46,8 @@ struct Args {
     /// The scene file (Mitsuba 3 XML subset).
     #[arg(value_name = "SCENE.xml")]
     scene: PathBuf,
-    /// The parameter: translate:ID:x|y|z, rotate:ID:x|y|z, offset:ID or voxel:ID:i,j,k (ID: a shape's id).
+    /// The parameter: translate:ID:x|y|z, rotate:ID:x|y|z, offset:ID, voxel:ID:i,j,k, albedo:ID[:r|g|b],
+    /// specular:ID[:r|g|b], roughness:ID or emitter:ID[:r|g|b] (ID: a shape's id, or an emitter's).
     #[arg(long, value_name = "SPEC")]
     param: String,
     /// Samples per pixel of every term, set by hand [default: chosen per term for --error; the scene file's sampler with --fd].
@@ -126,7 +130,7 @@ fn run(a: Args) -> Result<(), String> {
         None => {
             let (space, index) = spec.space(&scene);
             let ctx = Context::new(&scene, &space, spp, seed);
-            let direction = move |j: u32| if j == index { 1.0 } else { 0.0 };
+            let direction = move |j: u32| if index.contains(&j) { 1.0 } else { 0.0 };
             let options = TermOptions::images().with_boundary_scale(a.boundary_scale.unwrap_or(TermOptions::images().boundary_scale));
             let terms = TermRegistry::builtin().parse(&a.terms, &options)?;
             let d = match (a.spp, a.budget) {

@@ -28,12 +28,18 @@ impl RoughConductor {
     /// f_s (directions on the front side).
     #[inline]
     pub fn eval<T: Real>(&self, wi: Vector3<T>, wo: Vector3<T>) -> Rgb<T> {
+        self.eval_with(Rgb::constant(self.specular_reflectance), T::from_f64(self.distribution.alpha), wi, wo)
+    }
+    /// f_s with `specular_reflectance` and roughness `alpha` given as values of `T` (the
+    /// estimators' differentiated appearance parameters).
+    #[inline]
+    pub fn eval_with<T: Real>(&self, specular_reflectance: Rgb<T>, alpha: T, wi: Vector3<T>, wo: Vector3<T>) -> Rgb<T> {
         let m = (wi + wo).normalize();
-        let d = self.distribution.d(m);
+        let d = self.distribution.d_alpha(alpha, m);
         if d.value() == 0.0 {
             return Rgb::zero();
         }
-        let g = self.distribution.g(wi, wo, m);
+        let g = self.distribution.g_alpha(alpha, wi, wo, m);
         let c = wi.dot(m);
         let f = Rgb::new(
             fresnel_conductor(c, self.eta.r, self.k.r),
@@ -41,7 +47,7 @@ impl RoughConductor {
             fresnel_conductor(c, self.eta.b, self.k.b),
         );
         let s = d * g / (T::from_f64(4.0) * wi.z * wo.z);
-        (f * Rgb::constant(self.specular_reflectance)).scale(s)
+        (f * specular_reflectance).scale(s)
     }
     /// D(m) cos θ_m / (4 |wo·m|).
     #[inline]

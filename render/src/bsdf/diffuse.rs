@@ -20,7 +20,12 @@ impl Diffuse {
     /// ρ/π (directions already checked to be on the front side).
     #[inline]
     pub fn eval<T: Real>(&self, _wi: Vector3<T>, _wo: Vector3<T>) -> Rgb<T> {
-        Rgb::constant(self.reflectance).scale(T::from_f64(FRAC_1_PI))
+        Self::eval_with(Rgb::constant(self.reflectance))
+    }
+    /// ρ/π for a reflectance given as a value of `T` (a differentiated albedo).
+    #[inline]
+    pub fn eval_with<T: Real>(reflectance: Rgb<T>) -> Rgb<T> {
+        reflectance.scale(T::from_f64(FRAC_1_PI))
     }
     /// cos θ_o / π.
     #[inline]

@@ -30,12 +30,19 @@ impl Microfacet {
     /// D(m): density of microfacet normals per unit projected area.
     #[inline]
     pub fn d<T: Real>(&self, m: Vector3<T>) -> T {
+        self.d_alpha(T::from_f64(self.alpha), m)
+    }
+
+    /// D(m) at roughness `alpha` in place of the distribution's own (a differentiated
+    /// roughness on the tape).
+    #[inline]
+    pub fn d_alpha<T: Real>(&self, alpha: T, m: Vector3<T>) -> T {
         let cos = m.z;
         if cos.value() <= 0.0 {
             return T::zero();
         }
         let c2 = cos * cos;
-        let a2 = T::from_f64(self.alpha * self.alpha);
+        let a2 = alpha * alpha;
         let tan2_a = (m.x * m.x + m.y * m.y) / (c2 * a2);
         let denom = T::from_f64(PI) * a2 * c2 * c2;
         let r = match self.kind {
@@ -56,10 +63,16 @@ impl Microfacet {
     /// fit, as Mitsuba).
     #[inline]
     pub fn g1<T: Real>(&self, v: Vector3<T>, m: Vector3<T>) -> T {
+        self.g1_alpha(T::from_f64(self.alpha), v, m)
+    }
+
+    /// G1(v, m) at roughness `alpha`.
+    #[inline]
+    pub fn g1_alpha<T: Real>(&self, alpha: T, v: Vector3<T>, m: Vector3<T>) -> T {
         if v.dot(m).value() * v.z.value() <= 0.0 {
             return T::zero();
         }
-        let xy = (v.x * v.x + v.y * v.y) * T::from_f64(self.alpha * self.alpha);
+        let xy = (v.x * v.x + v.y * v.y) * (alpha * alpha);
         if xy.value() == 0.0 {
             return T::one();
         }
@@ -82,6 +95,12 @@ impl Microfacet {
     #[inline]
     pub fn g<T: Real>(&self, wi: Vector3<T>, wo: Vector3<T>, m: Vector3<T>) -> T {
         self.g1(wi, m) * self.g1(wo, m)
+    }
+
+    /// G(wi, wo, m) at roughness `alpha`.
+    #[inline]
+    pub fn g_alpha<T: Real>(&self, alpha: T, wi: Vector3<T>, wo: Vector3<T>, m: Vector3<T>) -> T {
+        self.g1_alpha(alpha, wi, m) * self.g1_alpha(alpha, wo, m)
     }
 
     /// Draw a normal m with density D(m) cos θ_m.

@@ -22,6 +22,7 @@ mod diffuse;
 pub mod fresnel;
 mod material;
 pub mod microfacet;
+mod params;
 mod plastic;
 mod smooth_conductor;
 
@@ -33,6 +34,7 @@ pub use dielectric::{RoughDielectric, SmoothDielectric};
 pub use diffuse::Diffuse;
 pub use material::{BsdfTextures, Material};
 pub use microfacet::{Microfacet, MicrofacetKind};
+pub use params::{BsdfParam, BsdfParams};
 pub use plastic::{Plastic, RoughPlastic};
 pub use smooth_conductor::SmoothConductor;
 
@@ -126,20 +128,7 @@ impl Bsdf {
     /// [`Bsdf::eval`] in transport mode `mode`.
     #[inline]
     pub fn eval_mode<T: Real>(&self, wi: Vector3<T>, wo: Vector3<T>, mode: TransportMode) -> Rgb<T> {
-        if let BsdfModel::RoughDielectric(m) = &self.model {
-            return m.eval(wi, wo, mode);
-        }
-        let (wi, wo) = self.orient(wi, wo);
-        if wi.z.value() <= 0.0 || wo.z.value() <= 0.0 {
-            return Rgb::zero();
-        }
-        match &self.model {
-            BsdfModel::Diffuse(m) => m.eval(wi, wo),
-            BsdfModel::RoughConductor(m) => m.eval(wi, wo),
-            BsdfModel::Plastic(m) => m.eval(wi, wo),
-            BsdfModel::RoughPlastic(m) => m.eval(wi, wo),
-            BsdfModel::Conductor(_) | BsdfModel::Dielectric(_) | BsdfModel::RoughDielectric(_) => Rgb::zero(),
-        }
+        self.eval_params(&self.params(), wi, wo, mode)
     }
 
     /// Solid-angle density with which [`Bsdf::sample`] produces `wo` from `wi`

@@ -34,9 +34,10 @@ fn specular_probability(f_i: f64, w: f64) -> f64 {
 
 /// Diffuse base radiance factor ρ' / (π η²) shared by both plastics.
 #[inline]
-fn diffuse_base(rho: Color, internal: f64, nonlinear: bool, eta: f64) -> Color {
-    let d = if nonlinear { rho.map(|c| c / (1.0 - c * internal)) } else { rho.scale(1.0 / (1.0 - internal)) };
-    d.scale(FRAC_1_PI / (eta * eta))
+fn diffuse_base<T: Real>(rho: Rgb<T>, internal: f64, nonlinear: bool, eta: f64) -> Rgb<T> {
+    let d =
+        if nonlinear { rho.map(|c| c / (T::one() - c * T::from_f64(internal))) } else { rho.scale(T::from_f64(1.0 / (1.0 - internal))) };
+    d.scale(T::from_f64(FRAC_1_PI / (eta * eta)))
 }
 
 /// Smooth plastic.
@@ -70,10 +71,14 @@ impl Plastic {
     /// Diffuse part only (the coating's reflection is a delta lobe).
     #[inline]
     pub fn eval<T: Real>(&self, wi: Vector3<T>, wo: Vector3<T>) -> Rgb<T> {
+        self.eval_with(Rgb::constant(self.diffuse_reflectance), wi, wo)
+    }
+    /// The diffuse part with ρ given as a value of `T` (a differentiated base colour).
+    #[inline]
+    pub fn eval_with<T: Real>(&self, diffuse_reflectance: Rgb<T>, wi: Vector3<T>, wo: Vector3<T>) -> Rgb<T> {
         let ti = T::one() - fresnel_dielectric(wi.z, self.eta);
         let to = T::one() - fresnel_dielectric(wo.z, self.eta);
-        let base = diffuse_base(self.diffuse_reflectance, self.fdr_int, self.nonlinear, self.eta);
-        Rgb::constant(base).scale(ti * to)
+        diffuse_base(diffuse_reflectance, self.fdr_int, self.nonlinear, self.eta).scale(ti * to)
     }
     /// Density of the diffuse lobe (times its selection probability).
     #[inline]
@@ -200,17 +205,24 @@ impl RoughPlastic {
     /// Coating reflection plus diffuse base.
     #[inline]
     pub fn eval<T: Real>(&self, wi: Vector3<T>, wo: Vector3<T>) -> Rgb<T> {
+        self.eval_with(Rgb::constant(self.diffuse_reflectance), Rgb::constant(self.specular_reflectance), wi, wo)
+    }
+    /// Coating reflection plus diffuse base, with ρ and the coating's reflectance scale
+    /// given as values of `T` (differentiated appearance parameters; the roughness stays
+    /// fixed: the coating's tables are tabulated for it).
+    #[inline]
+    pub fn eval_with<T: Real>(&self, diffuse_reflectance: Rgb<T>, specular_reflectance: Rgb<T>, wi: Vector3<T>, wo: Vector3<T>) -> Rgb<T> {
         let m = (wi + wo).normalize();
         let d = self.distribution.d(m);
         let spec = if d.value() > 0.0 {
             let f = fresnel_dielectric(wi.dot(m), self.eta);
             let g = self.distribution.g(wi, wo, m);
-            Rgb::constant(self.specular_reflectance).scale(f * d * g / (T::from_f64(4.0) * wi.z * wo.z))
+            specular_reflectance.scale(f * d * g / (T::from_f64(4.0) * wi.z * wo.z))
         } else {
             Rgb::zero()
         };
-        let base = diffuse_base(self.diffuse_reflectance, self.internal_reflectance, self.nonlinear, self.eta);
-        spec + Rgb::constant(base).scale(self.transmittance(wi.z) * self.transmittance(wo.z))
+        let base = diffuse_base(diffuse_reflectance, self.internal_reflectance, self.nonlinear, self.eta);
+        spec + base.scale(self.transmittance(wi.z) * self.transmittance(wo.z))
     }
     /// Mixture density of the two lobes.
     #[inline]

@@ -24,6 +24,7 @@ pub struct SceneBuilder {
     shapes: Vec<Shape>,
     materials: Vec<Material>,
     emitters: Vec<Emitter>,
+    emitter_names: Vec<String>,
 }
 
 impl Default for SceneBuilder {
@@ -56,6 +57,7 @@ impl SceneBuilder {
             shapes: Vec::new(),
             materials: Vec::new(),
             emitters: Vec::new(),
+            emitter_names: Vec::new(),
         }
     }
     /// A perspective camera placed by `to_world` with `fov` degrees along `axis`.
@@ -154,6 +156,15 @@ impl SceneBuilder {
         self.emitters.push(emitter);
         (self.emitters.len() - 1) as u32
     }
+    /// Give emitter `index` the id by which parameters name it ([`Scene::emitter_names`]).
+    pub fn name_emitter(&mut self, index: u32, name: &str) -> &mut Self {
+        let i = index as usize;
+        if self.emitter_names.len() <= i {
+            self.emitter_names.resize(i + 1, String::new());
+        }
+        self.emitter_names[i] = name.to_string();
+        self
+    }
 
     /// Check and assemble the scene.
     pub fn build(&self) -> Result<Scene, SceneError> {
@@ -212,6 +223,7 @@ impl SceneBuilder {
             shapes: self.shapes.clone(),
             materials: self.materials.clone(),
             emitters: self.emitters.clone(),
+            emitter_names: (0..self.emitters.len()).map(|i| self.emitter_names.get(i).cloned().unwrap_or_default()).collect(),
             environment,
             center,
             radius,

@@ -131,6 +131,9 @@ pub struct Scene {
     pub materials: Vec<Material>,
     /// Emitters (indexed by [`Shape::emitter`]).
     pub emitters: Vec<Emitter>,
+    /// The `id` of each emitter in the scene file, or "" (area emitters are named by
+    /// their shape's id): how parameters name an emitter.
+    pub emitter_names: Vec<String>,
     /// The infinite emitter, if any (at most one).
     pub environment: Option<u32>,
     /// How NEE and light subpaths pick an emitter (by power, docs/math.md (M33)).

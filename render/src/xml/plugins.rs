@@ -645,7 +645,10 @@ impl Reader<'_> {
         if e.is_infinite() && self.builder.has_infinite_emitter() {
             return Err(SceneError::at(line, "only one infinite emitter (constant or envmap) is supported"));
         }
-        self.builder.add_emitter(e);
+        let index = self.builder.add_emitter(e);
+        if let Some(id) = self.attr(n, "id")? {
+            self.builder.name_emitter(index, &id);
+        }
         Ok(())
     }
 }

@@ -161,7 +161,8 @@ pub fn replay_path<'t>(
                 let wo = d.normalize();
                 let wi = (pos(i as isize - 2) - xa).normalize();
                 let na = verts[i - 1].shading;
-                let f = bsdf_eval(tape, scene, space, prev.bsdf, prev.uv, to_local(na, wi), to_local(na, wo), TransportMode::Radiance);
+                let (wi_local, wo_local) = (to_local(na, wi), to_local(na, wo));
+                let f = bsdf_eval(tape, scene, space, prev.bsdf, prev.uv, prev.p, xa, wi_local, wo_local, TransportMode::Radiance);
                 let cos_a = na.dot(wo).abs();
                 let area = cos_over_r2(verts[i].normal, d);
                 let weight = cos_a * area * verts[i].jacobian / (area.detach() * v.pdf_dir * prev.rr_continue);
@@ -195,13 +196,14 @@ pub fn replay_path<'t>(
                 let wi = (pos(m as isize - 1) - pos(m as isize)).normalize();
                 let n = verts[m].shading;
                 let wo = constant(e.dir);
-                let bsdf = scene.bsdf(last.bsdf, last.uv);
+                let bsdf = scene.bsdf(last.bsdf, last.uv, last.p);
                 let n0 = Vector3::<f64>::from_f64(last.ns.to_array());
                 let pdf = bsdf.pdf(to_local(n0, Vector3::from_f64(last.wi.to_array())), to_local(n0, Vector3::from_f64(e.dir.to_array())));
                 if pdf <= 0.0 {
                     continue;
                 }
-                let f = bsdf_eval(tape, scene, space, last.bsdf, last.uv, to_local(n, wi), to_local(n, wo), TransportMode::Radiance);
+                let (x, wi_local, wo_local) = (pos(m as isize), to_local(n, wi), to_local(n, wo));
+                let f = bsdf_eval(tape, scene, space, last.bsdf, last.uv, last.p, x, wi_local, wo_local, TransportMode::Radiance);
                 let w = n.dot(wo).abs() * Var::constant(e.mis_weight / (pdf * last.rr_continue));
                 total += throughput[m] * f * emitted(tape, space, e.emitter, e.radiance, 1.0) * w;
             }
@@ -240,7 +242,7 @@ pub fn replay_path<'t>(
         } else {
             (constant(c.wi), Var::constant(1.0))
         };
-        let f = bsdf_eval(tape, scene, space, vk.bsdf, vk.uv, to_local(n, wi), to_local(n, wo), TransportMode::Radiance);
+        let f = bsdf_eval(tape, scene, space, vk.bsdf, vk.uv, vk.p, x, to_local(n, wi), to_local(n, wo), TransportMode::Radiance);
         let w = n.dot(wo).abs() * geometric * Var::constant(c.mis_weight / c.pdf_emitter);
         let g = emission_factor(&scene.emitters[c.emitter as usize], vk.p, c.dist);
         total += throughput[k] * f * emitted(tape, space, c.emitter, c.value, g) * w;

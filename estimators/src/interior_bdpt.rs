@@ -147,7 +147,8 @@ fn replay_strategy<'t>(
             }
         };
         let (wi, wo) = (toward(k - 1), toward(k + 1));
-        f = f * bsdf_eval(tape, scene, space, bsdf, path[k].v.uv, to_local_frame(n, wi), to_local_frame(n, wo), path[k].v.mode);
+        let (wi, wo) = (to_local_frame(n, wi), to_local_frame(n, wo));
+        f = f * bsdf_eval(tape, scene, space, bsdf, path[k].v.uv, path[k].v.p, x, wi, wo, path[k].v.mode);
     }
     // Geometry terms between consecutive vertices after the first surface vertex, and
     // area factors of the material-form vertices. Whatever the subpath's transport

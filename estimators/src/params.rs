@@ -24,6 +24,7 @@
 
 use glam::{DMat3, DVec3};
 use isopath_render::bsdf::BsdfParam;
+use isopath_render::Scene;
 use isopath_sdf::{ImplicitSurface, Stencil, StencilEntry};
 
 /// What a scalar or vector parameter does to its shape.
@@ -84,7 +85,7 @@ pub struct AppearanceBlock {
     pub kind: AppearanceKind,
     /// Index of its first value in the global parameter vector.
     pub first: u32,
-    /// Number of values (3 for a colour, 1 for a roughness).
+    /// Number of values (3 for a colour, 1 for a roughness, 3 per texel or voxel).
     pub len: u32,
 }
 
@@ -125,11 +126,14 @@ impl ParamSpace {
         block
     }
 
-    /// Make BSDF parameter `param` of material `material` a parameter (3 values for a
-    /// colour, R, G, B; 1 for the roughness); returns the block (the existing one if it
-    /// was added before). Check the model has it with `Bsdf::supports_param`.
-    pub fn add_bsdf_param(&mut self, material: u32, param: BsdfParam) -> AppearanceBlock {
-        self.push_appearance(AppearanceKind::Bsdf { material, param }, param.len())
+    /// Make BSDF parameter `param` of material `material` of `scene` a parameter: 3
+    /// values for a colour (R, G, B), 1 for the roughness, 3 per texel or voxel for a
+    /// bitmap or volume texture (texel t, channel c at `first + 3t + c`); returns the
+    /// block (the existing one if it was added before). Check the model has it with
+    /// `Bsdf::supports_param`.
+    pub fn add_bsdf_param(&mut self, scene: &Scene, material: u32, param: BsdfParam) -> AppearanceBlock {
+        let len = crate::appearance::bsdf_param_len(&scene.materials[material as usize], param);
+        self.push_appearance(AppearanceKind::Bsdf { material, param }, len)
     }
 
     /// Make what emitter `emitter` emits a parameter (R, G, B); returns the block.

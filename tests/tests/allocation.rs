@@ -17,7 +17,7 @@ fn translated_ball(res: usize) -> (Scene, ParamSpace, u32) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/scenes/sphere_floor.xml");
     let scene = xml::load_file(path, &[("res".into(), res.to_string())]).expect("sphere_floor.xml");
     let (space, index) = ParamSpec::parse("translate:ball:x", &scene).unwrap().space(&scene);
-    (scene, space, index.start)
+    (scene, space, index.first())
 }
 
 /// Settings aiming at a relative error of 0.1 (small test images).

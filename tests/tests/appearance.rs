@@ -1,8 +1,9 @@
-//! Appearance parameters (BSDF reflectance, specular reflectance and roughness; the
-//! emission of area, point, spot, directional and constant emitters): each derivative
-//! against finite differences, under `path` and `bdpt`; the planner's skip of both
-//! boundary terms when nothing moves; one gradient buffer holding geometric and
-//! appearance entries; and the refusals of what cannot be differentiated.
+//! Appearance parameters (BSDF reflectance, specular reflectance and roughness, as
+//! constants, bitmap texels or volume-texture voxels; the emission of area, point, spot,
+//! directional and constant emitters): each derivative against finite differences,
+//! under `path` and `bdpt`; a surface moving through its volume texture; the planner's
+//! skip of both boundary terms when nothing moves; one gradient buffer holding geometric
+//! and appearance entries; and the refusals of what cannot be differentiated.
 
 use std::path::Path;
 
@@ -157,7 +158,7 @@ fn one_gradient_buffer_holds_geometry_and_appearance() {
     let ball = scene.shapes.iter().position(|s| s.name == "ball").unwrap();
     let mut space = isopath_estimators::ParamSpace::new();
     let t = space.add_translation(ball, glam::DVec3::X).first;
-    let albedo = space.add_bsdf_param(scene.shapes[ball].bsdf, isopath_render::bsdf::BsdfParam::Reflectance).first;
+    let albedo = space.add_bsdf_param(&scene, scene.shapes[ball].bsdf, isopath_render::bsdf::BsdfParam::Reflectance).first;
     let lamp = scene.emitter_names.iter().position(|n| n == "lamp").unwrap() as u32;
     let light = space.add_emission(lamp).first;
     assert_eq!((t, albedo, light, space.len()), (0, 1, 4, 7));
@@ -184,7 +185,7 @@ fn what_cannot_be_differentiated_is_refused_by_name() {
     assert!(err("roughness:floor").contains("tabulated"), "{}", err("roughness:floor"));
     assert!(err("roughness:ball").contains("no such parameter"));
     assert!(err("albedo:metal").contains("no such parameter"));
-    assert!(err("albedo:ball:x").contains("unknown channel 'x'"));
+    assert!(err("albedo:ball:x").contains("'x' is neither a channel"), "{}", err("albedo:ball:x"));
     assert!(err("roughness:metal:r").contains("no channels"));
     assert!(err("emitter:ball").contains("not an emitter"));
     assert!(err("emitter:nowhere").contains("no emitter has id 'nowhere'"));
@@ -200,4 +201,112 @@ fn what_cannot_be_differentiated_is_refused_by_name() {
     let spec = ParamSpec::parse("emitter:lamp", &dark).unwrap();
     assert!(spec.check_differentiable(&dark).unwrap_err().contains("emits nothing"));
     assert!(ParamSpec::parse("emitter:lamp:r", &dark).unwrap().check_differentiable(&dark).is_ok());
+}
+
+/// A 4×3×2 RGB grid with distinct smooth values, written as a 3-channel `.vol` in a
+/// fresh folder; returns the folder.
+fn albedo_grid_folder(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("isopath-appearance-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let res = [4usize, 3, 2];
+    let mut data = Vec::new();
+    for k in 0..res[2] {
+        for j in 0..res[1] {
+            for i in 0..res[0] {
+                data.extend([0.2 + 0.15 * i as f32, 0.3 + 0.2 * j as f32, 0.8 - 0.3 * k as f32 - 0.05 * i as f32]);
+            }
+        }
+    }
+    let grid = isopath_sdf::VolGrid { res, channels: 3, bbox: [0.0, 0.0, 0.0, 1.0, 1.0, 1.0], data };
+    isopath_sdf::write_vol(dir.join("albedo.vol"), &grid).unwrap();
+    dir
+}
+
+/// The cap of a sphere of radius 10 touching z = 0 fills the view of a camera looking
+/// down, under a uniform sky, its albedo the grid of [`albedo_grid_folder`] over
+/// x, y ∈ [−1, 1], z ∈ [−0.5, 0.5]: nothing but the cap is seen, so a motion of the
+/// "slab" has no silhouette, and its derivative is the interior term's alone.
+fn slab_in_albedo_grid(dir: &Path) -> Scene {
+    let xml = r#"<scene version="3.0.0">
+        <integrator type="path"><integer name="max_depth" value="2"/></integrator>
+        <sensor type="perspective">
+            <float name="fov" value="50"/>
+            <transform name="to_world"><lookat origin="0.1, -0.2, 2" target="0.1, -0.2, 0" up="0, 1, 0"/></transform>
+            <sampler type="independent"><integer name="sample_count" value="4"/></sampler>
+            <film type="hdrfilm"><integer name="width" value="20"/><integer name="height" value="20"/><rfilter type="box"/></film>
+        </sensor>
+        <shape type="sphere" id="slab">
+            <point name="center" value="0, 0, -10"/><float name="radius" value="10"/>
+            <bsdf type="diffuse">
+                <texture type="volume" name="reflectance">
+                    <volume type="gridvolume" name="volume">
+                        <string name="filename" value="albedo.vol"/>
+                        <transform name="to_world"><scale x="2" y="2" z="1"/><translate x="-1" y="-1" z="-0.5"/></transform>
+                    </volume>
+                </texture>
+            </bsdf>
+        </shape>
+        <emitter type="constant" id="sky"><rgb name="radiance" value="1"/></emitter>
+    </scene>"#;
+    xml::load_str(xml, dir, &[]).expect("slab scene")
+}
+
+/// One voxel, one channel of every voxel, and every voxel of the grid.
+#[test]
+fn volume_texture_voxels_match_fd() {
+    let dir = albedo_grid_folder("voxels");
+    let scene = slab_in_albedo_grid(&dir);
+    for spec in ["albedo:slab:1,1,1", "albedo:slab:2,1,0:g", "albedo:slab:b", "albedo:slab"] {
+        let parsed = ParamSpec::parse(spec, &scene).unwrap_or_else(|e| panic!("{spec}: {e}"));
+        check_spec_fd(spec, &scene, &parsed, &settings(0.02));
+    }
+    assert!(ParamSpec::parse("albedo:slab:4,0,0", &scene).unwrap_err().contains("outside the 4×3×2 texture"));
+    assert!(ParamSpec::parse("albedo:slab:1,1", &scene).unwrap_err().contains("i,j,k"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The slab rises through its fixed albedo grid: each seen point slides up its camera
+/// ray and reads the grid elsewhere, a derivative that exists only through the volume
+/// texture's spatial gradient (M56). With a constant albedo it vanishes.
+#[test]
+fn a_surface_moving_through_its_volume_texture_matches_fd() {
+    let dir = albedo_grid_folder("moving");
+    let scene = slab_in_albedo_grid(&dir);
+    let spec = ParamSpec::parse("translate:slab:z", &scene).unwrap();
+    let r = check_spec_fd("slab rising through its albedo grid", &scene, &spec, &FdSettings { terms: terms("interior"), ..settings(1e-3) });
+    assert!(r.fd_sum.abs() > 1.0, "the grid varies along z: {}", r.fd_sum);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A 5×4 bitmap on the floor rectangle (uv over the whole floor) seen from above under
+/// the sky: one texel, one channel of one texel, and every texel against FD.
+#[test]
+fn bitmap_texels_match_fd() {
+    let dir = std::env::temp_dir().join(format!("isopath-appearance-bitmap-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let data = (0..20).map(|i| [0.1 + 0.04 * i as f32, 0.6 - 0.02 * i as f32, 0.3]).collect();
+    let image = isopath_render::film::Image { width: 5, height: 4, data };
+    isopath_render::image_io::write_exr(&image, &dir.join("floor.exr")).unwrap();
+    let xml = r#"<scene version="3.0.0">
+        <integrator type="path"><integer name="max_depth" value="2"/></integrator>
+        <sensor type="perspective">
+            <float name="fov" value="60"/>
+            <transform name="to_world"><lookat origin="0, 0, 1.5" target="0, 0, 0" up="0, 1, 0"/></transform>
+            <sampler type="independent"><integer name="sample_count" value="4"/></sampler>
+            <film type="hdrfilm"><integer name="width" value="20"/><integer name="height" value="20"/><rfilter type="box"/></film>
+        </sensor>
+        <shape type="rectangle" id="floor">
+            <bsdf type="diffuse">
+                <texture type="bitmap" name="reflectance"><string name="filename" value="floor.exr"/></texture>
+            </bsdf>
+        </shape>
+        <emitter type="constant" id="sky"><rgb name="radiance" value="1"/></emitter>
+    </scene>"#;
+    let scene = xml::load_str(xml, &dir, &[]).expect("bitmap scene");
+    for spec in ["albedo:floor:2,1", "albedo:floor:3,2:r", "albedo:floor"] {
+        let parsed = ParamSpec::parse(spec, &scene).unwrap_or_else(|e| panic!("{spec}: {e}"));
+        check_spec_fd(spec, &scene, &parsed, &settings(0.02));
+    }
+    assert!(ParamSpec::parse("albedo:floor:5,0", &scene).unwrap_err().contains("outside the 5×4 texture"));
+    std::fs::remove_dir_all(&dir).unwrap();
 }

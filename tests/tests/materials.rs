@@ -66,7 +66,7 @@ fn pixel_truth(scene: &Scene, t: &Texture, x: usize, y: usize, res: usize) -> Op
         let (dir, tmin, tmax) = scene.camera.clipped_ray((x as f64 + dx) / res as f64, (y as f64 + dy) / res as f64);
         let o = scene.camera.position();
         let hit = scene.intersect(o + dir * tmin, dir, tmax - tmin)?;
-        let c = t.eval(hit.uv);
+        let c = t.eval(hit.uv, hit.p);
         match v {
             Some(p) if (p.r - c.r).abs().max((p.g - c.g).abs()).max((p.b - c.b).abs()) > 1e-9 => return None,
             _ => v = Some(c),
@@ -234,7 +234,10 @@ fn transmissive_and_specular_differentiated_shapes_are_refused() {
     scene.materials[i] = gold().into();
     assert!(check_differentiable_material(&scene, 0).unwrap_err().contains("conductor"));
     scene.materials[i] = textured_diffuse(checkerboard(2.0));
-    assert!(check_differentiable_material(&scene, 0).unwrap_err().contains("textured"));
+    assert!(check_differentiable_material(&scene, 0).unwrap_err().contains("checkerboard texture"));
+    let grid = isopath_render::texture::VolumeTexture::new([2, 2, 2], vec![[0.5; 3]; 8], DAffine3::IDENTITY).unwrap();
+    scene.materials[i] = textured_diffuse(Texture::Volume(Arc::new(grid)));
+    assert!(check_differentiable_material(&scene, 0).is_ok(), "a volume texture follows the moving point");
 }
 
 /// A scene with a mirror-like shape says, in the boundary terms' reports, that

@@ -70,7 +70,7 @@ impl DetectorWalk {
             }
             let frame = Frame::from_normal(v.ns);
             let (u1, u2) = (stream.next_1d(), stream.next_2d());
-            let bsdf = scene.bsdf(bsdf_index, v.uv);
+            let bsdf = scene.bsdf(bsdf_index, v.uv, v.p);
             let Some(bs) = bsdf.sample_mode(frame.to_local(wi), u1, u2, TransportMode::Importance) else { break };
             let d = frame.to_world(bs.wo);
             let weight = bs.weight.scale(shading_correction(v.n, v.ns, wi, d));

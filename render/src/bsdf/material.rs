@@ -5,7 +5,7 @@
 
 use std::borrow::Cow;
 
-use glam::DVec2;
+use glam::{DVec2, DVec3};
 
 use super::{Bsdf, BsdfModel};
 use crate::texture::Texture;
@@ -85,15 +85,41 @@ impl Material {
         self.textures.is_some()
     }
 
-    /// The BSDF at surface coordinates `uv` (eq. M42): a borrow when nothing is
-    /// textured, else a copy with the textures evaluated (no heap allocation).
+    /// Whether a parameter is a volume texture (looked up by position).
+    pub fn has_volume_texture(&self) -> bool {
+        self.textures
+            .as_deref()
+            .is_some_and(|t| [&t.reflectance, &t.specular_reflectance, &t.alpha].iter().any(|x| matches!(x, Some(Texture::Volume(_)))))
+    }
+
+    /// Whether a parameter is looked up by surface coordinates (a bitmap or a
+    /// checkerboard), which an implicit surface in motion does not have; volume
+    /// textures are looked up by position.
+    pub fn has_uv_texture(&self) -> bool {
+        self.textures.as_deref().is_some_and(|t| {
+            [&t.reflectance, &t.specular_reflectance, &t.alpha]
+                .iter()
+                .any(|x| matches!(x, Some(Texture::Bitmap(_) | Texture::Checkerboard(_))))
+        })
+    }
+
+    /// The textured parameters, to replace a texture by another of the same parameter
+    /// (an optimizer's new texel values, a finite-difference step); `None` when nothing
+    /// is textured.
+    pub fn textures_mut(&mut self) -> Option<&mut BsdfTextures> {
+        self.textures.as_deref_mut()
+    }
+
+    /// The BSDF at a hit with surface coordinates `uv` and world position `p` (eq. M42):
+    /// a borrow when nothing is textured, else a copy with the textures evaluated (no
+    /// heap allocation).
     #[inline]
-    pub fn resolve(&self, uv: DVec2) -> Cow<'_, Bsdf> {
+    pub fn resolve(&self, uv: DVec2, p: DVec3) -> Cow<'_, Bsdf> {
         let Some(t) = self.textures.as_deref() else { return Cow::Borrowed(&self.bsdf) };
         let mut b = self.bsdf.clone();
-        let alpha = t.alpha.as_ref().map(|a| a.eval_1(uv).max(MIN_ALPHA));
-        let refl = t.reflectance.as_ref().map(|r| r.eval(uv));
-        let spec = t.specular_reflectance.as_ref().map(|s| s.eval(uv));
+        let alpha = t.alpha.as_ref().map(|a| a.eval_1(uv, p).max(MIN_ALPHA));
+        let refl = t.reflectance.as_ref().map(|r| r.eval(uv, p));
+        let spec = t.specular_reflectance.as_ref().map(|s| s.eval(uv, p));
         match &mut b.model {
             BsdfModel::Diffuse(m) => set(&mut m.reflectance, refl),
             BsdfModel::Plastic(m) => {

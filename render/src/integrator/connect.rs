@@ -41,7 +41,7 @@ pub fn connect_to_camera(scene: &Scene, p: DVec3, n: DVec3, ns: DVec3, bsdf: u32
     let frame = Frame::from_normal(ns);
     let to_cam = -dir / dist;
     let (a, b) = (to_vec::<f64>(frame.to_local(wi)), to_vec::<f64>(frame.to_local(to_cam)));
-    let f = scene.bsdf(bsdf, uv).eval_mode(a, b, TransportMode::Importance);
+    let f = scene.bsdf(bsdf, uv, p).eval_mode(a, b, TransportMode::Importance);
     if f.is_black() || !scene.visible(p, n, cam.position(), DVec3::ZERO) {
         return None;
     }

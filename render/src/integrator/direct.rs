@@ -48,7 +48,7 @@ impl Integrator for DirectIntegrator {
         if scene.emitters.is_empty() {
             return result;
         }
-        let bsdf = scene.bsdf(shape.bsdf, hit.uv);
+        let bsdf = scene.bsdf(shape.bsdf, hit.uv, hit.p);
         let frame = Frame::from_normal(hit.ns);
         let wi = frame.to_local(-d);
         let (ne, nb) = (self.emitter_samples as f64, self.bsdf_samples as f64);

@@ -370,7 +370,7 @@ impl PathIntegrator {
             if depth + 1 >= max_depth {
                 break;
             }
-            let bsdf = scene.bsdf(shape.bsdf, hit.uv);
+            let bsdf = scene.bsdf(shape.bsdf, hit.uv, hit.p);
             let frame = Frame::from_normal(hit.ns);
             let wi = frame.to_local(wi_world);
             // Next-event estimation.

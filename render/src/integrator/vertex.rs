@@ -141,7 +141,7 @@ impl BdptVertex {
         match self.kind {
             BdptVertexKind::Surface { bsdf, .. } => {
                 let f = Frame::from_normal(self.ns);
-                scene.bsdf(bsdf, self.uv).pdf(to_vec::<f64>(f.to_local(wi)), to_vec::<f64>(f.to_local(wo)))
+                scene.bsdf(bsdf, self.uv, self.p).pdf(to_vec::<f64>(f.to_local(wi)), to_vec::<f64>(f.to_local(wo)))
             }
             _ => 0.0,
         }
@@ -162,7 +162,7 @@ impl BdptVertex {
                 let frame = Frame::from_normal(self.ns);
                 let wo = (next.p - self.p).normalize();
                 let (a, b) = (frame.to_local(self.wi), frame.to_local(wo));
-                let f = scene.bsdf(bsdf, self.uv).eval_mode(to_vec::<f64>(a), to_vec::<f64>(b), self.mode);
+                let f = scene.bsdf(bsdf, self.uv, self.p).eval_mode(to_vec::<f64>(a), to_vec::<f64>(b), self.mode);
                 if self.mode == TransportMode::Importance {
                     f.scale(shading_correction(self.n, self.ns, self.wi, wo))
                 } else {
@@ -290,7 +290,7 @@ pub fn scatter(scene: &Scene, path: &mut [BdptVertex], bounces: i32, rr_depth: i
     let n = path.len();
     let v = path[n - 1];
     let BdptVertexKind::Surface { bsdf, .. } = v.kind else { return None };
-    let bsdf = scene.bsdf(bsdf, v.uv);
+    let bsdf = scene.bsdf(bsdf, v.uv, v.p);
     let frame = Frame::from_normal(v.ns);
     let wi = frame.to_local(v.wi);
     let u1 = stream.next_1d();

@@ -283,11 +283,11 @@ impl Scene {
         }
     }
 
-    /// The BSDF of material `index` at surface coordinates `uv` (a borrow unless the
-    /// material is textured; docs/math.md eq. M42).
+    /// The BSDF of material `index` at a hit with surface coordinates `uv` and world
+    /// position `p` (a borrow unless the material is textured; docs/math.md eq. M42).
     #[inline]
-    pub fn bsdf(&self, index: u32, uv: DVec2) -> Cow<'_, Bsdf> {
-        self.materials[index as usize].resolve(uv)
+    pub fn bsdf(&self, index: u32, uv: DVec2, p: DVec3) -> Cow<'_, Bsdf> {
+        self.materials[index as usize].resolve(uv, p)
     }
 
     /// The emitter on shape `shape`, if it is an area light.

@@ -127,6 +127,34 @@ impl Bitmap {
         }
     }
 
+    /// The texels [`Bitmap::eval`] reads at `uv` and their weights (flat index y·width + x;
+    /// `Nearest` gives one texel of weight 1 and three of weight 0): the derivative of a
+    /// lookup with respect to each texel value.
+    #[inline]
+    pub fn stencil(&self, uv: DVec2) -> [(u32, f64); 4] {
+        let t = self.to_uv.apply(uv);
+        let (w, h) = (self.width as f64, self.height as f64);
+        let at = |x: i64, y: i64| (wrap_index(y, self.height, self.wrap) * self.width + wrap_index(x, self.width, self.wrap)) as u32;
+        match self.filter {
+            FilterType::Nearest => {
+                let i = at((t.x * w).floor() as i64, (t.y * h).floor() as i64);
+                [(i, 1.0), (i, 0.0), (i, 0.0), (i, 0.0)]
+            }
+            FilterType::Bilinear => {
+                let (x, y) = (t.x * w - 0.5, t.y * h - 0.5);
+                let (x0, y0) = (x.floor(), y.floor());
+                let (fx, fy) = (x - x0, y - y0);
+                let (i, j) = (x0 as i64, y0 as i64);
+                [
+                    (at(i, j), (1.0 - fx) * (1.0 - fy)),
+                    (at(i + 1, j), fx * (1.0 - fy)),
+                    (at(i, j + 1), (1.0 - fx) * fy),
+                    (at(i + 1, j + 1), fx * fy),
+                ]
+            }
+        }
+    }
+
     /// Mean texel value.
     pub fn mean(&self) -> Color {
         let mut s = [0.0f64; 3];

@@ -1,15 +1,18 @@
 //! Textures: Mitsuba 3's `bitmap` and `checkerboard` (and constants), looked up at a
-//! hit's surface parameterization `uv` ([`crate::shape::Hit::uv`]). A BSDF whose
+//! hit's surface parameterization `uv` ([`crate::shape::Hit::uv`]), and its `volume`
+//! texture ([`VolumeTexture`]), looked up at the hit's position. A BSDF whose
 //! parameters hold textures is resolved at each hit into the constant-parameter form
 //! ([`crate::bsdf::Material::resolve`], docs/math.md "Textured BSDFs").
 
 mod bitmap;
+mod volume;
 
 use std::sync::Arc;
 
 use glam::{DAffine3, DVec2, DVec3};
 
 pub use bitmap::{Bitmap, FilterType, WrapMode};
+pub use volume::{VolumeTexture, VoxelWeight};
 
 use crate::spectrum::Color;
 
@@ -63,6 +66,8 @@ pub enum Texture {
     Bitmap(Arc<Bitmap>),
     /// `checkerboard`.
     Checkerboard(Checkerboard),
+    /// `volume`: an RGB grid looked up at the hit's world position.
+    Volume(Arc<VolumeTexture>),
 }
 
 /// Rec. 709 luminance weights: Mitsuba's `eval_1` of an RGB texture (a scalar
@@ -70,19 +75,20 @@ pub enum Texture {
 const LUMINANCE: [f64; 3] = [0.212671, 0.715160, 0.072169];
 
 impl Texture {
-    /// The value at `uv`.
+    /// The value at a hit with surface coordinates `uv` and world position `p`.
     #[inline]
-    pub fn eval(&self, uv: DVec2) -> Color {
+    pub fn eval(&self, uv: DVec2, p: DVec3) -> Color {
         match self {
             Texture::Constant(c) => *c,
             Texture::Bitmap(b) => b.eval(uv),
             Texture::Checkerboard(c) => c.eval(uv),
+            Texture::Volume(v) => v.eval(p),
         }
     }
-    /// A scalar parameter at `uv`: the luminance of the value (Mitsuba `eval_1`).
+    /// A scalar parameter at a hit: the luminance of the value (Mitsuba `eval_1`).
     #[inline]
-    pub fn eval_1(&self, uv: DVec2) -> f64 {
-        let c = self.eval(uv);
+    pub fn eval_1(&self, uv: DVec2, p: DVec3) -> f64 {
+        let c = self.eval(uv, p);
         LUMINANCE[0] * c.r + LUMINANCE[1] * c.g + LUMINANCE[2] * c.b
     }
     /// The constant value, if the texture does not vary.
@@ -99,6 +105,7 @@ impl Texture {
             Texture::Constant(c) => *c,
             Texture::Bitmap(b) => b.mean(),
             Texture::Checkerboard(c) => (c.color0 + c.color1).scale(0.5),
+            Texture::Volume(v) => v.mean(),
         }
     }
 }

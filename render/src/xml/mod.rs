@@ -5,7 +5,7 @@
 //! `obj`, `ply` and isopath's `implicit` (an analytic implicit surface or smooth CSG tree, below),
 //! BSDFs `diffuse`, `conductor`, `roughconductor`, `dielectric`, `roughdielectric`,
 //! `plastic`, `roughplastic`, `twosided` (named conductors and indices of refraction as
-//! Mitsuba's), textures `bitmap` and `checkerboard` nested in a BSDF under the name of
+//! Mitsuba's), textures `bitmap`, `checkerboard` and `volume` (over a `gridvolume`) nested in a BSDF under the name of
 //! the parameter they give, emitters `area`, `point`, `spot`, `directional`, `constant`,
 //! `envmap`.
 //!
@@ -239,7 +239,7 @@ impl Reader<'_> {
                     continue;
                 }
                 "transform" => Value::Transform(Box::new(self.transform(c)?)),
-                "ref" | "bsdf" | "emitter" | "film" | "sampler" | "rfilter" | "surface" => {
+                "ref" | "bsdf" | "emitter" | "film" | "sampler" | "rfilter" | "surface" | "volume" => {
                     objects.push(c);
                     continue;
                 }

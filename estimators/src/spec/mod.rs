@@ -2,25 +2,26 @@
 //! of it for finite-difference references. ID is a shape's `id` in the scene file.
 //!
 //! - geometry: `translate:ID:x|y|z`, `rotate:ID:x|y|z`, `offset:ID`, `voxel:ID:i,j,k`;
-//! - appearance (docs/math.md "Appearance parameters"): `albedo:ID[:r|g|b]` (the
-//!   `reflectance` of shape ID's BSDF, `diffuse_reflectance` for the plastics),
-//!   `specular:ID[:r|g|b]` (`specular_reflectance`), `roughness:ID` (`alpha`), and
-//!   `emitter:ID[:r|g|b]` (what the emitter with `id` ID emits, or the area emitter on
-//!   shape ID). Without a channel, all three move together (a grey change).
+//! - appearance (docs/math.md "Appearance parameters"; [`AppearanceSpec`]):
+//!   `albedo:ID[:TEXEL][:r|g|b]` (the `reflectance` of shape ID's BSDF,
+//!   `diffuse_reflectance` for the plastics), `specular:ID[:TEXEL][:r|g|b]`
+//!   (`specular_reflectance`), `roughness:ID` (`alpha`), and `emitter:ID[:r|g|b]` (what
+//!   the emitter with `id` ID emits, or the area emitter on shape ID). TEXEL is `i,j` of
+//!   a bitmap or `i,j,k` of a volume texture; without it every texel moves, without a
+//!   channel all three (a grey change).
 
-use std::ops::Range;
+mod appearance;
+
 use std::sync::Arc;
 
 use glam::DVec3;
-use isopath_render::bsdf::BsdfParam;
-use isopath_render::emitter::Emitter;
-use isopath_render::scene::IntegratorKind;
 use isopath_render::shape::{Geometry, Shape};
-use isopath_render::{Color, Scene};
+use isopath_render::Scene;
 use isopath_sdf::ImplicitSurface;
 
-use crate::appearance::emission_of;
-use crate::params::{AppearanceKind, ParamKind, ParamSpace};
+pub use appearance::{AppearanceSpec, Selected};
+
+use crate::params::{ParamKind, ParamSpace};
 use crate::perturb::Perturbed;
 
 /// A parsed parameter specification.
@@ -39,15 +40,6 @@ pub struct GeometrySpec {
     pub shape: usize,
     /// What the parameter does.
     pub target: SpecTarget,
-}
-
-/// An appearance parameter: which one, and which of its channels move.
-#[derive(Clone, Debug, PartialEq)]
-pub struct AppearanceSpec {
-    /// The block it belongs to.
-    pub kind: AppearanceKind,
-    /// The channels that move (`0..3` for all of R, G, B; `0..1` for a roughness).
-    pub channels: Range<usize>,
 }
 
 /// The parameter itself.
@@ -72,13 +64,17 @@ fn axis(name: &str) -> Result<DVec3, String> {
 /// surface moves: a transmissive one (`dielectric`, `roughdielectric`: the refracted
 /// paths through a moving interface are not replayed) or a purely specular one
 /// (`conductor`: its reflected direction would move with the normal). Such materials
-/// are fine on shapes that do not move. A textured BSDF is refused too: where its
-/// texture coordinates go when the surface moves is not defined for implicit surfaces.
+/// are fine on shapes that do not move. A bitmap or checkerboard texture is refused too:
+/// where its texture coordinates go when the surface moves is not defined for implicit
+/// surfaces; a volume texture is looked up by position and follows the moving point.
 pub fn check_differentiable_material(scene: &Scene, shape: usize) -> Result<(), String> {
     let s = &scene.shapes[shape];
     let material = &scene.materials[s.bsdf as usize];
-    if material.is_textured() {
-        return Err(format!("shape '{}' has a textured BSDF: differentiating a textured surface is not supported", s.name));
+    if material.has_uv_texture() {
+        return Err(format!(
+            "shape '{}' has a bitmap or checkerboard texture: a moving implicit surface has no texture coordinates (a volume texture, looked up by position, is supported)",
+            s.name
+        ));
     }
     let bsdf = &material.bsdf;
     if bsdf.is_transmissive() || bsdf.is_pure_delta() {
@@ -116,17 +112,7 @@ pub fn delta_lobe_blind_spot(scene: &Scene) -> Option<String> {
     Some(format!("silhouettes and shadows seen only through the delta lobes of {} are not differentiated", names.join(", ")))
 }
 
-fn channels(spec: &str, name: Option<&&str>) -> Result<Range<usize>, String> {
-    match name.copied() {
-        None => Ok(0..3),
-        Some("r") => Ok(0..1),
-        Some("g") => Ok(1..2),
-        Some("b") => Ok(2..3),
-        Some(other) => Err(format!("bad parameter '{spec}': unknown channel '{other}' (expected r, g or b)")),
-    }
-}
-
-fn shape_named<'s>(scene: &'s Scene, id: &str) -> Result<(usize, &'s Shape), String> {
+pub(crate) fn shape_named<'s>(scene: &'s Scene, id: &str) -> Result<(usize, &'s Shape), String> {
     let found = scene.shapes.iter().enumerate().find(|(_, s)| !id.is_empty() && s.name == id);
     found.ok_or_else(|| {
         let ids: Vec<&str> = scene.shapes.iter().map(|s| s.name.as_str()).filter(|n| !n.is_empty()).collect();
@@ -158,14 +144,15 @@ impl ParamSpec {
     }
 
     /// The parameter space of this one parameter, and the indices the direction selects
-    /// (each with weight 1: one index, or the three channels of a grey change).
-    pub fn space(&self, scene: &Scene) -> (ParamSpace, Range<u32>) {
+    /// (each with weight 1: one index, the three channels of a grey change, or every
+    /// texel of a texture).
+    pub fn space(&self, scene: &Scene) -> (ParamSpace, Selected) {
         match self {
             ParamSpec::Geometry(g) => {
                 let (space, j) = g.space(scene);
-                (space, j..j + 1)
+                (space, Selected::one(j))
             }
-            ParamSpec::Appearance(a) => a.space(),
+            ParamSpec::Appearance(a) => a.space(scene),
         }
     }
 
@@ -175,106 +162,6 @@ impl ParamSpec {
             ParamSpec::Geometry(g) => g.perturbed_scene(scene, amount),
             ParamSpec::Appearance(a) => a.perturbed_scene(scene, amount),
         }
-    }
-}
-
-impl AppearanceSpec {
-    fn parse(spec: &str, parts: &[&str], scene: &Scene) -> Result<AppearanceSpec, String> {
-        let bad = || format!("bad parameter '{spec}': expected albedo:ID[:r|g|b], specular:ID[:r|g|b], roughness:ID or emitter:ID[:r|g|b]");
-        let (what, id, rest) = match parts {
-            [what, id, rest @ ..] if rest.len() <= 1 => (*what, *id, rest),
-            _ => return Err(bad()),
-        };
-        if what == "emitter" {
-            let named = scene.emitter_names.iter().position(|n| !id.is_empty() && n == id);
-            let emitter = match named {
-                Some(k) => k as u32,
-                None => {
-                    let (_, s) = shape_named(scene, id).map_err(|e| format!("{e}; and no emitter has id '{id}'"))?;
-                    s.emitter.ok_or_else(|| format!("shape '{id}' is not an emitter"))?
-                }
-            };
-            if emission_of(&scene.emitters[emitter as usize]).is_none() {
-                return Err(format!("emitter '{id}' is an environment map: its emission is not a parameter (texels are not supported)"));
-            }
-            return Ok(AppearanceSpec { kind: AppearanceKind::Emission { emitter }, channels: channels(spec, rest.first())? });
-        }
-        let param = match what {
-            "albedo" | "reflectance" => BsdfParam::Reflectance,
-            "specular" => BsdfParam::SpecularReflectance,
-            _ => BsdfParam::Alpha,
-        };
-        let (_, shape) = shape_named(scene, id)?;
-        let material = &scene.materials[shape.bsdf as usize];
-        material.bsdf.supports_param(param).map_err(|e| format!("shape '{id}': {e}"))?;
-        let textured = material.textures().is_some_and(|t| match param {
-            BsdfParam::Reflectance => t.reflectance.is_some(),
-            BsdfParam::SpecularReflectance => t.specular_reflectance.is_some(),
-            BsdfParam::Alpha => t.alpha.is_some(),
-        });
-        if textured {
-            return Err(format!("shape '{id}': its '{}' is a texture; texels are not a parameter yet", param.property()));
-        }
-        let channels = if param == BsdfParam::Alpha {
-            if !rest.is_empty() {
-                return Err(format!("bad parameter '{spec}': a roughness has no channels"));
-            }
-            0..1
-        } else {
-            channels(spec, rest.first())?
-        };
-        Ok(AppearanceSpec { kind: AppearanceKind::Bsdf { material: shape.bsdf, param }, channels })
-    }
-
-    /// Whether the estimators can differentiate this parameter: under `bdpt` an emission
-    /// is followed as L/detach(L) (module [`crate::appearance`]), so a selected channel
-    /// that emits nothing is refused there.
-    pub fn check_differentiable(&self, scene: &Scene) -> Result<(), String> {
-        if let AppearanceKind::Emission { emitter } = self.kind {
-            let l = emission_of(&scene.emitters[emitter as usize]).expect("checked by parse").to_array();
-            if scene.integrator.kind == IntegratorKind::Bdpt && self.channels.clone().any(|c| l[c] == 0.0) {
-                return Err("bdpt differentiates an emission relative to its value: a channel that emits nothing has no derivative there (use the path integrator)".into());
-            }
-        }
-        Ok(())
-    }
-
-    /// The parameter space of this block and the indices of the selected channels.
-    pub fn space(&self) -> (ParamSpace, Range<u32>) {
-        let mut space = ParamSpace::new();
-        let block = match self.kind {
-            AppearanceKind::Bsdf { material, param } => space.add_bsdf_param(material, param),
-            AppearanceKind::Emission { emitter } => space.add_emission(emitter),
-        };
-        (space, block.first + self.channels.start as u32..block.first + self.channels.end as u32)
-    }
-
-    /// `scene` with the selected channels changed by `amount`. The emitter selection
-    /// (by power) and a plastic's lobe-selection weight stay those of `scene`
-    /// ([`isopath_render::bsdf::Bsdf::perturbed`]): they are sampling choices, and two
-    /// renders with the same seed then make the same random decisions, so their
-    /// difference is the derivative's without the noise of diverging samples.
-    pub fn perturbed_scene(&self, scene: &Scene, amount: f64) -> Scene {
-        let mut out = scene.clone();
-        let bump = |c: &mut Color| {
-            let mut a = c.to_array();
-            self.channels.clone().for_each(|k| a[k] += amount);
-            *c = Color::new(a[0], a[1], a[2]);
-        };
-        match self.kind {
-            AppearanceKind::Bsdf { material, param } => {
-                let m = &mut out.materials[material as usize];
-                m.bsdf = m.bsdf.perturbed(param, self.channels.clone(), amount).expect("checked by parse");
-            }
-            AppearanceKind::Emission { emitter } => match &mut out.emitters[emitter as usize] {
-                Emitter::Area { radiance: c, .. } | Emitter::Constant { radiance: c } => bump(c),
-                Emitter::Point { intensity: c, .. } => bump(c),
-                Emitter::Spot(s) => bump(&mut s.intensity),
-                Emitter::Directional { irradiance: c, .. } => bump(c),
-                Emitter::EnvMap(_) => unreachable!("refused by parse"),
-            },
-        }
-        out
     }
 }
 

@@ -1,0 +1,238 @@
+//! Naming an appearance parameter (docs/math.md "Appearance parameters"):
+//! `albedo:ID[:TEXEL][:r|g|b]`, `specular:ID[:TEXEL][:r|g|b]`, `roughness:ID`,
+//! `emitter:ID[:r|g|b]`, and the scene at a perturbed value of it.
+
+use std::ops::Range;
+use std::sync::Arc;
+
+use isopath_render::bsdf::BsdfParam;
+use isopath_render::emitter::Emitter;
+use isopath_render::scene::IntegratorKind;
+use isopath_render::texture::{Bitmap, Texture};
+use isopath_render::{Color, Scene};
+
+use super::shape_named;
+use crate::appearance::{emission_of, texture_of};
+use crate::params::{AppearanceKind, ParamSpace};
+
+/// An appearance parameter: its block, and which of its values move.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AppearanceSpec {
+    /// The block it belongs to.
+    pub kind: AppearanceKind,
+    /// The texel or voxel (flat index) that moves, or `None` for all of them (a
+    /// constant parameter has the one texel 0).
+    pub texel: Option<u32>,
+    /// The channels that move (`0..3` for all of R, G, B; `0..1` for a roughness).
+    pub channels: Range<u32>,
+}
+
+/// The indices of a parameter vector a parameter name selects (each with direction
+/// weight 1): within `block`, laid out `stride` values per texel, the channels
+/// `channels` of texel `texel` (or of every texel).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Selected {
+    block: Range<u32>,
+    stride: u32,
+    texel: Option<u32>,
+    channels: Range<u32>,
+}
+
+impl Selected {
+    /// The single index `j`.
+    pub fn one(j: u32) -> Selected {
+        Selected { block: j..j + 1, stride: 1, texel: None, channels: 0..1 }
+    }
+
+    /// Whether index `j` is selected.
+    #[inline]
+    pub fn contains(&self, j: &u32) -> bool {
+        if !self.block.contains(j) {
+            return false;
+        }
+        let local = j - self.block.start;
+        self.channels.contains(&(local % self.stride)) && self.texel.is_none_or(|t| local / self.stride == t)
+    }
+
+    /// The first selected index (the only one for a scalar parameter).
+    pub fn first(&self) -> u32 {
+        self.block.start + self.texel.unwrap_or(0) * self.stride + self.channels.start
+    }
+}
+
+fn channels(spec: &str, name: Option<&str>) -> Result<Range<u32>, String> {
+    match name {
+        None => Ok(0..3),
+        Some("r") => Ok(0..1),
+        Some("g") => Ok(1..2),
+        Some("b") => Ok(2..3),
+        Some(other) => Err(format!("bad parameter '{spec}': unknown channel '{other}' (expected r, g or b)")),
+    }
+}
+
+/// The flat index of texel `coords` (`i,j` or `i,j,k`) of `texture`.
+fn texel_index(spec: &str, texture: Option<&Texture>, coords: &str) -> Result<u32, String> {
+    let c: Vec<usize> =
+        coords.split(',').map(|v| v.trim().parse::<usize>()).collect::<Result<_, _>>().map_err(|_| {
+            format!("bad parameter '{spec}': '{coords}' is neither a channel (r, g, b) nor texel coordinates (i,j or i,j,k)")
+        })?;
+    let (dims, index): (Vec<usize>, usize) = match texture {
+        Some(Texture::Bitmap(b)) if c.len() == 2 => (vec![b.width, b.height], c[1] * b.width + c[0]),
+        Some(Texture::Volume(v)) if c.len() == 3 => {
+            let r = v.res();
+            (r.to_vec(), (c[2] * r[1] + c[1]) * r[0] + c[0])
+        }
+        Some(Texture::Bitmap(_)) => return Err(format!("bad parameter '{spec}': a bitmap texel is i,j")),
+        Some(Texture::Volume(_)) => return Err(format!("bad parameter '{spec}': a volume texture's voxel is i,j,k")),
+        _ => return Err(format!("bad parameter '{spec}': the parameter is not a bitmap or volume texture, it has no texels")),
+    };
+    if c.iter().zip(&dims).any(|(i, n)| i >= n) {
+        let size: Vec<String> = dims.iter().map(|d| d.to_string()).collect();
+        return Err(format!("bad parameter '{spec}': texel {coords} is outside the {} texture", size.join("×")));
+    }
+    Ok(index as u32)
+}
+
+impl AppearanceSpec {
+    /// Parse an appearance `spec` (split at ':' into `parts`) against `scene`.
+    pub(super) fn parse(spec: &str, parts: &[&str], scene: &Scene) -> Result<AppearanceSpec, String> {
+        let bad = || {
+            format!("bad parameter '{spec}': expected albedo:ID[:TEXEL][:r|g|b], specular:ID[:TEXEL][:r|g|b], roughness:ID or emitter:ID[:r|g|b]")
+        };
+        let (what, id, rest) = match parts {
+            [what, id, rest @ ..] if rest.len() <= 2 => (*what, *id, rest),
+            _ => return Err(bad()),
+        };
+        if what == "emitter" {
+            if rest.len() > 1 {
+                return Err(bad());
+            }
+            let named = scene.emitter_names.iter().position(|n| !id.is_empty() && n == id);
+            let emitter = match named {
+                Some(k) => k as u32,
+                None => {
+                    let (_, s) = shape_named(scene, id).map_err(|e| format!("{e}; and no emitter has id '{id}'"))?;
+                    s.emitter.ok_or_else(|| format!("shape '{id}' is not an emitter"))?
+                }
+            };
+            if emission_of(&scene.emitters[emitter as usize]).is_none() {
+                return Err(format!("emitter '{id}' is an environment map: its emission is not a parameter (texels are not supported)"));
+            }
+            return Ok(AppearanceSpec {
+                kind: AppearanceKind::Emission { emitter },
+                texel: None,
+                channels: channels(spec, rest.first().copied())?,
+            });
+        }
+        let param = match what {
+            "albedo" | "reflectance" => BsdfParam::Reflectance,
+            "specular" => BsdfParam::SpecularReflectance,
+            _ => BsdfParam::Alpha,
+        };
+        let (_, shape) = shape_named(scene, id)?;
+        let material = shape.bsdf;
+        scene.materials[material as usize].bsdf.supports_param(param).map_err(|e| format!("shape '{id}': {e}"))?;
+        let texture = texture_of(&scene.materials[material as usize], param);
+        if matches!(texture, Some(Texture::Checkerboard(_))) {
+            return Err(format!("shape '{id}': its '{}' is a checkerboard, which has no texels to differentiate", param.property()));
+        }
+        if param == BsdfParam::Alpha {
+            if !rest.is_empty() {
+                return Err(format!("bad parameter '{spec}': a roughness has no channels or texels"));
+            }
+            if texture.is_some() {
+                return Err(format!("shape '{id}': its 'alpha' is a texture; a textured roughness is not a parameter"));
+            }
+            return Ok(AppearanceSpec { kind: AppearanceKind::Bsdf { material, param }, texel: None, channels: 0..1 });
+        }
+        // rest: [], [c], [texel], [texel, c]
+        let is_channel = |s: &str| matches!(s, "r" | "g" | "b");
+        let (texel, channel) = match rest {
+            [] => (None, None),
+            [one] if is_channel(one) => (None, Some(*one)),
+            [one] => (Some(texel_index(spec, texture, one)?), None),
+            [t, c] => (Some(texel_index(spec, texture, t)?), Some(*c)),
+            _ => return Err(bad()),
+        };
+        let texel = match texture {
+            Some(Texture::Bitmap(_) | Texture::Volume(_)) => texel,
+            _ => Some(0),
+        };
+        Ok(AppearanceSpec { kind: AppearanceKind::Bsdf { material, param }, texel, channels: channels(spec, channel)? })
+    }
+
+    /// Whether the estimators can differentiate this parameter: under `bdpt` an emission
+    /// is followed as L/detach(L) (module [`crate::appearance`]), so a selected channel
+    /// that emits nothing is refused there.
+    pub fn check_differentiable(&self, scene: &Scene) -> Result<(), String> {
+        if let AppearanceKind::Emission { emitter } = self.kind {
+            let l = emission_of(&scene.emitters[emitter as usize]).expect("checked by parse").to_array();
+            if scene.integrator.kind == IntegratorKind::Bdpt && self.channels.clone().any(|c| l[c as usize] == 0.0) {
+                return Err("bdpt differentiates an emission relative to its value: a channel that emits nothing has no derivative there (use the path integrator)".into());
+            }
+        }
+        Ok(())
+    }
+
+    /// The parameter space of this block and the indices it selects.
+    pub fn space(&self, scene: &Scene) -> (ParamSpace, Selected) {
+        let mut space = ParamSpace::new();
+        let (block, stride) = match self.kind {
+            AppearanceKind::Bsdf { material, param } => (space.add_bsdf_param(scene, material, param), param.len() as u32),
+            AppearanceKind::Emission { emitter } => (space.add_emission(emitter), 3),
+        };
+        let selected = Selected { block: block.first..block.first + block.len, stride, texel: self.texel, channels: self.channels.clone() };
+        (space, selected)
+    }
+
+    /// `scene` with the selected values changed by `amount`. The emitter selection
+    /// (by power) and a plastic's lobe-selection weight stay those of `scene`
+    /// ([`isopath_render::bsdf::Bsdf::perturbed`]): they are sampling choices, and two
+    /// renders with the same seed then make the same random decisions, so their
+    /// difference is the derivative's without the noise of diverging samples.
+    pub fn perturbed_scene(&self, scene: &Scene, amount: f64) -> Scene {
+        let mut out = scene.clone();
+        let channels = self.channels.start as usize..self.channels.end as usize;
+        let bump = |c: &mut Color| {
+            let mut a = c.to_array();
+            channels.clone().for_each(|k| a[k] += amount);
+            *c = Color::new(a[0], a[1], a[2]);
+        };
+        let bump_texels = |data: &mut [[f32; 3]]| {
+            for (t, v) in data.iter_mut().enumerate() {
+                if self.texel.is_none_or(|s| s as usize == t) {
+                    channels.clone().for_each(|k| v[k] += amount as f32);
+                }
+            }
+        };
+        match self.kind {
+            AppearanceKind::Bsdf { material, param } => {
+                let m = &mut out.materials[material as usize];
+                let reflectance = param == BsdfParam::Reflectance;
+                let textured =
+                    m.textures_mut().and_then(|t| if reflectance { t.reflectance.as_mut() } else { t.specular_reflectance.as_mut() });
+                match textured {
+                    Some(Texture::Bitmap(b)) => {
+                        let mut moved: Bitmap = (**b).clone();
+                        bump_texels(&mut moved.data);
+                        *b = Arc::new(moved);
+                    }
+                    Some(Texture::Volume(v)) => {
+                        let mut data = v.data().to_vec();
+                        bump_texels(&mut data);
+                        *v = Arc::new(v.with_data(data).expect("finite values"));
+                    }
+                    _ => m.bsdf = m.bsdf.perturbed(param, channels.clone(), amount).expect("checked by parse"),
+                }
+            }
+            AppearanceKind::Emission { emitter } => match &mut out.emitters[emitter as usize] {
+                Emitter::Area { radiance: c, .. } | Emitter::Constant { radiance: c } => bump(c),
+                Emitter::Point { intensity: c, .. } => bump(c),
+                Emitter::Spot(s) => bump(&mut s.intensity),
+                Emitter::Directional { irradiance: c, .. } => bump(c),
+                Emitter::EnvMap(_) => unreachable!("refused by parse"),
+            },
+        }
+        out
+    }
+}

@@ -1,10 +1,11 @@
-//! Support code for the example binaries in `src/bin/`: plots and pictures, and the
-//! relaxed boundary term of the `relaxed_boundary` example (a derivative term defined
-//! outside the estimators crate).
+//! Support code for the example binaries in `src/bin/`: plots and pictures, the
+//! reference albedo of joint shape and albedo jobs, and the relaxed boundary term of the
+//! `relaxed_boundary` example (a derivative term defined outside the estimators crate).
 //! The `cli` module holds the argument types their command lines share.
 
 #![deny(missing_docs)]
 
+pub mod albedo;
 pub mod cli;
 pub mod cluster;
 pub mod plot;

@@ -299,3 +299,84 @@ fn a_neural_optimization_descends_and_resumes_exactly() {
     let other = NeuralSdf::new(domain, Arc::new(Sphere::new(DVec3::ZERO, 0.3)), NeuralConfig { hidden: vec![8], ..config }).unwrap();
     assert!(NeuralOptimizer::resume(views(), 0, other, settings, neural, a.checkpoint()).is_err());
 }
+
+/// Shape and a volumetric albedo recovered together ([`Settings::albedo`]): the bunny is
+/// coloured by a smooth RGB field over the grid cube, the optimization starts from a grey
+/// sphere. Over 20 iterations (12³, then 16³ from iteration 8) the loss must drop, the
+/// albedo at points of the reference surface must come closer to the truth by at least
+/// 4 dB of PSNR, and a run interrupted by a checkpoint before the stage change must end
+/// bit for bit where the uninterrupted one does, albedo included.
+#[test]
+fn shape_and_albedo_descend_together_and_resume_exactly() {
+    use isopath_estimators::optim::albedo::with_albedo;
+    use isopath_estimators::optim::{AlbedoSettings, View};
+    use isopath_estimators::spec::replace_surface;
+    use isopath_render::texture::VolumeTexture;
+    use isopath_render::{render, Color, RenderOptions};
+
+    let j = job();
+    let placement = cube_placement(DVec3::ZERO, 0.5);
+    let colour = |u: DVec3| Color::new(0.15 + 0.7 * u.x, 0.85 - 0.7 * u.y, 0.5 + 0.35 * (6.0 * u.z).sin());
+    let res = 16;
+    let data = (0..res * res * res)
+        .map(|i| {
+            let u = (DVec3::new((i % res) as f64, ((i / res) % res) as f64, (i / (res * res)) as f64) + 0.5) / res as f64;
+            let c = colour(u);
+            [c.r as f32, c.g as f32, c.b as f32]
+        })
+        .collect();
+    let truth = Arc::new(VolumeTexture::new([res; 3], data, placement).unwrap());
+    let views = || -> Vec<View> {
+        let mut views = j.studio.views_of(j.reference.clone(), Arc::new(j.initial.clone()), 64, 1);
+        for (v, view) in views.iter_mut().enumerate() {
+            let coloured = with_albedo(replace_surface(&view.scene, 0, j.reference.clone()), 0, &truth).unwrap();
+            view.target = render(&coloured, &RenderOptions { spp: Some(64), seed: Some(100 + v as u64), ..Default::default() }).image;
+        }
+        views
+    };
+    let settings = Settings {
+        iterations: 20,
+        stages: vec![(0, 12), (8, 16)],
+        albedo: Some(AlbedoSettings { lr: 0.05, initial: Color::splat(0.5) }),
+        ..j.settings.clone()
+    };
+    let mut a = Optimizer::new(views(), 0, j.initial.clone(), settings.clone()).expect("optimizer with albedo");
+    let loss0 = a.full_loss(64);
+    while !a.done() {
+        a.step();
+    }
+    let loss1 = a.full_loss(64);
+    let points = isopath_sdf::chamfer::sample_surface_points(&j.reference_mesh, 4000, 7);
+    let psnr = |albedo: &dyn Fn(DVec3) -> Color| {
+        let se: f64 =
+            points.iter().map(|&p| (0..3).map(|c| (truth.eval(p).to_array()[c] - albedo(p).to_array()[c]).powi(2)).sum::<f64>()).sum();
+        -10.0 * (se / (3 * points.len()) as f64).log10()
+    };
+    let (before, after) = (psnr(&|_| Color::splat(0.5)), psnr(&|p| a.albedo().unwrap().eval(p)));
+    println!("loss {loss0:.4e} -> {loss1:.4e}; albedo PSNR {before:.2} -> {after:.2} dB");
+    assert_eq!(a.albedo().unwrap().res(), [16; 3], "the albedo grid follows the stages");
+    assert!(loss1 < loss0 / 1.5, "loss {loss0} -> {loss1}");
+    assert!(after > before + 4.0, "albedo PSNR {before:.2} -> {after:.2} dB");
+
+    let mut b = Optimizer::new(views(), 0, j.initial.clone(), settings.clone()).unwrap();
+    for _ in 0..5 {
+        b.step();
+    }
+    let dir = std::env::temp_dir().join(format!("isopath-optimize-albedo-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("state.ckpt");
+    b.checkpoint().save(&path).unwrap();
+    drop(b);
+    let mut b = Optimizer::resume(views(), 0, settings.clone(), Checkpoint::load(&path).unwrap()).expect("resume with albedo");
+    std::fs::remove_dir_all(&dir).unwrap();
+    while !b.done() {
+        b.step();
+    }
+    assert_eq!(a.losses(), b.losses(), "resumed run's losses differ");
+    assert!(a.grid().data() == b.grid().data(), "resumed run's grid differs");
+    assert!(a.albedo().unwrap().data() == b.albedo().unwrap().data(), "resumed run's albedo differs");
+    // A checkpoint without an albedo cannot resume a job that optimizes one.
+    let plain = Settings { albedo: None, ..settings.clone() };
+    let refused = Optimizer::resume(views(), 0, plain, a.checkpoint()).err().expect("refused");
+    assert!(refused.contains("does not optimize one"), "{refused}");
+}

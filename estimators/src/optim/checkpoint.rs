@@ -3,7 +3,10 @@
 //! Format (little-endian): magic `ISOPATH-CKPT`, version u32, iteration u64, seed u64,
 //! Adam step u64, resolution 3 × u32, placement 12 × f64 (column-major 3×3 then
 //! translation), value count u64, loss count u64, then grid values, Adam m and v (f32
-//! each), the loss history (f64), and an FNV-1a 64 checksum of everything before it.
+//! each), the loss history (f64); from version 2 the albedo grid optimized with the shape
+//! (resolution 3 × u32, all 0 when there is none, its Adam step u64, then its 3 values per
+//! voxel, Adam m and v, f32 each); and an FNV-1a 64 checksum of everything before it.
+//! Version 1 files (no albedo) are still read.
 //!
 //! Writing goes to a temporary file in the same folder, synced, then renamed over the
 //! target: an interruption leaves either the old checkpoint or the new one, never half
@@ -14,7 +17,7 @@ use std::io::{self, Read, Write};
 use std::path::Path;
 
 const MAGIC: &[u8; 12] = b"ISOPATH-CKPT";
-const VERSION: u32 = 1;
+const VERSION: u32 = 2;
 
 /// The state of an optimization.
 #[derive(Clone, Debug, PartialEq)]
@@ -38,6 +41,23 @@ pub struct Checkpoint {
     pub adam_step: u64,
     /// Loss per completed iteration.
     pub losses: Vec<f64>,
+    /// The albedo grid optimized with the shape, if any.
+    pub albedo: Option<AlbedoState>,
+}
+
+/// The state of an albedo grid optimized jointly with the shape.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AlbedoState {
+    /// Voxels per axis.
+    pub res: [usize; 3],
+    /// Values, 3 per voxel (R, G, B), x fastest.
+    pub values: Vec<f32>,
+    /// Adam first moments.
+    pub adam_m: Vec<f32>,
+    /// Adam second moments.
+    pub adam_v: Vec<f32>,
+    /// Adam step count.
+    pub adam_step: u64,
 }
 
 /// Why a checkpoint could not be read.
@@ -97,6 +117,20 @@ impl Checkpoint {
         for x in &self.losses {
             b.extend_from_slice(&x.to_le_bytes());
         }
+        let (res, step) = self.albedo.as_ref().map_or(([0; 3], 0), |a| (a.res, a.adam_step));
+        for r in res {
+            b.extend_from_slice(&(r as u32).to_le_bytes());
+        }
+        b.extend_from_slice(&step.to_le_bytes());
+        if let Some(a) = &self.albedo {
+            let m = 3 * a.res.iter().product::<usize>();
+            assert!(a.values.len() == m && a.adam_m.len() == m && a.adam_v.len() == m, "checkpoint: albedo length mismatch");
+            for arr in [&a.values, &a.adam_m, &a.adam_v] {
+                for x in arr.iter() {
+                    b.extend_from_slice(&x.to_le_bytes());
+                }
+            }
+        }
         let sum = fnv1a(&b);
         b.extend_from_slice(&sum.to_le_bytes());
         b
@@ -131,8 +165,8 @@ impl Checkpoint {
         let (body, tail) = bytes.split_at(bytes.len() - 8);
         let mut r = Reader { b: body, at: MAGIC.len() };
         let version = r.u32().ok_or_else(|| bad("truncated header"))?;
-        if version != VERSION {
-            return Err(CheckpointError::Corrupt(format!("unsupported version {version} (this build reads {VERSION})")));
+        if version == 0 || version > VERSION {
+            return Err(CheckpointError::Corrupt(format!("unsupported version {version} (this build reads 1 to {VERSION})")));
         }
         if fnv1a(body) != u64::from_le_bytes(tail.try_into().unwrap()) {
             return Err(bad("checksum mismatch (the file is damaged or truncated)"));
@@ -150,7 +184,9 @@ impl Checkpoint {
         if n != res.iter().product::<usize>() {
             return Err(bad("value count does not match the resolution"));
         }
-        if body.len() - r.at != n.checked_mul(12).and_then(|x| x.checked_add(nl.checked_mul(8)?)).ok_or_else(|| bad("sizes overflow"))? {
+        let grid_bytes = n.checked_mul(12).and_then(|x| x.checked_add(nl.checked_mul(8)?)).ok_or_else(|| bad("sizes overflow"))?;
+        let fits = if version == 1 { body.len() - r.at == grid_bytes } else { body.len() - r.at >= grid_bytes + 20 };
+        if !fits {
             return Err(bad("payload size does not match the header"));
         }
         let values = r.f32s(n);
@@ -160,7 +196,26 @@ impl Checkpoint {
         if values.iter().any(|v| !v.is_finite()) {
             return Err(bad("non-finite grid value"));
         }
-        Ok(Checkpoint { iteration, seed, res, placement, values, adam_m, adam_v, adam_step, losses })
+        let albedo = if version == 1 {
+            None
+        } else {
+            let ares = [r.u32().unwrap() as usize, r.u32().unwrap() as usize, r.u32().unwrap() as usize];
+            let astep = r.u64().unwrap();
+            let m = ares.iter().try_fold(3usize, |a, &x| a.checked_mul(x)).ok_or_else(|| bad("sizes overflow"))?;
+            if body.len() - r.at != m.checked_mul(12).ok_or_else(|| bad("sizes overflow"))? {
+                return Err(bad("albedo payload size does not match its header"));
+            }
+            if m == 0 {
+                None
+            } else {
+                let (values, adam_m, adam_v) = (r.f32s(m), r.f32s(m), r.f32s(m));
+                if values.iter().any(|v| !v.is_finite()) {
+                    return Err(bad("non-finite albedo value"));
+                }
+                Some(AlbedoState { res: ares, values, adam_m, adam_v, adam_step: astep })
+            }
+        };
+        Ok(Checkpoint { iteration, seed, res, placement, values, adam_m, adam_v, adam_step, losses, albedo })
     }
 }
 
@@ -205,7 +260,29 @@ mod tests {
             adam_v: (0..n).map(|i| i as f32 * 1e-6).collect(),
             adam_step: 17,
             losses: vec![1.0, 0.5, 0.25],
+            albedo: None,
         }
+    }
+
+    #[test]
+    fn an_albedo_grid_round_trips() {
+        let dir = std::env::temp_dir().join(format!("isopath-ckpt-albedo-{}", std::process::id()));
+        fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("state.ckpt");
+        let m = 3 * 8;
+        let c = Checkpoint {
+            albedo: Some(AlbedoState {
+                res: [2, 2, 2],
+                values: (0..m).map(|i| i as f32 / m as f32).collect(),
+                adam_m: vec![0.01; m],
+                adam_v: vec![1e-4; m],
+                adam_step: 5,
+            }),
+            ..sample()
+        };
+        c.save(&path).unwrap();
+        assert_eq!(Checkpoint::load(&path).unwrap(), c);
+        fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -23,16 +23,18 @@ use glam::{DAffine3, DMat3, DVec3};
 use isopath_autodiff::GradBuffer;
 use isopath_render::sampler::mix64;
 use isopath_render::shape::{Geometry, Shape};
+use isopath_render::texture::VolumeTexture;
 use isopath_render::{render, Image, RenderOptions, Scene};
 use isopath_sdf::{Aabb, GridSdf, ImplicitSurface, Interp};
 
+use super::albedo::{add_to_space, with_albedo, AlbedoGrid, AlbedoSettings};
 use super::checkpoint::Checkpoint;
 use super::precondition::smooth_gradient;
 use super::regularize::{eikonal, laplacian, Dims};
 use super::share::{Alone, ViewGradient, ViewShare};
 use super::{loss, views, Adam, LearningRate};
 use crate::driver::SHARDS;
-use crate::spec::{replace_surface, with_geometry_of};
+use crate::spec::with_geometry_of;
 use crate::{gradient, Context, ParamSpace, TermList, TermOptions, TermRegistry};
 
 /// One view of the job: a complete scene (camera, film, lights, other shapes; the
@@ -95,6 +97,9 @@ pub struct Settings {
     pub box_margin_voxels: f64,
     /// Pyramid levels of the image loss ([`loss::multiscale_l2`]; 1: plain L2).
     pub loss_levels: usize,
+    /// Optimize a volumetric albedo of the shape jointly with it ([`super::albedo`];
+    /// `None`: the shape keeps its BSDF's albedo).
+    pub albedo: Option<AlbedoSettings>,
 }
 
 impl Default for Settings {
@@ -117,6 +122,7 @@ impl Default for Settings {
             clip: f64::INFINITY,
             box_margin_voxels: 1.5,
             loss_levels: 3,
+            albedo: None,
         }
     }
 }
@@ -134,6 +140,14 @@ impl Settings {
         let stage_start = self.stages.iter().take_while(|(start, _)| *start <= i).last().map(|s| s.0).unwrap_or(0);
         let ramp = if self.warmup == 0 { 1.0 } else { ((i - stage_start + 1) as f64 / self.warmup as f64).min(1.0) };
         self.lr.at(i, res) * ramp
+    }
+
+    /// The albedo grid's learning rate at iteration `i`: its own rate with the SDF
+    /// schedule's decay and warm-up (no resolution scaling); 0 without an albedo grid.
+    pub fn albedo_lr_at(&self, i: usize) -> f64 {
+        let Some(a) = self.albedo else { return 0.0 };
+        let res = self.resolution_at(i);
+        a.lr * self.lr_at(i) / (self.lr.base * self.lr.reference_res / res.max(1) as f64)
     }
 
     /// Check the settings; the message says what is wrong.
@@ -164,6 +178,12 @@ impl Settings {
             && self.box_margin_voxels >= 0.0)
         {
             return Err("regularizer weights, clip and box margin must be non-negative".into());
+        }
+        if let Some(a) = self.albedo {
+            let c = a.initial.to_array();
+            if !(a.lr > 0.0 && a.lr.is_finite()) || c.iter().any(|v| !(0.0..=1.0).contains(v)) {
+                return Err("the albedo learning rate must be positive and its initial value in [0, 1]".into());
+            }
         }
         Ok(())
     }
@@ -202,6 +222,7 @@ pub struct Optimizer {
     settings: Settings,
     grid: GridSdf,
     adam: Adam,
+    albedo: Option<AlbedoGrid>,
     iteration: usize,
     losses: Vec<f64>,
 }
@@ -262,10 +283,29 @@ pub fn redistance_far_field(g: &GridSdf, band: f64) -> GridSdf {
     r
 }
 
-/// View `v` rendered with `built` as shape `shape` (`spp` samples, a seed fixed per view
-/// for progress pictures and full losses) and its L2 loss against the view's target.
-pub(crate) fn render_against_target(views: &[View], shape: usize, built: &Shape, seed: u64, v: usize, spp: u32) -> (Image, f64) {
+/// View `v`'s scene with `built` as shape `shape` and, if given, `albedo` as its
+/// reflectance.
+fn view_scene(views: &[View], shape: usize, built: &Shape, albedo: Option<&Arc<VolumeTexture>>, v: usize) -> Result<Scene, String> {
     let scene = with_geometry_of(&views[v].scene, shape, built);
+    match albedo {
+        Some(t) => with_albedo(scene, shape, t),
+        None => Ok(scene),
+    }
+}
+
+/// View `v` rendered with `built` as shape `shape` and `albedo` as its reflectance
+/// (`spp` samples, a seed fixed per view for progress pictures and full losses) and its
+/// L2 loss against the view's target.
+pub(crate) fn render_against_target(
+    views: &[View],
+    shape: usize,
+    built: &Shape,
+    albedo: Option<&Arc<VolumeTexture>>,
+    seed: u64,
+    v: usize,
+    spp: u32,
+) -> (Image, f64) {
+    let scene = view_scene(views, shape, built, albedo, v).expect("checked when the optimizer was made");
     let opts = RenderOptions { spp: Some(spp), seed: Some(stream_seed(seed, usize::MAX, v, 2)), ..Default::default() };
     let img = render(&scene, &opts).image;
     let l = loss::l2(&img, &views[v].target).0;
@@ -273,24 +313,24 @@ pub(crate) fn render_against_target(views: &[View], shape: usize, built: &Shape,
 }
 
 /// The summed ∂Loss/∂θ of the views `batch` at iteration `i` with `surface` in place of
-/// shape `shape` (every parameter of the surface active), the summed loss and the count
-/// of dropped samples. Each view renders at its own seed, forms the pyramid L2 adjoint
+/// shape `shape` (every parameter of the surface active, then those of `albedo` when
+/// given), the summed loss and the count of dropped samples. Each view renders at its own seed, forms the pyramid L2 adjoint
 /// (scaled by 1/batch), and runs the settings' terms; the views this process owns go to
 /// `share`, and every view's gradient comes back and is summed in batch order in f64, so
 /// the result is the same for any division of the views among processes.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn batch_gradient(
     views: &[View],
     shape: usize,
     surface: Arc<dyn ImplicitSurface>,
+    albedo: Option<&Arc<VolumeTexture>>,
     s: &Settings,
     i: usize,
     batch: &[usize],
     share: &dyn ViewShare,
 ) -> Result<(Vec<f64>, f64, u64), String> {
-    let n = surface.param_count();
-    let mut space = ParamSpace::new();
-    space.add_grid_values(shape, surface.as_ref());
-    let built = Shape::new(Geometry::Implicit { surface, sphere: None }, 0);
+    let n = surface.param_count() + albedo.map_or(0, |t| 3 * t.len());
+    let built = Shape::new(Geometry::Implicit { surface: surface.clone(), sphere: None }, 0);
     let inv_batch = 1.0 / batch.len() as f32;
     let mut mine = Vec::new();
     // One buffer for every view: clearing visits only the spans a view wrote, while a fresh
@@ -300,7 +340,12 @@ pub(crate) fn batch_gradient(
         if !share.owns(position, batch.len()) {
             continue;
         }
-        let scene = with_geometry_of(&views[v].scene, shape, &built);
+        let scene = view_scene(views, shape, &built, albedo, v)?;
+        let mut space = ParamSpace::new();
+        space.add_grid_values(shape, surface.as_ref());
+        if albedo.is_some() {
+            add_to_space(&mut space, &scene, shape);
+        }
         let opts = RenderOptions { spp: Some(s.render_spp), seed: Some(stream_seed(s.seed, i, v, 0)), ..Default::default() };
         let img = render(&scene, &opts).image;
         let (loss, mut adjoint) = loss::multiscale_l2(&img, &views[v].target, s.loss_levels);
@@ -367,7 +412,11 @@ impl Optimizer {
         let n = settings.resolution_at(0);
         let grid = if initial.res() == [n; 3] { initial } else { initial.upsampled([n; 3]).redistanced() };
         let adam = Self::fresh_adam(&settings, grid.data().len());
-        Ok(Optimizer { views, shape, settings, grid, adam, iteration: 0, losses: Vec::new() })
+        let albedo = settings.albedo.map(|a| AlbedoGrid::uniform(n, grid.to_world(), a.initial));
+        if let Some(a) = &albedo {
+            with_albedo(views[0].scene.clone(), shape, a.texture()).map_err(|e| format!("the albedo cannot be optimized: {e}"))?;
+        }
+        Ok(Optimizer { views, shape, settings, grid, adam, albedo, iteration: 0, losses: Vec::new() })
     }
 
     fn check(views: &[View], shape: usize, settings: &Settings) -> Result<(), String> {
@@ -392,7 +441,16 @@ impl Optimizer {
         let grid = GridSdf::new(ckpt.res, ckpt.values, Interp::Cubic, placement_from(&ckpt.placement));
         let mut adam = Self::fresh_adam(&settings, grid.data().len());
         adam.restore(ckpt.adam_m, ckpt.adam_v, ckpt.adam_step);
-        Ok(Optimizer { views, shape, settings, grid, adam, iteration: it, losses: ckpt.losses })
+        let albedo = match (&settings.albedo, &ckpt.albedo) {
+            (None, None) => None,
+            (Some(_), Some(state)) if state.res == ckpt.res => Some(AlbedoGrid::restore(state, grid.to_world())?),
+            (Some(_), Some(state)) => {
+                return Err(format!("the checkpoint's albedo grid is {:?} but its shape grid is {:?}", state.res, ckpt.res))
+            }
+            (Some(_), None) => return Err("the job optimizes an albedo but the checkpoint has none".into()),
+            (None, Some(_)) => return Err("the checkpoint holds an albedo grid but the job does not optimize one".into()),
+        };
+        Ok(Optimizer { views, shape, settings, grid, adam, albedo, iteration: it, losses: ckpt.losses })
     }
 
     fn fresh_adam(settings: &Settings, len: usize) -> Adam {
@@ -414,7 +472,13 @@ impl Optimizer {
             adam_v: v.to_vec(),
             adam_step: self.adam.steps(),
             losses: self.losses.clone(),
+            albedo: self.albedo.as_ref().map(AlbedoGrid::state),
         }
+    }
+
+    /// The albedo grid, when the job optimizes one.
+    pub fn albedo(&self) -> Option<&Arc<VolumeTexture>> {
+        self.albedo.as_ref().map(AlbedoGrid::texture)
     }
 
     /// The current grid.
@@ -452,9 +516,9 @@ impl Optimizer {
         self.shape
     }
 
-    /// View `v`'s scene with the current grid in place.
+    /// View `v`'s scene with the current grid (and albedo) in place.
     pub fn scene_of(&self, v: usize) -> Scene {
-        replace_surface(&self.views[v].scene, self.shape, Arc::new(self.grid.clone()))
+        view_scene(&self.views, self.shape, &self.current_shape(), self.albedo(), v).expect("checked when the optimizer was made")
     }
 
     /// The optimized shape's geometry at the current grid, built once for all views.
@@ -463,7 +527,7 @@ impl Optimizer {
     }
 
     fn render_with(&self, v: usize, spp: u32, built: &Shape) -> (Image, f64) {
-        render_against_target(&self.views, self.shape, built, self.settings.seed, v, spp)
+        render_against_target(&self.views, self.shape, built, self.albedo(), self.settings.seed, v, spp)
     }
 
     /// Render view `v` at the current grid with `spp` samples (seed fixed per view, for
@@ -502,10 +566,16 @@ impl Optimizer {
         if upsampled {
             self.grid = redistance_far_field(&self.grid.upsampled([res; 3]), s.redistance_band);
             self.adam = Self::fresh_adam(s, self.grid.data().len());
+            self.albedo = self.albedo.as_ref().map(|a| a.resampled(res));
         }
         let batch = views::batch(self.views.len(), s.batch, i, s.seed);
         let surface: Arc<dyn ImplicitSurface> = Arc::new(self.grid.clone());
-        let (mut g, loss_sum, rejected) = batch_gradient(&self.views, self.shape, surface, s, i, &batch, share)?;
+        let albedo = self.albedo.as_ref().map(|a| a.texture().clone());
+        let (mut g, loss_sum, rejected) = batch_gradient(&self.views, self.shape, surface, albedo.as_ref(), s, i, &batch, share)?;
+        let g_albedo = g.split_off(self.grid.data().len());
+        if let Some(a) = &mut self.albedo {
+            a.step(&g_albedo, s.albedo_lr_at(i));
+        }
         let n = g.len();
         let dims = Dims(self.grid.res());
         smooth_gradient(&mut g, dims, s.gradient_smoothing);

@@ -1,9 +1,10 @@
 //! Inverse rendering: Adam, regularizers, learning-rate schedules, checkpoints that make an
 //! optimization resumable, image losses, view placement and batching, and the multi-view
-//! loop over a grid SDF ([`inverse::Optimizer`]) or over the weights of a neural SDF
-//! ([`neural::NeuralOptimizer`]).
+//! loop over a grid SDF ([`inverse::Optimizer`], optionally with a volumetric albedo,
+//! [`albedo`]) or over the weights of a neural SDF ([`neural::NeuralOptimizer`]).
 
 mod adam;
+pub mod albedo;
 pub mod checkpoint;
 pub mod inverse;
 pub mod loss;
@@ -16,6 +17,7 @@ pub mod share;
 pub mod views;
 
 pub use adam::Adam;
+pub use albedo::{AlbedoGrid, AlbedoSettings};
 pub use inverse::{Optimizer, Settings, StepReport, View};
 pub use neural::{NeuralOptimizer, NeuralSettings};
 pub use reconstruction::Reconstruction;

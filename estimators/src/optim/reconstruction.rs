@@ -4,6 +4,7 @@
 
 use std::sync::Arc;
 
+use isopath_render::texture::VolumeTexture;
 use isopath_render::Image;
 use isopath_sdf::ImplicitSurface;
 
@@ -37,6 +38,10 @@ pub trait Reconstruction {
     fn params(&self) -> &[f32];
     /// What represents the shape now, for progress lines (`64³ grid`, `neural, 104,193 weights`).
     fn describe(&self) -> String;
+    /// The albedo grid optimized with the shape, if any.
+    fn albedo(&self) -> Option<Arc<VolumeTexture>> {
+        None
+    }
 }
 
 impl Reconstruction for Optimizer {
@@ -69,6 +74,9 @@ impl Reconstruction for Optimizer {
     }
     fn describe(&self) -> String {
         format!("{}³ grid", self.grid().res()[0])
+    }
+    fn albedo(&self) -> Option<Arc<VolumeTexture>> {
+        Optimizer::albedo(self).cloned()
     }
 }
 

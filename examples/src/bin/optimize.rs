@@ -33,18 +33,21 @@ use clap::error::ErrorKind;
 use clap::parser::ValueSource;
 use clap::{ArgMatches, Args, Command, CommandFactory, FromArgMatches, Parser};
 use glam::DVec3;
+use isopath_estimators::optim::albedo::with_albedo;
 use isopath_estimators::optim::checkpoint::Checkpoint;
 use isopath_estimators::optim::inverse::{cube_placement, sphere_grid};
 use isopath_estimators::optim::views::{up_vector, Studio};
-use isopath_estimators::optim::{LearningRate, NeuralOptimizer, NeuralSettings, Optimizer, Reconstruction, Settings, View};
+use isopath_estimators::optim::{AlbedoSettings, LearningRate, NeuralOptimizer, NeuralSettings, Optimizer, Reconstruction, Settings, View};
 use isopath_estimators::spec::replace_surface;
 use isopath_estimators::{TermOptions, TermRegistry};
+use isopath_examples::albedo::{albedo_psnr, procedural_albedo, PROCEDURAL_RES};
 use isopath_examples::cli::{at_least, define, positive, term_list};
 use isopath_examples::cluster::{checksum, Cluster};
 use isopath_examples::plot::write_loss_curve;
 use isopath_render::camera::PerspectiveCamera;
 use isopath_render::image_io::{read_exr, write_exr, write_png};
 use isopath_render::scene::look_at;
+use isopath_render::texture::VolumeTexture;
 use isopath_render::{render, xml, Color, Image, RenderOptions, Scene};
 use isopath_sdf::{
     grid_surface_mesh, mesh_chamfer, mesh_to_sdf, surface_mesh, surface_metrics, write_vol, GridSdf, ImplicitSurface, MeshToSdfOptions,
@@ -231,6 +234,15 @@ struct Keys {
     /// Neural: random points of the eikonal term per iteration.
     #[arg(long, value_name = "N", default_value = "512")]
     neural_eikonal_points: usize,
+    /// Optimize a volumetric albedo (an RGB grid on the shape grid's cube, at its resolution) jointly with the shape, starting from the studio's `albedo` (or the scene BSDF's reflectance where it is constant).
+    #[arg(long, value_name = "BOOL", default_value = "false", action = clap::ArgAction::Set)]
+    optimize_albedo: bool,
+    /// Learning rate of the albedo grid (with the schedule's decay and warm-up, not rescaled by resolution).
+    #[arg(long, value_name = "LR", default_value = "0.03", value_parser = positive)]
+    albedo_lr: f64,
+    /// The reference's albedo when targets are rendered: `uniform` (the studio's `albedo` or the scene's BSDF) or `procedural` (smooth RGB bands over the grid cube).
+    #[arg(long, value_name = "KIND", default_value = "uniform", value_parser = ["uniform", "procedural"])]
+    target_albedo: String,
     /// Output directory.
     #[arg(long, value_name = "DIR", default_value = "out/optimize")]
     out: String,
@@ -409,7 +421,11 @@ impl Job {
         let every_view = |field: &str| !fields.is_empty() && fields.iter().all(|f| f.contains(&field));
         let images = every_view("image");
         let neural = self.get("representation") == "neural";
-        let rules: [(&[&str], bool, &str); 8] = [
+        let albedo = self.get("optimize_albedo") == "true";
+        let rules: [(&[&str], bool, &str); 11] = [
+            (&["albedo_lr"], !albedo, "has no effect without optimize_albedo = true"),
+            (&["optimize_albedo"], neural && albedo, "is not available with representation = neural (an albedo grid is optimized with a grid shape)"),
+            (&["target_albedo"], images, "has no effect: every `view` line has an image=, so no target is rendered"),
             (&["neural_levels", "neural_features", "neural_feature_init", "neural_base", "neural_hidden", "neural_beta", "neural_lr", "neural_feature_lr", "neural_eikonal", "neural_eikonal_points"], !neural, "has no effect with representation = grid (the neural_* keys shape a network: set representation = neural)"),
             (&["stages", "lr", "lr_reference_res", "redistance_every", "redistance_band", "laplacian", "eikonal", "gradient_smoothing", "box_margin"], neural, "has no effect with representation = neural (it steers the grid; the network's keys are neural_*)"),
             (&["shape", "scene_args"], !has("scene"), "has no effect without `scene`: the built-in studio's one shape is the optimized grid (set scene = FILE.xml; shape is then the id of one of its implicit shapes)"),
@@ -498,6 +514,10 @@ impl Job {
             clip: k.clip,
             box_margin_voxels: k.box_margin,
             loss_levels: k.loss_levels,
+            albedo: k.optimize_albedo.then(|| {
+                let start = if self.path("scene").is_some() { DVec3::splat(0.5) } else { k.albedo.clamp(DVec3::ZERO, DVec3::ONE) };
+                AlbedoSettings { lr: k.albedo_lr, initial: Color::new(start.x, start.y, start.z) }
+            }),
         };
         s.validate()?;
         Ok(s)
@@ -566,6 +586,8 @@ struct Problem {
     inputs: Vec<PathBuf>,
     /// (origin, target, up, fov) of every view.
     cameras: Vec<Camera>,
+    /// The reference's albedo grid (`target_albedo = procedural`).
+    reference_albedo: Option<Arc<VolumeTexture>>,
 }
 
 /// (origin, target, up, horizontal fov in degrees) of a view.
@@ -667,6 +689,7 @@ fn build_problem(job: &Job, settings: &Settings) -> Result<Problem, String> {
         }
         _ => None,
     };
+    let reference_albedo = (job.get("target_albedo") == "procedural").then(|| Arc::new(procedural_albedo(placement, PROCEDURAL_RES)));
     let mut views = Vec::new();
     for (v, cam) in (0..eyes.len()).zip(cameras.iter().map(Some).chain(std::iter::repeat(None))) {
         let scene = scene_for(v, start.clone())?;
@@ -674,7 +697,11 @@ fn build_problem(job: &Job, settings: &Settings) -> Result<Problem, String> {
             (Some(p), _) => read_target(p)?,
             (None, Some(r)) => {
                 let seed = isopath_estimators::optim::inverse::stream_seed(settings.seed, usize::MAX - 1, v, 3);
-                render(&scene_for(v, r.clone())?, &RenderOptions { spp: Some(target_spp), seed: Some(seed), ..Default::default() }).image
+                let reference = match &reference_albedo {
+                    Some(a) => with_albedo(scene_for(v, r.clone())?, shape, a).map_err(|e| format!("target_albedo: {e}"))?,
+                    None => scene_for(v, r.clone())?,
+                };
+                render(&reference, &RenderOptions { spp: Some(target_spp), seed: Some(seed), ..Default::default() }).image
             }
             (None, None) => return Err("no target: give target_mesh or an image= for every view".into()),
         };
@@ -683,7 +710,7 @@ fn build_problem(job: &Job, settings: &Settings) -> Result<Problem, String> {
     if let Some(w) = views.first().and_then(|v| isopath_estimators::spec::delta_lobe_blind_spot(&v.scene)) {
         eprintln!("optimize: warning: {w}");
     }
-    Ok(Problem { views, shape, initial, reference, inputs, cameras: eyes })
+    Ok(Problem { views, shape, initial, reference, inputs, cameras: eyes, reference_albedo })
 }
 
 /// Write through a temporary file in the same folder, then rename over `path`.
@@ -922,9 +949,31 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
         summary += "result.obj against target.obj (the reference in the same frame):\n";
         summary += &metrics.report();
     }
+    if let Some(albedo) = opt.albedo() {
+        let grid = albedo.as_ref();
+        let data: Vec<f32> = grid.data().iter().flatten().copied().collect();
+        let b = surface.bounding_box();
+        let bbox = [b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z].map(|v| v as f32);
+        let vol = VolGrid { res: grid.res(), channels: 3, bbox, data };
+        atomic(&out.join("result_albedo.vol"), |p| write_vol(p, &vol).map_err(|e| e.to_string()))?;
+        if let (Some(r), Some(reference)) = (&problem.reference, &problem.reference_albedo) {
+            let points = isopath_sdf::chamfer::sample_surface_points(r, METRIC_POINTS, METRIC_SEED);
+            let start = settings.albedo.expect("optimizing an albedo").initial;
+            let truth = |p: DVec3| reference.eval(p);
+            let (before, after) = (albedo_psnr(&points, truth, |_| start), albedo_psnr(&points, truth, |p| grid.eval(p)));
+            summary += &format!(
+                "albedo PSNR against the reference at {} points of its surface: initial {before:.2} dB -> final {after:.2} dB\n",
+                points.len()
+            );
+        }
+    }
     atomic(&out.join("summary.txt"), |p| std::fs::write(p, &summary).map_err(|e| e.to_string()))?;
     print!("{summary}");
-    let vol = if surface.as_grid().is_some() { "result.vol, " } else { "" };
+    let vol = match (surface.as_grid().is_some(), opt.albedo().is_some()) {
+        (true, true) => "result.vol, result_albedo.vol, ",
+        (true, false) => "result.vol, ",
+        _ => "",
+    };
     println!("wrote {}/{{{vol}result.obj, target.obj, progress.png, loss.png, summary.txt, checkpoint.ckpt}}", out.display());
     Ok(())
 }

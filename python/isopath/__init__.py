@@ -62,9 +62,10 @@ __all__ = [
 
 class Parameter(NamedTuple):
     """One differentiable parameter of a scene: its name (what ``set``, ``get``,
-    ``derivative`` and ``gradient`` take), its kind ("grid", "translate", "rotate" or
-    "offset") and the shape of its value (``(nz, ny, nx)`` for grids, ``()`` for
-    scalars)."""
+    ``derivative`` and ``gradient`` take), its kind ("grid", "translate", "rotate",
+    "offset", or the appearance kinds "albedo", "specular", "roughness", "emitter") and
+    the shape of its value (``(nz, ny, nx)`` for grids, ``()`` for scalars, ``(3,)`` for
+    a colour, ``(h, w, 3)`` for a bitmap, ``(nz, ny, nx, 3)`` for a volume texture)."""
 
     name: str
     kind: str

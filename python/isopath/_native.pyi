@@ -32,7 +32,9 @@ class Scene:
     def parameters(self) -> List[Tuple[str, str, List[int]]]:
         """(name, kind, shape) of every differentiable parameter."""
     def set(self, name: str, value: Union[F32, "Grid", float]) -> None:
-        """Set `ID.grid` (a (nz, ny, nx) float32 array or a Grid) or a scalar motion."""
+        """Set `ID.grid` (a (nz, ny, nx) float32 array or a Grid), a scalar motion, or a
+        whole appearance parameter (`albedo:ID`, `specular:ID`, `roughness:ID`,
+        `emitter:ID`: an array shaped as `parameters()` says, or a float)."""
     def get(self, name: str) -> Union[F32, float]: ...
     def grid(self, id: str) -> "Grid": ...
     def copy(self) -> "Scene": ...

@@ -22,10 +22,14 @@ use glam::DVec3;
 use isopath_autodiff::GradBuffer;
 use isopath_estimators::driver::SHARDS;
 use isopath_estimators::perturb::Perturbed;
-use isopath_estimators::spec::{with_geometry_of, ParamSpec, SpecTarget};
+use isopath_estimators::spec::{
+    appearance_shape, appearance_values, with_appearance_values, with_geometry_of, AppearanceSpec, ParamSpec, SpecTarget,
+};
+use isopath_estimators::AppearanceKind;
 use isopath_estimators::{
     derivative_image, derivative_image_auto, gradient, AllocationSettings, Context, Goal, ParamKind, ParamSpace, TermOptions, TermRegistry,
 };
+use isopath_render::bsdf::BsdfParam;
 use isopath_render::shape::{Geometry, Shape};
 use isopath_render::{render, xml, RenderOptions, Scene};
 use isopath_sdf::{GridSdf, ImplicitSurface, Interp};
@@ -46,7 +50,7 @@ enum Motion {
 }
 
 /// A parameter named by the user.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 enum Param {
     /// Every value of a shape's grid (`ID.grid`).
     Grid(usize),
@@ -54,6 +58,16 @@ enum Param {
     Motion(usize, Motion, ParamKind),
     /// One grid value (`voxel:ID:i,j,k`), for derivative images only.
     Voxel(usize, usize),
+    /// An appearance parameter (`albedo:ID`, `emitter:ID`, …): the whole block, or with
+    /// a channel or texel (derivative images only).
+    Appearance(AppearanceSpec),
+}
+
+impl Param {
+    /// Whether an appearance name selects its whole block (what set, get and gradient take).
+    fn whole(a: &AppearanceSpec) -> bool {
+        a.texel.is_none() && (a.channels.len() == 3 || matches!(a.kind, AppearanceKind::Bsdf { param: BsdfParam::Alpha, .. }))
+    }
 }
 
 fn axis_index(e: DVec3) -> usize {
@@ -82,6 +96,8 @@ pub struct PyScene {
     grids: BTreeMap<usize, GridSdf>,
     /// Scalar displacements from the loaded pose, by shape and motion.
     motions: BTreeMap<(usize, Motion), f64>,
+    /// Appearance values set (whole blocks, in the parameter vector's layout).
+    appearance: Vec<(AppearanceKind, Vec<f64>)>,
     /// `base` with the values applied (film and sampler always current; the shapes only
     /// when `stale` is false).
     current: Scene,
@@ -101,6 +117,7 @@ impl PyScene {
             origin,
             grids: BTreeMap::new(),
             motions: BTreeMap::new(),
+            appearance: Vec::new(),
             stale: false,
             last_seconds: 0.0,
         }
@@ -133,11 +150,7 @@ impl PyScene {
         let spec =
             match ParamSpec::parse(name, &self.base).map_err(|e| value_error(format!("{e}; or ID.grid for every value of a grid")))? {
                 ParamSpec::Geometry(g) => g,
-                ParamSpec::Appearance(_) => {
-                    return Err(value_error(format!(
-                        "{name}: appearance parameters are not exposed to Python yet (use the derivative command)"
-                    )))
-                }
+                ParamSpec::Appearance(a) => return Ok(Param::Appearance(a)),
             };
         Ok(match spec.target {
             SpecTarget::Voxel(j) => Param::Voxel(spec.shape, j),
@@ -201,17 +214,29 @@ impl PyScene {
             let built = Shape::new(Geometry::Implicit { surface, sphere }, 0);
             scene = with_geometry_of(&scene, shape, &built);
         }
+        for (kind, values) in &self.appearance {
+            scene = with_appearance_values(&scene, *kind, values).expect("checked when set");
+        }
         self.current = scene;
     }
 
     /// The parameter space of `params` at the current values (after [`Self::refresh`]),
     /// with each name's block.
-    fn space_of(&self, params: &[Param]) -> PyResult<(ParamSpace, Vec<isopath_estimators::ParamBlock>)> {
+    fn space_of(&self, params: &[Param]) -> PyResult<(ParamSpace, Vec<(u32, u32)>)> {
         let mut space = ParamSpace::new();
         let mut blocks = Vec::new();
         for p in params {
-            let shape = match *p {
-                Param::Grid(s) | Param::Motion(s, ..) | Param::Voxel(s, _) => s,
+            let shape = match p {
+                Param::Grid(s) | Param::Motion(s, ..) | Param::Voxel(s, _) => *s,
+                Param::Appearance(a) => {
+                    a.check_differentiable(&self.current).map_err(value_error)?;
+                    let b = match a.kind {
+                        AppearanceKind::Bsdf { material, param } => space.add_bsdf_param(&self.current, material, param),
+                        AppearanceKind::Emission { emitter } => space.add_emission(emitter),
+                    };
+                    blocks.push((b.first, b.len));
+                    continue;
+                }
             };
             let surface = self.current.shapes[shape].implicit().expect("parameters are on implicit shapes").clone();
             if let Some(why) = surface.derivative_limitation() {
@@ -225,8 +250,9 @@ impl PyScene {
                     ParamKind::Offset => space.add_offset(s),
                     ParamKind::GridValues => unreachable!(),
                 },
+                Param::Appearance(_) => unreachable!("handled above"),
             };
-            blocks.push(block);
+            blocks.push((block.first, block.len));
         }
         Ok((space, blocks))
     }
@@ -317,6 +343,16 @@ impl PyScene {
             }
             out.push((format!("offset:{}", s.name), "offset".to_string(), vec![]));
         }
+        for name in self.base.shapes.iter().map(|s| s.name.as_str()).chain(self.base.emitter_names.iter().map(String::as_str)) {
+            if name.is_empty() {
+                continue;
+            }
+            for what in ["albedo", "specular", "roughness", "emitter"] {
+                if let Ok(ParamSpec::Appearance(a)) = ParamSpec::parse(&format!("{what}:{name}"), &self.base) {
+                    out.push((format!("{what}:{name}"), what.to_string(), appearance_shape(&self.base, a.kind)));
+                }
+            }
+        }
         out
     }
 
@@ -363,6 +399,24 @@ impl PyScene {
                 self.motions.insert((shape, motion), v);
             }
             Param::Voxel(..) => return Err(value_error(format!("{name}: set one voxel through ID.grid"))),
+            Param::Appearance(a) => {
+                if !Param::whole(&a) {
+                    return Err(value_error(format!("{name}: set the whole parameter (without a channel or texel)")));
+                }
+                let values: Vec<f64> = if let Ok(v) = value.extract::<f64>() {
+                    vec![v]
+                } else {
+                    let arr: PyReadonlyArrayDyn<'_, f64> = value
+                        .call_method1("astype", ("float64",))
+                        .and_then(|x| x.extract())
+                        .map_err(|_| value_error(format!("{name}: expected a float or an array")))?;
+                    arr.as_array().iter().copied().collect()
+                };
+                self.refresh();
+                with_appearance_values(&self.current, a.kind, &values).map_err(|e| value_error(format!("{name}: {e}")))?;
+                self.appearance.retain(|(k, _)| *k != a.kind);
+                self.appearance.push((a.kind, values));
+            }
         }
         self.stale = true;
         Ok(())
@@ -379,6 +433,16 @@ impl PyScene {
             }
             Param::Motion(shape, motion, _) => Ok(self.motions.get(&(shape, motion)).copied().unwrap_or(0.0).into_pyobject(py)?.into_any()),
             Param::Voxel(..) => Err(value_error(format!("{name}: read one voxel from ID.grid"))),
+            Param::Appearance(a) if !Param::whole(&a) => Err(value_error(format!("{name}: read the whole parameter"))),
+            Param::Appearance(a) => {
+                let set = self.appearance.iter().find(|(k, _)| *k == a.kind).map(|(_, v)| v.clone());
+                let values = set.unwrap_or_else(|| appearance_values(&self.base, a.kind));
+                let shape = appearance_shape(&self.base, a.kind);
+                if shape.is_empty() {
+                    return Ok(values[0].into_pyobject(py)?.into_any());
+                }
+                Ok(PyArray1::from_vec(py, values.iter().map(|&v| v as f32).collect()).reshape(shape)?.into_any())
+            }
         }
     }
 
@@ -440,13 +504,17 @@ impl PyScene {
         }
         let p = self.parse(param)?;
         self.refresh();
-        let (space, blocks) = self.space_of(&[p])?;
-        let first = blocks[0].first as usize;
+        let (space, blocks) = self.space_of(std::slice::from_ref(&p))?;
+        let first = blocks[0].0 as usize;
         let mut d = vec![0.0f64; space.len()];
-        match (p, direction) {
+        match (&p, direction) {
+            (Param::Appearance(a), None) => {
+                let (_, selected) = a.space(&self.current);
+                (0..space.len() as u32).filter(|j| selected.contains(j)).for_each(|j| d[j as usize] = 1.0);
+            }
             (Param::Grid(_), Some(dir)) => {
-                if dir.len() != blocks[0].len as usize {
-                    return Err(value_error(format!("direction: {} values for a grid of {}", dir.len(), blocks[0].len)));
+                if dir.len() != blocks[0].1 as usize {
+                    return Err(value_error(format!("direction: {} values for a grid of {}", dir.len(), blocks[0].1)));
                 }
                 for (k, v) in dir.as_array().iter().enumerate() {
                     d[first + k] = *v as f64;
@@ -496,6 +564,9 @@ impl PyScene {
         if let Some(i) = parsed.iter().position(|p| matches!(p, Param::Voxel(..))) {
             return Err(value_error(format!("{}: the gradient of one voxel is an entry of ID.grid's", params[i])));
         }
+        if let Some(i) = parsed.iter().position(|p| matches!(p, Param::Appearance(a) if !Param::whole(a))) {
+            return Err(value_error(format!("{}: a gradient is of the whole parameter (without a channel or texel)", params[i])));
+        }
         let (w, h) = self.film();
         let adjoint = array_to_pixels(&adjoint, w, h, "the adjoint")?;
         if adjoint.iter().flatten().any(|v| !v.is_finite()) {
@@ -515,8 +586,16 @@ impl PyScene {
         self.last_seconds = start.elapsed().as_secs_f64();
         let out = PyDict::new(py);
         for ((name, p), b) in params.iter().zip(&parsed).zip(&blocks) {
-            let values = &g[b.first as usize..(b.first + b.len) as usize];
+            let values = &g[b.0 as usize..(b.0 + b.1) as usize];
             match p {
+                Param::Appearance(a) => {
+                    let shape = appearance_shape(&self.current, a.kind);
+                    if shape.is_empty() {
+                        out.set_item(name, values[0])?;
+                    } else {
+                        out.set_item(name, PyArray1::from_vec(py, values.to_vec()).reshape(shape)?)?;
+                    }
+                }
                 Param::Grid(shape) => {
                     let [nx, ny, nz] = self.grid_of(*shape).expect("checked by parse").res();
                     let arr = PyArray1::from_vec(py, values.iter().map(|&v| v as f32).collect()).reshape([nz, ny, nx])?;
@@ -537,7 +616,7 @@ impl PyScene {
             self.current.film.height,
             self.base.shapes.len(),
             if ids.is_empty() { String::new() } else { format!(": {}", ids.join(", ")) },
-            if self.grids.is_empty() && self.motions.is_empty() { "" } else { ", values set" }
+            if self.grids.is_empty() && self.motions.is_empty() && self.appearance.is_empty() { "" } else { ", values set" }
         )
     }
 }

@@ -160,3 +160,31 @@ def test_derivative_with_a_target_error_agrees_with_a_fixed_budget(root):
         scene.derivative("translate:ball:x", spp=4, error=0.1)
     with pytest.raises(ValueError, match="positive"):
         scene.derivative("translate:ball:x", budget=-1.0)
+
+
+APPEARANCE_SCENE = "examples/scenes/sphere_floor.xml"
+
+
+def test_appearance_parameters_are_listed_set_read_and_differentiated(root):
+    scene = isopath.load(root / APPEARANCE_SCENE, res=16)
+    params = {p.name: p for p in isopath.parameters(scene)}
+    assert params["albedo:ball"].kind == "albedo" and params["albedo:ball"].shape == (3,)
+    assert np.allclose(scene.get("albedo:ball"), [0.7, 0.6, 0.5])
+    before = scene.render(spp=4, seed=3)
+    scene.set("albedo:ball", np.array([0.2, 0.6, 0.5]))
+    assert np.allclose(scene.get("albedo:ball"), [0.2, 0.6, 0.5])
+    darker = scene.render(spp=4, seed=3)
+    assert darker[..., 0].sum() < before[..., 0].sum() and np.array_equal(darker[..., 1], before[..., 1])
+    with pytest.raises(ValueError, match="whole parameter"):
+        scene.set("albedo:ball:r", 0.3)
+    # The image is linear in the albedo: the red derivative is the red difference per unit.
+    d = scene.derivative("albedo:ball:r", spp=16, seed=5, terms="all")
+    assert d[..., 1].max() == 0 and d[..., 0].sum() > 0
+    # A gradient of the whole colour, in one backward pass with a motion, equals the
+    # derivative images contracted with the adjoint.
+    rng = np.random.default_rng(1)
+    adjoint = rng.standard_normal((16, 16, 3)).astype(np.float32)
+    g = scene.gradient(adjoint, params=["albedo:ball", "translate:ball:x"], spp=8, seed=2, terms="interior")
+    assert g["albedo:ball"].shape == (3,)
+    dg = scene.derivative("albedo:ball:g", spp=8, seed=2, terms="interior")
+    assert g["albedo:ball"][1] == pytest.approx(float((dg.astype(np.float64) * adjoint).sum()), rel=1e-4, abs=1e-6)

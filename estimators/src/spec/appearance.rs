@@ -21,7 +21,7 @@ pub struct AppearanceSpec {
     /// The block it belongs to.
     pub kind: AppearanceKind,
     /// The texel or voxel (flat index) that moves, or `None` for all of them (a
-    /// constant parameter has the one texel 0).
+    /// constant parameter is one texel).
     pub texel: Option<u32>,
     /// The channels that move (`0..3` for all of R, G, B; `0..1` for a roughness).
     pub channels: Range<u32>,
@@ -154,10 +154,6 @@ impl AppearanceSpec {
             [t, c] => (Some(texel_index(spec, texture, t)?), Some(*c)),
             _ => return Err(bad()),
         };
-        let texel = match texture {
-            Some(Texture::Bitmap(_) | Texture::Volume(_)) => texel,
-            _ => Some(0),
-        };
         Ok(AppearanceSpec { kind: AppearanceKind::Bsdf { material, param }, texel, channels: channels(spec, channel)? })
     }
 
@@ -235,4 +231,97 @@ impl AppearanceSpec {
         }
         out
     }
+}
+
+/// The texture of BSDF parameter `param` of `material`, mutably.
+fn texture_mut(scene: &mut Scene, material: u32, param: BsdfParam) -> Option<&mut Texture> {
+    let t = scene.materials[material as usize].textures_mut()?;
+    match param {
+        BsdfParam::Reflectance => t.reflectance.as_mut(),
+        BsdfParam::SpecularReflectance => t.specular_reflectance.as_mut(),
+        BsdfParam::Alpha => t.alpha.as_mut(),
+    }
+}
+
+/// The values of appearance block `kind` in `scene`, in the parameter vector's layout
+/// (R, G, B per texel; one value for a roughness).
+pub fn appearance_values(scene: &Scene, kind: AppearanceKind) -> Vec<f64> {
+    match kind {
+        AppearanceKind::Bsdf { material, param } => match texture_of(&scene.materials[material as usize], param) {
+            Some(Texture::Bitmap(b)) => b.data.iter().flatten().map(|&v| v as f64).collect(),
+            Some(Texture::Volume(v)) => v.data().iter().flatten().map(|&v| v as f64).collect(),
+            _ => {
+                let p = scene.materials[material as usize].bsdf.params::<f64>();
+                match param {
+                    BsdfParam::Reflectance => p.reflectance.to_array().to_vec(),
+                    BsdfParam::SpecularReflectance => p.specular_reflectance.to_array().to_vec(),
+                    BsdfParam::Alpha => vec![p.alpha],
+                }
+            }
+        },
+        AppearanceKind::Emission { emitter } => emission_of(&scene.emitters[emitter as usize]).map_or(vec![], |c| c.to_array().to_vec()),
+    }
+}
+
+/// The array shape of appearance block `kind` in `scene`: `[3]` for a colour, `[]` for
+/// a roughness, `[h, w, 3]` for a bitmap, `[nz, ny, nx, 3]` for a volume texture.
+pub fn appearance_shape(scene: &Scene, kind: AppearanceKind) -> Vec<usize> {
+    match kind {
+        AppearanceKind::Bsdf { material, param } => match texture_of(&scene.materials[material as usize], param) {
+            Some(Texture::Bitmap(b)) => vec![b.height, b.width, 3],
+            Some(Texture::Volume(v)) => {
+                let [nx, ny, nz] = v.res();
+                vec![nz, ny, nx, 3]
+            }
+            _ if param == BsdfParam::Alpha => vec![],
+            _ => vec![3],
+        },
+        AppearanceKind::Emission { .. } => vec![3],
+    }
+}
+
+/// `scene` with appearance block `kind` set to `values` (the layout of
+/// [`appearance_values`]; same count, finite). A BSDF's lobe-selection weights follow its
+/// value only through [`isopath_render::bsdf::Bsdf::perturbed`]'s rule: they stay the
+/// loaded ones, a sampling choice.
+pub fn with_appearance_values(scene: &Scene, kind: AppearanceKind, values: &[f64]) -> Result<Scene, String> {
+    let old = appearance_values(scene, kind);
+    if values.len() != old.len() {
+        return Err(format!("{} values given, the parameter has {}", values.len(), old.len()));
+    }
+    if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+        return Err(format!("value {i} is not finite"));
+    }
+    let mut out = scene.clone();
+    match kind {
+        AppearanceKind::Bsdf { material, param } => {
+            let texels =
+                |vals: &[f64]| -> Vec<[f32; 3]> { vals.chunks_exact(3).map(|c| [c[0] as f32, c[1] as f32, c[2] as f32]).collect() };
+            match texture_mut(&mut out, material, param) {
+                Some(Texture::Bitmap(b)) => {
+                    let mut moved: Bitmap = (**b).clone();
+                    moved.data = texels(values);
+                    *b = Arc::new(moved);
+                }
+                Some(Texture::Volume(v)) => *v = Arc::new(v.with_data(texels(values))?),
+                _ => {
+                    let m = &mut out.materials[material as usize];
+                    for (c, (new, was)) in values.iter().zip(&old).enumerate() {
+                        m.bsdf = m.bsdf.perturbed(param, c..c + 1, new - was)?;
+                    }
+                }
+            }
+        }
+        AppearanceKind::Emission { emitter } => {
+            let c = Color::new(values[0], values[1], values[2]);
+            match &mut out.emitters[emitter as usize] {
+                Emitter::Area { radiance, .. } | Emitter::Constant { radiance } => *radiance = c,
+                Emitter::Point { intensity, .. } => *intensity = c,
+                Emitter::Spot(s) => s.intensity = c,
+                Emitter::Directional { irradiance, .. } => *irradiance = c,
+                Emitter::EnvMap(_) => return Err("an environment map's emission is not a parameter".into()),
+            }
+        }
+    }
+    Ok(out)
 }

@@ -19,7 +19,7 @@ use isopath_render::shape::{Geometry, Shape};
 use isopath_render::Scene;
 use isopath_sdf::ImplicitSurface;
 
-pub use appearance::{AppearanceSpec, Selected};
+pub use appearance::{appearance_shape, appearance_values, with_appearance_values, AppearanceSpec, Selected};
 
 use crate::params::{ParamKind, ParamSpace};
 use crate::perturb::Perturbed;

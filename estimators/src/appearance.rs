@@ -5,7 +5,8 @@
 //! parameter leaves. A BSDF's reflectance, specular reflectance or roughness goes into
 //! [`Bsdf::eval_params`](isopath_render::bsdf::Bsdf::eval_params) (M54); an emitter's
 //! recorded value toward a point is L·g, g its geometric factor (1 for radiance,
-//! 1/r² for a point light's intensity, f(θ)/r² for a spot's), so ∂value/∂L_c = g (M55).
+//! 1/r² for a point light's intensity, f(θ)/r² for a spot's), so ∂value/∂L_c = g (M55);
+//! an environment map's value is a bilinear lookup of its texels (M56).
 
 use glam::{DVec2, DVec3};
 use isopath_autodiff::{Real, Tape, Var, Vector3};
@@ -141,12 +142,23 @@ pub fn bsdf_eval<'t>(
 }
 
 /// The value `recorded` = L·g that emitter `emitter` sends along a path, as parameter
-/// leaves with ∂/∂L_c = `g` when its emission is differentiated, else a constant.
+/// leaves with ∂/∂L_c = `g` when its emission is differentiated, else a constant. For
+/// an environment map the value is the bilinear lookup toward `dir` (world, away from
+/// the scene) and its leaves carry the lookup's texel weights.
 #[inline]
-pub fn emitted<'t>(tape: &'t Tape, space: &ParamSpace, emitter: u32, recorded: Color, g: f64) -> Rgb<Var<'t>> {
-    match space.emission_block(emitter) {
-        Some(b) => colour_leaves(tape, recorded, b.first, g),
-        None => Rgb::constant(recorded),
+pub fn emitted<'t>(tape: &'t Tape, scene: &Scene, space: &ParamSpace, emitter: u32, recorded: Color, g: f64, dir: DVec3) -> Rgb<Var<'t>> {
+    let Some(b) = space.emission_block(emitter) else { return Rgb::constant(recorded) };
+    match &scene.emitters[emitter as usize] {
+        Emitter::EnvMap(map) => {
+            let st = map.stencil(dir);
+            let value = recorded.to_array();
+            let channel = |c: usize| {
+                let pairs: [(u32, f64); 4] = std::array::from_fn(|k| (b.first + 3 * st[k].0 + c as u32, st[k].1 * g));
+                tape.param(value[c], &pairs)
+            };
+            Rgb::new(channel(0), channel(1), channel(2))
+        }
+        _ => colour_leaves(tape, recorded, b.first, g),
     }
 }
 
@@ -162,7 +174,7 @@ pub fn emission_factor(e: &Emitter, x: DVec3, dist: f64) -> f64 {
 
 /// What emitter `e` emits, the RGB value an emission parameter stands for: `radiance`
 /// (area, constant), `intensity` (point, spot), `irradiance` (directional); `None` for an
-/// environment map (its texels are not an emission parameter).
+/// environment map, whose parameter is its texels.
 pub fn emission_of(e: &Emitter) -> Option<Color> {
     match e {
         Emitter::Area { radiance, .. } | Emitter::Constant { radiance } => Some(*radiance),

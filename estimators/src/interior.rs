@@ -180,7 +180,7 @@ pub fn replay_path<'t>(
                 let wi = (pos(k as isize - 1) - pos(k as isize)).normalize();
                 let mut le = area_radiance(e.radiance, verts[k].normal, wi);
                 if !le.value().is_black() {
-                    le = emitted(tape, space, e.emitter, e.radiance, 1.0);
+                    le = emitted(tape, scene, space, e.emitter, e.radiance, 1.0, e.dir);
                 }
                 total += throughput[k] * le * Var::constant(e.mis_weight);
             }
@@ -189,7 +189,7 @@ pub fn replay_path<'t>(
                 // direction is the integration variable and stays fixed. A camera ray
                 // that escapes at once sees the environment itself.
                 let Some(m) = rec.vertices.len().checked_sub(1) else {
-                    total += emitted(tape, space, e.emitter, e.radiance, 1.0) * Var::constant(e.mis_weight);
+                    total += emitted(tape, scene, space, e.emitter, e.radiance, 1.0, e.dir) * Var::constant(e.mis_weight);
                     continue;
                 };
                 let last = &rec.vertices[m];
@@ -205,7 +205,7 @@ pub fn replay_path<'t>(
                 let (x, wi_local, wo_local) = (pos(m as isize), to_local(n, wi), to_local(n, wo));
                 let f = bsdf_eval(tape, scene, space, last.bsdf, last.uv, last.p, x, wi_local, wo_local, TransportMode::Radiance);
                 let w = n.dot(wo).abs() * Var::constant(e.mis_weight / (pdf * last.rr_continue));
-                total += throughput[m] * f * emitted(tape, space, e.emitter, e.radiance, 1.0) * w;
+                total += throughput[m] * f * emitted(tape, scene, space, e.emitter, e.radiance, 1.0, e.dir) * w;
             }
         }
     }
@@ -245,7 +245,7 @@ pub fn replay_path<'t>(
         let f = bsdf_eval(tape, scene, space, vk.bsdf, vk.uv, vk.p, x, to_local(n, wi), to_local(n, wo), TransportMode::Radiance);
         let w = n.dot(wo).abs() * geometric * Var::constant(c.mis_weight / c.pdf_emitter);
         let g = emission_factor(&scene.emitters[c.emitter as usize], vk.p, c.dist);
-        total += throughput[k] * f * emitted(tape, space, c.emitter, c.value, g) * w;
+        total += throughput[k] * f * emitted(tape, scene, space, c.emitter, c.value, g, c.wi) * w;
     }
     Some([total.r, total.g, total.b])
 }

@@ -71,7 +71,7 @@ pub enum AppearanceKind {
         param: BsdfParam,
     },
     /// What emitter `emitter` emits, RGB: `radiance` (area, constant), `intensity`
-    /// (point, spot) or `irradiance` (directional).
+    /// (point, spot), `irradiance` (directional), or an environment map's texels.
     Emission {
         /// The emitter.
         emitter: u32,
@@ -136,9 +136,15 @@ impl ParamSpace {
         self.push_appearance(AppearanceKind::Bsdf { material, param }, len)
     }
 
-    /// Make what emitter `emitter` emits a parameter (R, G, B); returns the block.
-    pub fn add_emission(&mut self, emitter: u32) -> AppearanceBlock {
-        self.push_appearance(AppearanceKind::Emission { emitter }, 3)
+    /// Make what emitter `emitter` of `scene` emits a parameter: R, G, B, or for an
+    /// environment map 3 values per texel (texel t, channel c at `first + 3t + c`);
+    /// returns the block.
+    pub fn add_emission(&mut self, scene: &Scene, emitter: u32) -> AppearanceBlock {
+        let len = match &scene.emitters[emitter as usize] {
+            isopath_render::emitter::Emitter::EnvMap(m) => 3 * m.width * m.height,
+            _ => 3,
+        };
+        self.push_appearance(AppearanceKind::Emission { emitter }, len)
     }
 
     /// The appearance blocks, in the order they were added.

@@ -232,7 +232,7 @@ impl PyScene {
                     a.check_differentiable(&self.current).map_err(value_error)?;
                     let b = match a.kind {
                         AppearanceKind::Bsdf { material, param } => space.add_bsdf_param(&self.current, material, param),
-                        AppearanceKind::Emission { emitter } => space.add_emission(emitter),
+                        AppearanceKind::Emission { emitter } => space.add_emission(&self.current, emitter),
                     };
                     blocks.push((b.first, b.len));
                     continue;

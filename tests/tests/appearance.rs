@@ -160,7 +160,7 @@ fn one_gradient_buffer_holds_geometry_and_appearance() {
     let t = space.add_translation(ball, glam::DVec3::X).first;
     let albedo = space.add_bsdf_param(&scene, scene.shapes[ball].bsdf, isopath_render::bsdf::BsdfParam::Reflectance).first;
     let lamp = scene.emitter_names.iter().position(|n| n == "lamp").unwrap() as u32;
-    let light = space.add_emission(lamp).first;
+    let light = space.add_emission(&scene, lamp).first;
     assert_eq!((t, albedo, light, space.len()), (0, 1, 4, 7));
     let n = scene.film.width * scene.film.height;
     let adjoint: Vec<[f32; 3]> = (0..n).map(|i| [1.0, 0.5 + (i % 7) as f32 * 0.1, -0.25]).collect();
@@ -308,5 +308,40 @@ fn bitmap_texels_match_fd() {
         check_spec_fd(spec, &scene, &parsed, &settings(0.02));
     }
     assert!(ParamSpec::parse("albedo:floor:5,0", &scene).unwrap_err().contains("outside the 5×4 texture"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// An 8×4 environment map lighting a diffuse ball on a floor: every texel, one texel, one
+/// channel of one texel against FD (seen directly, through NEE and through BSDF samples).
+#[test]
+fn environment_map_texels_match_fd() {
+    let dir = std::env::temp_dir().join(format!("isopath-appearance-envmap-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let data = (0..32).map(|i| [0.2 + 0.05 * i as f32, 1.5 - 0.04 * i as f32, 0.5 + (i % 3) as f32 * 0.3]).collect();
+    isopath_render::image_io::write_exr(&isopath_render::film::Image { width: 8, height: 4, data }, &dir.join("sky.exr")).unwrap();
+    let xml = r#"<scene version="3.0.0">
+        <integrator type="path"><integer name="max_depth" value="3"/></integrator>
+        <sensor type="perspective">
+            <float name="fov" value="60"/>
+            <transform name="to_world"><lookat origin="0, -2, 1" target="0, 0, 0.3" up="0, 0, 1"/></transform>
+            <sampler type="independent"><integer name="sample_count" value="4"/></sampler>
+            <film type="hdrfilm"><integer name="width" value="20"/><integer name="height" value="20"/><rfilter type="box"/></film>
+        </sensor>
+        <shape type="rectangle"><transform name="to_world"><scale x="1.5" y="1.5"/></transform>
+            <bsdf type="diffuse"><rgb name="reflectance" value="0.5"/></bsdf></shape>
+        <shape type="sphere"><point name="center" value="0, 0, 0.3"/><float name="radius" value="0.3"/>
+            <bsdf type="roughplastic"><float name="alpha" value="0.3"/></bsdf></shape>
+        <emitter type="envmap" id="sky"><string name="filename" value="sky.exr"/>
+            <transform name="to_world"><rotate x="1" angle="90"/></transform></emitter>
+    </scene>"#;
+    let scene = xml::load_str(xml, &dir, &[]).expect("envmap scene");
+    for spec in ["emitter:sky", "emitter:sky:3,1", "emitter:sky:5,2:g"] {
+        let parsed = ParamSpec::parse(spec, &scene).unwrap_or_else(|e| panic!("{spec}: {e}"));
+        check_spec_fd(spec, &scene, &parsed, &settings(0.05));
+    }
+    assert!(ParamSpec::parse("emitter:sky:8,0", &scene).unwrap_err().contains("outside the 8×4 environment map"));
+    let mut bdpt = scene.clone();
+    bdpt.set_integrator(isopath_render::scene::IntegratorKind::Bdpt);
+    assert!(ParamSpec::parse("emitter:sky", &bdpt).unwrap().check_differentiable(&bdpt).unwrap_err().contains("environment-map texels"));
     std::fs::remove_dir_all(&dir).unwrap();
 }

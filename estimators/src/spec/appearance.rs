@@ -6,7 +6,7 @@ use std::ops::Range;
 use std::sync::Arc;
 
 use isopath_render::bsdf::BsdfParam;
-use isopath_render::emitter::Emitter;
+use isopath_render::emitter::{Emitter, EnvMap};
 use isopath_render::scene::IntegratorKind;
 use isopath_render::texture::{Bitmap, Texture};
 use isopath_render::{Color, Scene};
@@ -70,6 +70,21 @@ fn channels(spec: &str, name: Option<&str>) -> Result<Range<u32>, String> {
     }
 }
 
+/// The flat index of texel `coords` (`i,j`: column, row from the top) of environment
+/// map `m`.
+fn envmap_texel(spec: &str, m: &EnvMap, coords: &str) -> Result<u32, String> {
+    let c: Vec<usize> = coords
+        .split(',')
+        .map(|v| v.trim().parse::<usize>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("bad parameter '{spec}': '{coords}' is neither a channel (r, g, b) nor texel coordinates (i,j)"))?;
+    match c.as_slice() {
+        [i, j] if *i < m.width && *j < m.height => Ok((j * m.width + i) as u32),
+        [_, _] => Err(format!("bad parameter '{spec}': texel {coords} is outside the {}×{} environment map", m.width, m.height)),
+        _ => Err(format!("bad parameter '{spec}': an environment map's texel is i,j")),
+    }
+}
+
 /// The flat index of texel `coords` (`i,j` or `i,j,k`) of `texture`.
 fn texel_index(spec: &str, texture: Option<&Texture>, coords: &str) -> Result<u32, String> {
     let c: Vec<usize> =
@@ -96,6 +111,7 @@ fn texel_index(spec: &str, texture: Option<&Texture>, coords: &str) -> Result<u3
 impl AppearanceSpec {
     /// Parse an appearance `spec` (split at ':' into `parts`) against `scene`.
     pub(super) fn parse(spec: &str, parts: &[&str], scene: &Scene) -> Result<AppearanceSpec, String> {
+        let is_channel = |s: &str| matches!(s, "r" | "g" | "b");
         let bad = || {
             format!("bad parameter '{spec}': expected albedo:ID[:TEXEL][:r|g|b], specular:ID[:TEXEL][:r|g|b], roughness:ID or emitter:ID[:r|g|b]")
         };
@@ -104,9 +120,6 @@ impl AppearanceSpec {
             _ => return Err(bad()),
         };
         if what == "emitter" {
-            if rest.len() > 1 {
-                return Err(bad());
-            }
             let named = scene.emitter_names.iter().position(|n| !id.is_empty() && n == id);
             let emitter = match named {
                 Some(k) => k as u32,
@@ -115,14 +128,18 @@ impl AppearanceSpec {
                     s.emitter.ok_or_else(|| format!("shape '{id}' is not an emitter"))?
                 }
             };
-            if emission_of(&scene.emitters[emitter as usize]).is_none() {
-                return Err(format!("emitter '{id}' is an environment map: its emission is not a parameter (texels are not supported)"));
-            }
-            return Ok(AppearanceSpec {
-                kind: AppearanceKind::Emission { emitter },
-                texel: None,
-                channels: channels(spec, rest.first().copied())?,
-            });
+            let kind = AppearanceKind::Emission { emitter };
+            let (texel, channel) = match (rest, &scene.emitters[emitter as usize]) {
+                ([], _) => (None, None),
+                ([c], _) if is_channel(c) => (None, Some(*c)),
+                ([t], Emitter::EnvMap(m)) => (Some(envmap_texel(spec, m, t)?), None),
+                ([t, c], Emitter::EnvMap(m)) => (Some(envmap_texel(spec, m, t)?), Some(*c)),
+                ([c], _) => {
+                    return Err(format!("bad parameter '{spec}': unknown channel '{c}' (expected r, g or b; texels only for an envmap)"))
+                }
+                _ => return Err(bad()),
+            };
+            return Ok(AppearanceSpec { kind, texel, channels: channels(spec, channel)? });
         }
         let param = match what {
             "albedo" | "reflectance" => BsdfParam::Reflectance,
@@ -146,7 +163,6 @@ impl AppearanceSpec {
             return Ok(AppearanceSpec { kind: AppearanceKind::Bsdf { material, param }, texel: None, channels: 0..1 });
         }
         // rest: [], [c], [texel], [texel, c]
-        let is_channel = |s: &str| matches!(s, "r" | "g" | "b");
         let (texel, channel) = match rest {
             [] => (None, None),
             [one] if is_channel(one) => (None, Some(*one)),
@@ -162,9 +178,13 @@ impl AppearanceSpec {
     /// that emits nothing is refused there.
     pub fn check_differentiable(&self, scene: &Scene) -> Result<(), String> {
         if let AppearanceKind::Emission { emitter } = self.kind {
-            let l = emission_of(&scene.emitters[emitter as usize]).expect("checked by parse").to_array();
-            if scene.integrator.kind == IntegratorKind::Bdpt && self.channels.clone().any(|c| l[c as usize] == 0.0) {
-                return Err("bdpt differentiates an emission relative to its value: a channel that emits nothing has no derivative there (use the path integrator)".into());
+            let bdpt = scene.integrator.kind == IntegratorKind::Bdpt;
+            match emission_of(&scene.emitters[emitter as usize]) {
+                None if bdpt => return Err("bdpt does not differentiate environment-map texels (use the path integrator)".into()),
+                Some(l) if bdpt && self.channels.clone().any(|c| l.to_array()[c as usize] == 0.0) => {
+                    return Err("bdpt differentiates an emission relative to its value: a channel that emits nothing has no derivative there (use the path integrator)".into());
+                }
+                _ => {}
             }
         }
         Ok(())
@@ -175,7 +195,7 @@ impl AppearanceSpec {
         let mut space = ParamSpace::new();
         let (block, stride) = match self.kind {
             AppearanceKind::Bsdf { material, param } => (space.add_bsdf_param(scene, material, param), param.len() as u32),
-            AppearanceKind::Emission { emitter } => (space.add_emission(emitter), 3),
+            AppearanceKind::Emission { emitter } => (space.add_emission(scene, emitter), 3),
         };
         let selected = Selected { block: block.first..block.first + block.len, stride, texel: self.texel, channels: self.channels.clone() };
         (space, selected)
@@ -226,7 +246,9 @@ impl AppearanceSpec {
                 Emitter::Point { intensity: c, .. } => bump(c),
                 Emitter::Spot(s) => bump(&mut s.intensity),
                 Emitter::Directional { irradiance: c, .. } => bump(c),
-                Emitter::EnvMap(_) => unreachable!("refused by parse"),
+                // The texels move, the sampling distribution stays the loaded one (a
+                // sampling choice, as the emitter selection).
+                Emitter::EnvMap(m) => bump_texels(&mut m.data),
             },
         }
         out
@@ -259,7 +281,10 @@ pub fn appearance_values(scene: &Scene, kind: AppearanceKind) -> Vec<f64> {
                 }
             }
         },
-        AppearanceKind::Emission { emitter } => emission_of(&scene.emitters[emitter as usize]).map_or(vec![], |c| c.to_array().to_vec()),
+        AppearanceKind::Emission { emitter } => match &scene.emitters[emitter as usize] {
+            Emitter::EnvMap(m) => m.data.iter().flatten().map(|&v| v as f64).collect(),
+            e => emission_of(e).expect("every other emitter has an emission").to_array().to_vec(),
+        },
     }
 }
 
@@ -276,7 +301,10 @@ pub fn appearance_shape(scene: &Scene, kind: AppearanceKind) -> Vec<usize> {
             _ if param == BsdfParam::Alpha => vec![],
             _ => vec![3],
         },
-        AppearanceKind::Emission { .. } => vec![3],
+        AppearanceKind::Emission { emitter } => match &scene.emitters[emitter as usize] {
+            Emitter::EnvMap(m) => vec![m.height, m.width, 3],
+            _ => vec![3],
+        },
     }
 }
 
@@ -313,13 +341,16 @@ pub fn with_appearance_values(scene: &Scene, kind: AppearanceKind, values: &[f64
             }
         }
         AppearanceKind::Emission { emitter } => {
-            let c = Color::new(values[0], values[1], values[2]);
+            let c = Color::new(values[0], values[1], values.get(2).copied().unwrap_or(0.0));
             match &mut out.emitters[emitter as usize] {
                 Emitter::Area { radiance, .. } | Emitter::Constant { radiance } => *radiance = c,
                 Emitter::Point { intensity, .. } => *intensity = c,
                 Emitter::Spot(s) => s.intensity = c,
                 Emitter::Directional { irradiance, .. } => *irradiance = c,
-                Emitter::EnvMap(_) => return Err("an environment map's emission is not a parameter".into()),
+                Emitter::EnvMap(m) => {
+                    let data = values.chunks_exact(3).map(|c| [c[0] as f32, c[1] as f32, c[2] as f32]).collect();
+                    **m = m.with_data(data);
+                }
             }
         }
     }

@@ -105,6 +105,43 @@ impl EnvMap {
         (top.scale(one - ay) + bot.scale(ay)).scale(T::from_f64(self.scale))
     }
 
+    /// The texels [`EnvMap::eval`] reads for direction `d` (world, pointing away from the
+    /// scene) and their weights, `scale` included (flat index y·width + x): the
+    /// derivative of the radiance from `d` with respect to each texel value. Zero weights
+    /// where `d` is degenerate.
+    pub fn stencil(&self, d: DVec3) -> [(u32, f64); 4] {
+        let v = self.to_world.inv.matrix3 * d;
+        let len = v.length();
+        if len <= 0.0 || !v.is_finite() {
+            return [(0, 0.0); 4];
+        }
+        let vy = (v.y / len).clamp(-1.0, 1.0);
+        let mut u = v.x.atan2(-v.z) * (0.5 / PI);
+        if u < 0.0 {
+            u += 1.0;
+        }
+        let t = vy.acos() / PI;
+        let (fx, fy) = (u * self.width as f64 - 0.5, t * (self.height - 1) as f64);
+        let (x0, y0) = (fx.floor(), fy.floor());
+        let (ax, ay) = (fx - x0, fy - y0);
+        let (xi, yi) = (x0 as i64, y0 as i64);
+        let at =
+            |x: i64, y: i64| (y.clamp(0, self.height as i64 - 1) as usize * self.width + x.rem_euclid(self.width as i64) as usize) as u32;
+        let s = self.scale;
+        [
+            (at(xi, yi), (1.0 - ax) * (1.0 - ay) * s),
+            (at(xi + 1, yi), ax * (1.0 - ay) * s),
+            (at(xi, yi + 1), (1.0 - ax) * ay * s),
+            (at(xi + 1, yi + 1), ax * ay * s),
+        ]
+    }
+
+    /// This map with the texels `data` (same count), its sampling distribution rebuilt.
+    pub fn with_data(&self, data: Vec<[f32; 3]>) -> Self {
+        assert_eq!(data.len(), self.data.len(), "EnvMap::with_data: texel count");
+        EnvMap::new(self.width, self.height, data, self.to_world, self.scale)
+    }
+
     /// Sample a direction (world, pointing away from the scene) and its solid-angle
     /// density pdf_uv / (2π² sin θ).
     pub fn sample(&self, u: [f64; 2]) -> Option<(DVec3, f64)> {
@@ -153,5 +190,32 @@ impl EnvMap {
             return 0.0;
         }
         self.dist.pdf([u.min(1.0 - f64::EPSILON), (theta / PI).min(1.0 - f64::EPSILON)]) / (2.0 * PI * PI * sin)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The stencil's weighted texels are the lookup, for directions all over the sphere
+    /// (the poles and the seam included), under a rotated placement and a scale.
+    #[test]
+    fn the_stencil_reproduces_the_lookup() {
+        let (w, h) = (7, 5);
+        let data: Vec<[f32; 3]> = (0..w * h).map(|i| [i as f32 * 0.1, (i % 3) as f32, 1.0 / (1.0 + i as f32)]).collect();
+        let t = Transform::new(glam::DAffine3::from_rotation_y(0.7)).unwrap();
+        let map = EnvMap::new(w, h, data.clone(), t, 1.7);
+        for k in 0..200 {
+            let (a, b) = (k as f64 * 0.37, (k as f64 * 0.113).sin());
+            let d = DVec3::new((1.0 - b * b).sqrt() * a.cos(), b, (1.0 - b * b).sqrt() * a.sin());
+            let want = map.eval(crate::math::to_vec::<f64>(d));
+            let mut got = [0.0; 3];
+            for (i, wt) in map.stencil(d) {
+                (0..3).for_each(|c| got[c] += wt * data[i as usize][c] as f64);
+            }
+            for (c, g) in got.iter().enumerate() {
+                assert!((g - want.to_array()[c]).abs() < 1e-9, "direction {d}: channel {c}: {g} vs {}", want.to_array()[c]);
+            }
+        }
     }
 }

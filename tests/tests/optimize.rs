@@ -380,3 +380,74 @@ fn shape_and_albedo_descend_together_and_resume_exactly() {
     let refused = Optimizer::resume(views(), 0, plain, a.checkpoint()).err().expect("refused");
     assert!(refused.contains("does not optimize one"), "{refused}");
 }
+
+/// Lighting estimation with the shape ([`Settings::environment`]): the targets are lit by
+/// a 8×4 environment map with a bright warm quadrant, the views start from a uniform map.
+/// Over 16 iterations the loss must drop, the map must come closer to the truth (its
+/// solid-angle-weighted relative RMSE at least 1.3× smaller), and a run interrupted by a
+/// checkpoint must end bit for bit where the uninterrupted one does.
+#[test]
+fn shape_and_environment_descend_together_and_resume_exactly() {
+    use isopath_estimators::optim::environment::with_environment;
+    use isopath_estimators::optim::{EnvironmentSettings, View};
+    use isopath_estimators::spec::replace_surface;
+    use isopath_render::emitter::EnvMap;
+    use isopath_render::math::Transform;
+    use isopath_render::{render, RenderOptions};
+
+    let j = job();
+    let (w, h) = (8, 4);
+    let truth_data: Vec<[f32; 3]> =
+        (0..w * h).map(|i| if i % w < 3 && i / w < 2 { [2.5, 2.0, 1.2] } else { [0.2 + 0.05 * (i % w) as f32, 0.3, 0.5] }).collect();
+    let truth = EnvMap::new(w, h, truth_data, Transform::IDENTITY, 1.0);
+    let start = EnvMap::new(w, h, vec![[0.5; 3]; w * h], Transform::IDENTITY, 1.0);
+    let views = || -> Vec<View> {
+        let mut views = j.studio.views_of(j.reference.clone(), Arc::new(j.initial.clone()), 64, 1);
+        for (v, view) in views.iter_mut().enumerate() {
+            let lit = with_environment(replace_surface(&view.scene, 0, j.reference.clone()), &truth);
+            view.target = render(&lit, &RenderOptions { spp: Some(64), seed: Some(200 + v as u64), ..Default::default() }).image;
+            view.scene = with_environment(view.scene.clone(), &start);
+        }
+        views
+    };
+    let settings = Settings { iterations: 16, environment: Some(EnvironmentSettings { lr: 0.1 }), ..j.settings.clone() };
+    let mut a = Optimizer::new(views(), 0, j.initial.clone(), settings.clone()).expect("optimizer with an environment");
+    let loss0 = a.full_loss(64);
+    while !a.done() {
+        a.step();
+    }
+    let loss1 = a.full_loss(64);
+    let error = |m: &EnvMap| {
+        let (mut num, mut den) = (0.0, 0.0);
+        for (i, (p, q)) in m.data.iter().zip(&truth.data).enumerate() {
+            let s = (std::f64::consts::PI * (i / w) as f64 / (h - 1) as f64).sin().max(1e-3);
+            for c in 0..3 {
+                num += s * (p[c] as f64 - q[c] as f64).powi(2);
+                den += s * (q[c] as f64).powi(2);
+            }
+        }
+        (num / den).sqrt()
+    };
+    let (before, after) = (error(&start), error(a.environment().unwrap()));
+    println!("loss {loss0:.4e} -> {loss1:.4e}; environment relative RMSE {before:.3} -> {after:.3}");
+    assert!(loss1 < loss0 / 1.5, "loss {loss0} -> {loss1}");
+    assert!(after < before / 1.3, "environment error {before:.3} -> {after:.3}");
+
+    let mut b = Optimizer::new(views(), 0, j.initial.clone(), settings.clone()).unwrap();
+    for _ in 0..6 {
+        b.step();
+    }
+    let dir = std::env::temp_dir().join(format!("isopath-optimize-env-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("state.ckpt");
+    b.checkpoint().save(&path).unwrap();
+    drop(b);
+    let mut b = Optimizer::resume(views(), 0, settings.clone(), Checkpoint::load(&path).unwrap()).expect("resume with an environment");
+    std::fs::remove_dir_all(&dir).unwrap();
+    while !b.done() {
+        b.step();
+    }
+    assert_eq!(a.losses(), b.losses(), "resumed run's losses differ");
+    assert!(a.grid().data() == b.grid().data(), "resumed run's grid differs");
+    assert!(a.environment().unwrap().data == b.environment().unwrap().data, "resumed run's environment differs");
+}

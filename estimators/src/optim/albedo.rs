@@ -16,7 +16,7 @@ use isopath_render::bsdf::{BsdfParam, BsdfTextures, Material};
 use isopath_render::texture::{Texture, VolumeTexture};
 use isopath_render::{Color, Scene};
 
-use super::checkpoint::AlbedoState;
+use super::checkpoint::{GroupKind, GroupState};
 use super::Adam;
 use crate::params::{AppearanceBlock, ParamSpace};
 
@@ -57,9 +57,9 @@ impl AlbedoGrid {
     }
 
     /// The grid from a checkpoint's state on the cube placed by `to_world`.
-    pub fn restore(state: &AlbedoState, to_world: DAffine3) -> Result<AlbedoGrid, String> {
+    pub fn restore(state: &GroupState, to_world: DAffine3) -> Result<AlbedoGrid, String> {
         let data = state.values.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-        let texture = VolumeTexture::new(state.res, data, to_world)?;
+        let texture = VolumeTexture::new(state.dims, data, to_world)?;
         if state.adam_m.len() != 3 * texture.len() || state.adam_v.len() != 3 * texture.len() {
             return Err("the checkpoint's albedo moments do not match its grid".into());
         }
@@ -69,9 +69,16 @@ impl AlbedoGrid {
     }
 
     /// The state for a checkpoint.
-    pub fn state(&self) -> AlbedoState {
+    pub fn state(&self) -> GroupState {
         let (m, v) = self.adam.moments();
-        AlbedoState { res: self.texture.res(), values: self.flat(), adam_m: m.to_vec(), adam_v: v.to_vec(), adam_step: self.adam.steps() }
+        GroupState {
+            kind: GroupKind::Albedo,
+            dims: self.texture.res(),
+            values: self.flat(),
+            adam_m: m.to_vec(),
+            adam_v: v.to_vec(),
+            adam_step: self.adam.steps(),
+        }
     }
 
     /// The texture.

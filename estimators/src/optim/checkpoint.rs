@@ -3,10 +3,11 @@
 //! Format (little-endian): magic `ISOPATH-CKPT`, version u32, iteration u64, seed u64,
 //! Adam step u64, resolution 3 × u32, placement 12 × f64 (column-major 3×3 then
 //! translation), value count u64, loss count u64, then grid values, Adam m and v (f32
-//! each), the loss history (f64); from version 2 the albedo grid optimized with the shape
-//! (resolution 3 × u32, all 0 when there is none, its Adam step u64, then its 3 values per
-//! voxel, Adam m and v, f32 each); and an FNV-1a 64 checksum of everything before it.
-//! Version 1 files (no albedo) are still read.
+//! each), the loss history (f64); from version 2 the parameter groups optimized with the
+//! shape (count u32, then per group: kind u32 — 1 albedo grid, 2 environment map —,
+//! dimensions 3 × u32, Adam step u64, value count u64, then its values, Adam m and v, f32
+//! each); and an FNV-1a 64 checksum of everything before it. Version 1 files (no groups)
+//! are still read.
 //!
 //! Writing goes to a temporary file in the same folder, synced, then renamed over the
 //! target: an interruption leaves either the old checkpoint or the new one, never half
@@ -41,16 +42,44 @@ pub struct Checkpoint {
     pub adam_step: u64,
     /// Loss per completed iteration.
     pub losses: Vec<f64>,
-    /// The albedo grid optimized with the shape, if any.
-    pub albedo: Option<AlbedoState>,
+    /// The parameter groups optimized with the shape (albedo grid, environment map).
+    pub groups: Vec<GroupState>,
 }
 
-/// The state of an albedo grid optimized jointly with the shape.
+/// What a parameter group optimized with the shape is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GroupKind {
+    /// A volumetric albedo (dimensions: voxels per axis).
+    Albedo,
+    /// An environment map's texels (dimensions: width, height, 1).
+    Environment,
+}
+
+impl GroupKind {
+    fn tag(self) -> u32 {
+        match self {
+            GroupKind::Albedo => 1,
+            GroupKind::Environment => 2,
+        }
+    }
+
+    fn from_tag(t: u32) -> Option<GroupKind> {
+        match t {
+            1 => Some(GroupKind::Albedo),
+            2 => Some(GroupKind::Environment),
+            _ => None,
+        }
+    }
+}
+
+/// The state of one parameter group optimized jointly with the shape.
 #[derive(Clone, Debug, PartialEq)]
-pub struct AlbedoState {
-    /// Voxels per axis.
-    pub res: [usize; 3],
-    /// Values, 3 per voxel (R, G, B), x fastest.
+pub struct GroupState {
+    /// What the group is.
+    pub kind: GroupKind,
+    /// Its dimensions (voxels per axis; or width, height, 1).
+    pub dims: [usize; 3],
+    /// Values, 3 per voxel or texel (R, G, B), x fastest.
     pub values: Vec<f32>,
     /// Adam first moments.
     pub adam_m: Vec<f32>,
@@ -58,6 +87,13 @@ pub struct AlbedoState {
     pub adam_v: Vec<f32>,
     /// Adam step count.
     pub adam_step: u64,
+}
+
+impl Checkpoint {
+    /// The state of the group of kind `kind`, if the checkpoint has one.
+    pub fn group(&self, kind: GroupKind) -> Option<&GroupState> {
+        self.groups.iter().find(|g| g.kind == kind)
+    }
 }
 
 /// Why a checkpoint could not be read.
@@ -117,15 +153,17 @@ impl Checkpoint {
         for x in &self.losses {
             b.extend_from_slice(&x.to_le_bytes());
         }
-        let (res, step) = self.albedo.as_ref().map_or(([0; 3], 0), |a| (a.res, a.adam_step));
-        for r in res {
-            b.extend_from_slice(&(r as u32).to_le_bytes());
-        }
-        b.extend_from_slice(&step.to_le_bytes());
-        if let Some(a) = &self.albedo {
-            let m = 3 * a.res.iter().product::<usize>();
-            assert!(a.values.len() == m && a.adam_m.len() == m && a.adam_v.len() == m, "checkpoint: albedo length mismatch");
-            for arr in [&a.values, &a.adam_m, &a.adam_v] {
+        b.extend_from_slice(&(self.groups.len() as u32).to_le_bytes());
+        for g in &self.groups {
+            let m = g.values.len();
+            assert!(g.adam_m.len() == m && g.adam_v.len() == m, "checkpoint: group moment length mismatch");
+            b.extend_from_slice(&g.kind.tag().to_le_bytes());
+            for d in g.dims {
+                b.extend_from_slice(&(d as u32).to_le_bytes());
+            }
+            b.extend_from_slice(&g.adam_step.to_le_bytes());
+            b.extend_from_slice(&(m as u64).to_le_bytes());
+            for arr in [&g.values, &g.adam_m, &g.adam_v] {
                 for x in arr.iter() {
                     b.extend_from_slice(&x.to_le_bytes());
                 }
@@ -185,7 +223,7 @@ impl Checkpoint {
             return Err(bad("value count does not match the resolution"));
         }
         let grid_bytes = n.checked_mul(12).and_then(|x| x.checked_add(nl.checked_mul(8)?)).ok_or_else(|| bad("sizes overflow"))?;
-        let fits = if version == 1 { body.len() - r.at == grid_bytes } else { body.len() - r.at >= grid_bytes + 20 };
+        let fits = if version == 1 { body.len() - r.at == grid_bytes } else { body.len() - r.at >= grid_bytes + 4 };
         if !fits {
             return Err(bad("payload size does not match the header"));
         }
@@ -196,26 +234,27 @@ impl Checkpoint {
         if values.iter().any(|v| !v.is_finite()) {
             return Err(bad("non-finite grid value"));
         }
-        let albedo = if version == 1 {
-            None
-        } else {
-            let ares = [r.u32().unwrap() as usize, r.u32().unwrap() as usize, r.u32().unwrap() as usize];
-            let astep = r.u64().unwrap();
-            let m = ares.iter().try_fold(3usize, |a, &x| a.checked_mul(x)).ok_or_else(|| bad("sizes overflow"))?;
-            if body.len() - r.at != m.checked_mul(12).ok_or_else(|| bad("sizes overflow"))? {
-                return Err(bad("albedo payload size does not match its header"));
-            }
-            if m == 0 {
-                None
-            } else {
+        let mut groups = Vec::new();
+        if version >= 2 {
+            let count = r.u32().ok_or_else(|| bad("truncated group count"))?;
+            for _ in 0..count {
+                let head = (|| Some((r.u32()?, [r.u32()? as usize, r.u32()? as usize, r.u32()? as usize], r.u64()?, r.u64()? as usize)))();
+                let (tag, dims, step, m) = head.ok_or_else(|| bad("truncated group header"))?;
+                let kind = GroupKind::from_tag(tag).ok_or_else(|| bad("unknown parameter group"))?;
+                if m.checked_mul(12).is_none_or(|bytes| body.len() - r.at < bytes) {
+                    return Err(bad("group payload size does not match its header"));
+                }
                 let (values, adam_m, adam_v) = (r.f32s(m), r.f32s(m), r.f32s(m));
                 if values.iter().any(|v| !v.is_finite()) {
-                    return Err(bad("non-finite albedo value"));
+                    return Err(bad("non-finite value in a parameter group"));
                 }
-                Some(AlbedoState { res: ares, values, adam_m, adam_v, adam_step: astep })
+                groups.push(GroupState { kind, dims, values, adam_m, adam_v, adam_step: step });
             }
-        };
-        Ok(Checkpoint { iteration, seed, res, placement, values, adam_m, adam_v, adam_step, losses, albedo })
+            if r.at != body.len() {
+                return Err(bad("payload size does not match the header"));
+            }
+        }
+        Ok(Checkpoint { iteration, seed, res, placement, values, adam_m, adam_v, adam_step, losses, groups })
     }
 }
 
@@ -260,24 +299,35 @@ mod tests {
             adam_v: (0..n).map(|i| i as f32 * 1e-6).collect(),
             adam_step: 17,
             losses: vec![1.0, 0.5, 0.25],
-            albedo: None,
+            groups: Vec::new(),
         }
     }
 
     #[test]
-    fn an_albedo_grid_round_trips() {
+    fn parameter_groups_round_trip() {
         let dir = std::env::temp_dir().join(format!("isopath-ckpt-albedo-{}", std::process::id()));
         fs::create_dir_all(&dir).unwrap();
         let path = dir.join("state.ckpt");
         let m = 3 * 8;
         let c = Checkpoint {
-            albedo: Some(AlbedoState {
-                res: [2, 2, 2],
-                values: (0..m).map(|i| i as f32 / m as f32).collect(),
-                adam_m: vec![0.01; m],
-                adam_v: vec![1e-4; m],
-                adam_step: 5,
-            }),
+            groups: vec![
+                GroupState {
+                    kind: GroupKind::Albedo,
+                    dims: [2, 2, 2],
+                    values: (0..m).map(|i| i as f32 / m as f32).collect(),
+                    adam_m: vec![0.01; m],
+                    adam_v: vec![1e-4; m],
+                    adam_step: 5,
+                },
+                GroupState {
+                    kind: GroupKind::Environment,
+                    dims: [4, 2, 1],
+                    values: vec![0.5; m],
+                    adam_m: vec![0.0; m],
+                    adam_v: vec![0.0; m],
+                    adam_step: 5,
+                },
+            ],
             ..sample()
         };
         c.save(&path).unwrap();

@@ -21,6 +21,7 @@ use std::time::Instant;
 
 use glam::{DAffine3, DMat3, DVec3};
 use isopath_autodiff::GradBuffer;
+use isopath_render::emitter::EnvMap;
 use isopath_render::sampler::mix64;
 use isopath_render::shape::{Geometry, Shape};
 use isopath_render::texture::VolumeTexture;
@@ -28,7 +29,8 @@ use isopath_render::{render, Image, RenderOptions, Scene};
 use isopath_sdf::{Aabb, GridSdf, ImplicitSurface, Interp};
 
 use super::albedo::{add_to_space, with_albedo, AlbedoGrid, AlbedoSettings};
-use super::checkpoint::Checkpoint;
+use super::checkpoint::{Checkpoint, GroupKind};
+use super::environment::{self, with_environment, EnvironmentMap, EnvironmentSettings};
 use super::precondition::smooth_gradient;
 use super::regularize::{eikonal, laplacian, Dims};
 use super::share::{Alone, ViewGradient, ViewShare};
@@ -100,6 +102,9 @@ pub struct Settings {
     /// Optimize a volumetric albedo of the shape jointly with it ([`super::albedo`];
     /// `None`: the shape keeps its BSDF's albedo).
     pub albedo: Option<AlbedoSettings>,
+    /// Estimate the scene's environment map jointly with the shape
+    /// ([`super::environment`]; `None`: the lighting is known).
+    pub environment: Option<EnvironmentSettings>,
 }
 
 impl Default for Settings {
@@ -123,6 +128,7 @@ impl Default for Settings {
             box_margin_voxels: 1.5,
             loss_levels: 3,
             albedo: None,
+            environment: None,
         }
     }
 }
@@ -142,12 +148,22 @@ impl Settings {
         self.lr.at(i, res) * ramp
     }
 
+    /// The SDF schedule's decay and warm-up at iteration `i`, without its rate and
+    /// resolution scaling: what the other groups' rates are multiplied by.
+    fn schedule_factor(&self, i: usize) -> f64 {
+        let res = self.resolution_at(i);
+        self.lr_at(i) / (self.lr.base * self.lr.reference_res / res.max(1) as f64)
+    }
+
     /// The albedo grid's learning rate at iteration `i`: its own rate with the SDF
     /// schedule's decay and warm-up (no resolution scaling); 0 without an albedo grid.
     pub fn albedo_lr_at(&self, i: usize) -> f64 {
-        let Some(a) = self.albedo else { return 0.0 };
-        let res = self.resolution_at(i);
-        a.lr * self.lr_at(i) / (self.lr.base * self.lr.reference_res / res.max(1) as f64)
+        self.albedo.map_or(0.0, |a| a.lr * self.schedule_factor(i))
+    }
+
+    /// The environment map's learning rate at iteration `i` (as the albedo's).
+    pub fn environment_lr_at(&self, i: usize) -> f64 {
+        self.environment.map_or(0.0, |e| e.lr * self.schedule_factor(i))
     }
 
     /// Check the settings; the message says what is wrong.
@@ -178,6 +194,9 @@ impl Settings {
             && self.box_margin_voxels >= 0.0)
         {
             return Err("regularizer weights, clip and box margin must be non-negative".into());
+        }
+        if self.environment.is_some_and(|e| !(e.lr > 0.0 && e.lr.is_finite())) {
+            return Err("the environment learning rate must be positive".into());
         }
         if let Some(a) = self.albedo {
             let c = a.initial.to_array();
@@ -223,6 +242,7 @@ pub struct Optimizer {
     grid: GridSdf,
     adam: Adam,
     albedo: Option<AlbedoGrid>,
+    environment: Option<EnvironmentMap>,
     iteration: usize,
     losses: Vec<f64>,
 }
@@ -283,29 +303,41 @@ pub fn redistance_far_field(g: &GridSdf, band: f64) -> GridSdf {
     r
 }
 
-/// View `v`'s scene with `built` as shape `shape` and, if given, `albedo` as its
-/// reflectance.
-fn view_scene(views: &[View], shape: usize, built: &Shape, albedo: Option<&Arc<VolumeTexture>>, v: usize) -> Result<Scene, String> {
-    let scene = with_geometry_of(&views[v].scene, shape, built);
-    match albedo {
-        Some(t) => with_albedo(scene, shape, t),
-        None => Ok(scene),
-    }
+/// The parameter groups a view's scene carries besides the shape's surface: the albedo
+/// grid and the environment map being estimated, when the job optimizes them.
+#[derive(Clone, Copy, Default)]
+pub(crate) struct Extras<'a> {
+    /// The shape's reflectance.
+    pub albedo: Option<&'a Arc<VolumeTexture>>,
+    /// The scene's environment map.
+    pub environment: Option<&'a EnvMap>,
 }
 
-/// View `v` rendered with `built` as shape `shape` and `albedo` as its reflectance
-/// (`spp` samples, a seed fixed per view for progress pictures and full losses) and its
-/// L2 loss against the view's target.
+/// View `v`'s scene with `built` as shape `shape` and the `extras` in place.
+fn view_scene(views: &[View], shape: usize, built: &Shape, extras: Extras<'_>, v: usize) -> Result<Scene, String> {
+    let mut scene = with_geometry_of(&views[v].scene, shape, built);
+    if let Some(t) = extras.albedo {
+        scene = with_albedo(scene, shape, t)?;
+    }
+    if let Some(m) = extras.environment {
+        scene = with_environment(scene, m);
+    }
+    Ok(scene)
+}
+
+/// View `v` rendered with `built` as shape `shape` and the `extras` in place (`spp`
+/// samples, a seed fixed per view for progress pictures and full losses) and its L2 loss
+/// against the view's target.
 pub(crate) fn render_against_target(
     views: &[View],
     shape: usize,
     built: &Shape,
-    albedo: Option<&Arc<VolumeTexture>>,
+    extras: Extras<'_>,
     seed: u64,
     v: usize,
     spp: u32,
 ) -> (Image, f64) {
-    let scene = view_scene(views, shape, built, albedo, v).expect("checked when the optimizer was made");
+    let scene = view_scene(views, shape, built, extras, v).expect("checked when the optimizer was made");
     let opts = RenderOptions { spp: Some(spp), seed: Some(stream_seed(seed, usize::MAX, v, 2)), ..Default::default() };
     let img = render(&scene, &opts).image;
     let l = loss::l2(&img, &views[v].target).0;
@@ -313,8 +345,9 @@ pub(crate) fn render_against_target(
 }
 
 /// The summed ∂Loss/∂θ of the views `batch` at iteration `i` with `surface` in place of
-/// shape `shape` (every parameter of the surface active, then those of `albedo` when
-/// given), the summed loss and the count of dropped samples. Each view renders at its own seed, forms the pyramid L2 adjoint
+/// shape `shape` (every parameter of the surface active, then those of the albedo grid
+/// and of the environment map when the `extras` hold them), the summed loss and the
+/// count of dropped samples. Each view renders at its own seed, forms the pyramid L2 adjoint
 /// (scaled by 1/batch), and runs the settings' terms; the views this process owns go to
 /// `share`, and every view's gradient comes back and is summed in batch order in f64, so
 /// the result is the same for any division of the views among processes.
@@ -323,13 +356,13 @@ pub(crate) fn batch_gradient(
     views: &[View],
     shape: usize,
     surface: Arc<dyn ImplicitSurface>,
-    albedo: Option<&Arc<VolumeTexture>>,
+    extras: Extras<'_>,
     s: &Settings,
     i: usize,
     batch: &[usize],
     share: &dyn ViewShare,
 ) -> Result<(Vec<f64>, f64, u64), String> {
-    let n = surface.param_count() + albedo.map_or(0, |t| 3 * t.len());
+    let n = surface.param_count() + extras.albedo.map_or(0, |t| 3 * t.len()) + extras.environment.map_or(0, |m| 3 * m.data.len());
     let built = Shape::new(Geometry::Implicit { surface: surface.clone(), sphere: None }, 0);
     let inv_batch = 1.0 / batch.len() as f32;
     let mut mine = Vec::new();
@@ -340,11 +373,14 @@ pub(crate) fn batch_gradient(
         if !share.owns(position, batch.len()) {
             continue;
         }
-        let scene = view_scene(views, shape, &built, albedo, v)?;
+        let scene = view_scene(views, shape, &built, extras, v)?;
         let mut space = ParamSpace::new();
         space.add_grid_values(shape, surface.as_ref());
-        if albedo.is_some() {
+        if extras.albedo.is_some() {
             add_to_space(&mut space, &scene, shape);
+        }
+        if extras.environment.is_some() {
+            environment::add_to_space(&mut space, &scene);
         }
         let opts = RenderOptions { spp: Some(s.render_spp), seed: Some(stream_seed(s.seed, i, v, 0)), ..Default::default() };
         let img = render(&scene, &opts).image;
@@ -416,7 +452,11 @@ impl Optimizer {
         if let Some(a) = &albedo {
             with_albedo(views[0].scene.clone(), shape, a.texture()).map_err(|e| format!("the albedo cannot be optimized: {e}"))?;
         }
-        Ok(Optimizer { views, shape, settings, grid, adam, albedo, iteration: 0, losses: Vec::new() })
+        let environment = match settings.environment {
+            Some(_) => Some(EnvironmentMap::from_scene(&views[0].scene)?),
+            None => None,
+        };
+        Ok(Optimizer { views, shape, settings, grid, adam, albedo, environment, iteration: 0, losses: Vec::new() })
     }
 
     fn check(views: &[View], shape: usize, settings: &Settings) -> Result<(), String> {
@@ -438,19 +478,27 @@ impl Optimizer {
         if ckpt.res != [stage_res; 3] {
             return Err(format!("the checkpoint's grid is {:?} but the schedule has {stage_res}³ before iteration {it}", ckpt.res));
         }
+        let group = |kind: GroupKind| ckpt.group(kind).cloned();
+        let (albedo_state, environment_state) = (group(GroupKind::Albedo), group(GroupKind::Environment));
         let grid = GridSdf::new(ckpt.res, ckpt.values, Interp::Cubic, placement_from(&ckpt.placement));
         let mut adam = Self::fresh_adam(&settings, grid.data().len());
         adam.restore(ckpt.adam_m, ckpt.adam_v, ckpt.adam_step);
-        let albedo = match (&settings.albedo, &ckpt.albedo) {
+        let albedo = match (&settings.albedo, albedo_state.as_ref()) {
             (None, None) => None,
-            (Some(_), Some(state)) if state.res == ckpt.res => Some(AlbedoGrid::restore(state, grid.to_world())?),
+            (Some(_), Some(state)) if state.dims == ckpt.res => Some(AlbedoGrid::restore(state, grid.to_world())?),
             (Some(_), Some(state)) => {
-                return Err(format!("the checkpoint's albedo grid is {:?} but its shape grid is {:?}", state.res, ckpt.res))
+                return Err(format!("the checkpoint's albedo grid is {:?} but its shape grid is {:?}", state.dims, ckpt.res))
             }
             (Some(_), None) => return Err("the job optimizes an albedo but the checkpoint has none".into()),
             (None, Some(_)) => return Err("the checkpoint holds an albedo grid but the job does not optimize one".into()),
         };
-        Ok(Optimizer { views, shape, settings, grid, adam, albedo, iteration: it, losses: ckpt.losses })
+        let environment = match (&settings.environment, environment_state.as_ref()) {
+            (None, None) => None,
+            (Some(_), Some(state)) => Some(EnvironmentMap::restore(state, &views[0].scene)?),
+            (Some(_), None) => return Err("the job estimates the environment but the checkpoint has no map".into()),
+            (None, Some(_)) => return Err("the checkpoint holds an environment map but the job does not estimate one".into()),
+        };
+        Ok(Optimizer { views, shape, settings, grid, adam, albedo, environment, iteration: it, losses: ckpt.losses })
     }
 
     fn fresh_adam(settings: &Settings, len: usize) -> Adam {
@@ -472,13 +520,22 @@ impl Optimizer {
             adam_v: v.to_vec(),
             adam_step: self.adam.steps(),
             losses: self.losses.clone(),
-            albedo: self.albedo.as_ref().map(AlbedoGrid::state),
+            groups: self.albedo.iter().map(AlbedoGrid::state).chain(self.environment.iter().map(EnvironmentMap::state)).collect(),
         }
     }
 
     /// The albedo grid, when the job optimizes one.
     pub fn albedo(&self) -> Option<&Arc<VolumeTexture>> {
         self.albedo.as_ref().map(AlbedoGrid::texture)
+    }
+
+    /// The environment map, when the job estimates it.
+    pub fn environment(&self) -> Option<&EnvMap> {
+        self.environment.as_ref().map(EnvironmentMap::map)
+    }
+
+    fn extras(&self) -> Extras<'_> {
+        Extras { albedo: self.albedo(), environment: self.environment() }
     }
 
     /// The current grid.
@@ -518,7 +575,7 @@ impl Optimizer {
 
     /// View `v`'s scene with the current grid (and albedo) in place.
     pub fn scene_of(&self, v: usize) -> Scene {
-        view_scene(&self.views, self.shape, &self.current_shape(), self.albedo(), v).expect("checked when the optimizer was made")
+        view_scene(&self.views, self.shape, &self.current_shape(), self.extras(), v).expect("checked when the optimizer was made")
     }
 
     /// The optimized shape's geometry at the current grid, built once for all views.
@@ -527,7 +584,7 @@ impl Optimizer {
     }
 
     fn render_with(&self, v: usize, spp: u32, built: &Shape) -> (Image, f64) {
-        render_against_target(&self.views, self.shape, built, self.albedo(), self.settings.seed, v, spp)
+        render_against_target(&self.views, self.shape, built, self.extras(), self.settings.seed, v, spp)
     }
 
     /// Render view `v` at the current grid with `spp` samples (seed fixed per view, for
@@ -570,11 +627,15 @@ impl Optimizer {
         }
         let batch = views::batch(self.views.len(), s.batch, i, s.seed);
         let surface: Arc<dyn ImplicitSurface> = Arc::new(self.grid.clone());
-        let albedo = self.albedo.as_ref().map(|a| a.texture().clone());
-        let (mut g, loss_sum, rejected) = batch_gradient(&self.views, self.shape, surface, albedo.as_ref(), s, i, &batch, share)?;
-        let g_albedo = g.split_off(self.grid.data().len());
+        let (mut g, loss_sum, rejected) = batch_gradient(&self.views, self.shape, surface, self.extras(), s, i, &batch, share)?;
+        let mut g_groups = g.split_off(self.grid.data().len());
         if let Some(a) = &mut self.albedo {
-            a.step(&g_albedo, s.albedo_lr_at(i));
+            let rest = g_groups.split_off(a.len());
+            a.step(&g_groups, s.albedo_lr_at(i));
+            g_groups = rest;
+        }
+        if let Some(e) = &mut self.environment {
+            e.step(&g_groups, s.environment_lr_at(i));
         }
         let n = g.len();
         let dims = Dims(self.grid.res());

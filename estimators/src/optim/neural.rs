@@ -120,8 +120,8 @@ impl NeuralOptimizer {
     pub fn new(views: Vec<View>, shape: usize, initial: NeuralSdf, settings: Settings, neural: NeuralSettings) -> Result<Self, String> {
         super::inverse::check_views(&views, shape, &settings)?;
         neural.validate()?;
-        if settings.albedo.is_some() {
-            return Err("an albedo grid is optimized with grid shapes only".into());
+        if settings.albedo.is_some() || settings.environment.is_some() {
+            return Err("an albedo grid or an environment map is optimized with grid shapes only".into());
         }
         let split = initial.feature_params().end;
         let adam = Self::fresh_adam(&settings, split, initial.param_count() - split);
@@ -182,7 +182,7 @@ impl NeuralOptimizer {
             adam_v: [v0, v1].concat(),
             adam_step: self.adam.1.steps(),
             losses: self.losses.clone(),
-            albedo: None,
+            groups: Vec::new(),
         }
     }
 
@@ -226,7 +226,9 @@ impl NeuralOptimizer {
     /// loss.
     pub fn render_views(&self, spp: u32) -> Vec<(Image, f64)> {
         let built = self.current_shape();
-        (0..self.views.len()).map(|v| render_against_target(&self.views, self.shape, &built, None, self.settings.seed, v, spp)).collect()
+        (0..self.views.len())
+            .map(|v| render_against_target(&self.views, self.shape, &built, Default::default(), self.settings.seed, v, spp))
+            .collect()
     }
 
     /// Mean L2 loss over all views.
@@ -247,7 +249,7 @@ impl NeuralOptimizer {
         let i = self.iteration;
         let batch = views::batch(self.views.len(), s.batch, i, s.seed);
         let surface: Arc<dyn ImplicitSurface> = Arc::new(self.net.clone());
-        let (mut g, loss_sum, rejected) = batch_gradient(&self.views, self.shape, surface, None, s, i, &batch, share)?;
+        let (mut g, loss_sum, rejected) = batch_gradient(&self.views, self.shape, surface, Default::default(), s, i, &batch, share)?;
         let eik_seed = mix64(stream_seed(s.seed, i, usize::MAX, 4));
         let regularizer = eikonal_term(&self.net, self.neural.eikonal, self.neural.eikonal_points, eik_seed, &mut g);
         let lr = self.lr_at(i);

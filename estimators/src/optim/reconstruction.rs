@@ -4,6 +4,7 @@
 
 use std::sync::Arc;
 
+use isopath_render::emitter::EnvMap;
 use isopath_render::texture::VolumeTexture;
 use isopath_render::Image;
 use isopath_sdf::ImplicitSurface;
@@ -42,6 +43,10 @@ pub trait Reconstruction {
     fn albedo(&self) -> Option<Arc<VolumeTexture>> {
         None
     }
+    /// The environment map estimated with the shape, if any.
+    fn environment(&self) -> Option<EnvMap> {
+        None
+    }
 }
 
 impl Reconstruction for Optimizer {
@@ -77,6 +82,10 @@ impl Reconstruction for Optimizer {
     }
     fn albedo(&self) -> Option<Arc<VolumeTexture>> {
         Optimizer::albedo(self).cloned()
+    }
+
+    fn environment(&self) -> Option<EnvMap> {
+        Optimizer::environment(self).cloned()
     }
 }
 

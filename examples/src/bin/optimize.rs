@@ -35,17 +35,23 @@ use clap::{ArgMatches, Args, Command, CommandFactory, FromArgMatches, Parser};
 use glam::DVec3;
 use isopath_estimators::optim::albedo::with_albedo;
 use isopath_estimators::optim::checkpoint::Checkpoint;
+use isopath_estimators::optim::environment::with_environment;
 use isopath_estimators::optim::inverse::{cube_placement, sphere_grid};
 use isopath_estimators::optim::views::{up_vector, Studio};
-use isopath_estimators::optim::{AlbedoSettings, LearningRate, NeuralOptimizer, NeuralSettings, Optimizer, Reconstruction, Settings, View};
+use isopath_estimators::optim::{
+    AlbedoSettings, EnvironmentSettings, LearningRate, NeuralOptimizer, NeuralSettings, Optimizer, Reconstruction, Settings, View,
+};
 use isopath_estimators::spec::replace_surface;
 use isopath_estimators::{TermOptions, TermRegistry};
 use isopath_examples::albedo::{albedo_psnr, procedural_albedo, PROCEDURAL_RES};
 use isopath_examples::cli::{at_least, define, positive, term_list};
 use isopath_examples::cluster::{checksum, Cluster};
+use isopath_examples::lighting::{map_relative_rmse, procedural_sky, uniform_map};
 use isopath_examples::plot::write_loss_curve;
 use isopath_render::camera::PerspectiveCamera;
+use isopath_render::emitter::EnvMap;
 use isopath_render::image_io::{read_exr, write_exr, write_png};
+use isopath_render::math::Transform;
 use isopath_render::scene::look_at;
 use isopath_render::texture::VolumeTexture;
 use isopath_render::{render, xml, Color, Image, RenderOptions, Scene};
@@ -243,6 +249,18 @@ struct Keys {
     /// The reference's albedo when targets are rendered: `uniform` (the studio's `albedo` or the scene's BSDF) or `procedural` (smooth RGB bands over the grid cube).
     #[arg(long, value_name = "KIND", default_value = "uniform", value_parser = ["uniform", "procedural"])]
     target_albedo: String,
+    /// Estimate the environment lighting (the texels of an environment map) jointly with the shape; the studio's constant environment becomes a uniform map of `environment_res` (a scene file needs an `envmap`).
+    #[arg(long, value_name = "BOOL", default_value = "false", action = clap::ArgAction::Set)]
+    optimize_environment: bool,
+    /// Learning rate of the environment map's texels (with the schedule's decay and warm-up).
+    #[arg(long, value_name = "LR", default_value = "0.05", value_parser = positive)]
+    environment_lr: f64,
+    /// The studio's lighting when targets are rendered: `uniform` (the constant `environment`) or `procedural` (a sky with a sun, as an environment map of `environment_res`).
+    #[arg(long, value_name = "KIND", default_value = "uniform", value_parser = ["uniform", "procedural"])]
+    target_environment: String,
+    /// Width and height of the studio's environment maps (`target_environment = procedural`, `optimize_environment`).
+    #[arg(long, value_name = "W,H", default_value = "16,8", value_parser = size_list)]
+    environment_res: ::std::vec::Vec<usize>,
     /// Output directory.
     #[arg(long, value_name = "DIR", default_value = "out/optimize")]
     out: String,
@@ -422,7 +440,13 @@ impl Job {
         let images = every_view("image");
         let neural = self.get("representation") == "neural";
         let albedo = self.get("optimize_albedo") == "true";
-        let rules: [(&[&str], bool, &str); 11] = [
+        let lighting = self.get("optimize_environment") == "true";
+        let env_map = lighting || self.get("target_environment") == "procedural";
+        let rules: [(&[&str], bool, &str); 15] = [
+            (&["environment_lr"], !lighting, "has no effect without optimize_environment = true"),
+            (&["optimize_environment"], neural && lighting, "is not available with representation = neural (the environment is estimated with a grid shape)"),
+            (&["target_environment"], images || has("scene"), "has no effect: it sets the studio's lighting for rendered targets (a scene file brings its own, and views with image= render none)"),
+            (&["environment_res"], !env_map || has("scene"), "has no effect: it sizes the studio's environment map (with target_environment = procedural or optimize_environment, without a scene file)"),
             (&["albedo_lr"], !albedo, "has no effect without optimize_albedo = true"),
             (&["optimize_albedo"], neural && albedo, "is not available with representation = neural (an albedo grid is optimized with a grid shape)"),
             (&["target_albedo"], images, "has no effect: every `view` line has an image=, so no target is rendered"),
@@ -518,6 +542,7 @@ impl Job {
                 let start = if self.path("scene").is_some() { DVec3::splat(0.5) } else { k.albedo.clamp(DVec3::ZERO, DVec3::ONE) };
                 AlbedoSettings { lr: k.albedo_lr, initial: Color::new(start.x, start.y, start.z) }
             }),
+            environment: k.optimize_environment.then_some(EnvironmentSettings { lr: k.environment_lr }),
         };
         s.validate()?;
         Ok(s)
@@ -588,6 +613,8 @@ struct Problem {
     cameras: Vec<Camera>,
     /// The reference's albedo grid (`target_albedo = procedural`).
     reference_albedo: Option<Arc<VolumeTexture>>,
+    /// The targets' environment map (`target_environment = procedural`).
+    reference_environment: Option<EnvMap>,
 }
 
 /// (origin, target, up, horizontal fov in degrees) of a view.
@@ -654,6 +681,16 @@ fn build_problem(job: &Job, settings: &Settings) -> Result<Problem, String> {
         }
         None => None,
     };
+    // The studio's lighting as environment maps: the one the targets see and the one the
+    // views start from (estimated when optimize_environment).
+    let [env_w, env_h] = match job.k.environment_res.as_slice() {
+        [w, h] if *w >= 2 && *h >= 2 => [*w, *h],
+        _ => return Err("environment_res: expected W,H, each at least 2".into()),
+    };
+    let studio_maps = base.is_none() && (job.k.optimize_environment || job.get("target_environment") == "procedural");
+    let start_map = studio_maps.then(|| uniform_map(env_w, env_h, job.k.environment));
+    let target_map = (base.is_none() && job.get("target_environment") == "procedural")
+        .then(|| EnvMap::new(env_w, env_h, procedural_sky(env_w, env_h), Transform::IDENTITY, 1.0));
     let eyes: Vec<Camera> = if cameras.is_empty() {
         studio.eyes().into_iter().map(|e| (e, center, None, fov_default)).collect()
     } else {
@@ -666,7 +703,11 @@ fn build_problem(job: &Job, settings: &Settings) -> Result<Problem, String> {
                 let mut st = studio.clone();
                 st.center = target;
                 st.fov = fov;
-                Ok(st.scene_at(eye, surface))
+                let scene = st.scene_at(eye, surface);
+                Ok(match &start_map {
+                    Some(m) => with_environment(scene, m),
+                    None => scene,
+                })
             }
             Some((scene, shape)) => {
                 let mut s = replace_surface(scene, *shape, surface);
@@ -697,10 +738,13 @@ fn build_problem(job: &Job, settings: &Settings) -> Result<Problem, String> {
             (Some(p), _) => read_target(p)?,
             (None, Some(r)) => {
                 let seed = isopath_estimators::optim::inverse::stream_seed(settings.seed, usize::MAX - 1, v, 3);
-                let reference = match &reference_albedo {
+                let mut reference = match &reference_albedo {
                     Some(a) => with_albedo(scene_for(v, r.clone())?, shape, a).map_err(|e| format!("target_albedo: {e}"))?,
                     None => scene_for(v, r.clone())?,
                 };
+                if let Some(m) = &target_map {
+                    reference = with_environment(reference, m);
+                }
                 render(&reference, &RenderOptions { spp: Some(target_spp), seed: Some(seed), ..Default::default() }).image
             }
             (None, None) => return Err("no target: give target_mesh or an image= for every view".into()),
@@ -710,7 +754,7 @@ fn build_problem(job: &Job, settings: &Settings) -> Result<Problem, String> {
     if let Some(w) = views.first().and_then(|v| isopath_estimators::spec::delta_lobe_blind_spot(&v.scene)) {
         eprintln!("optimize: warning: {w}");
     }
-    Ok(Problem { views, shape, initial, reference, inputs, cameras: eyes, reference_albedo })
+    Ok(Problem { views, shape, initial, reference, inputs, cameras: eyes, reference_albedo, reference_environment: target_map })
 }
 
 /// Write through a temporary file in the same folder, then rename over `path`.
@@ -964,6 +1008,18 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
             summary += &format!(
                 "albedo PSNR against the reference at {} points of its surface: initial {before:.2} dB -> final {after:.2} dB\n",
                 points.len()
+            );
+        }
+    }
+    if let Some(map) = opt.environment() {
+        let image = Image { width: map.width, height: map.height, data: map.data.clone() };
+        atomic(&out.join("result_environment.exr"), |p| write_exr(&image, p))?;
+        if let Some(reference) = &problem.reference_environment {
+            let start = uniform_map(map.width, map.height, job.k.environment);
+            summary += &format!(
+                "environment map relative RMSE against the reference (solid-angle weighted): initial {:.4} -> final {:.4}\n",
+                map_relative_rmse(&start, reference),
+                map_relative_rmse(&map, reference)
             );
         }
     }

@@ -26,7 +26,7 @@ pub struct EnvironmentSettings {
 
 impl Default for EnvironmentSettings {
     fn default() -> Self {
-        EnvironmentSettings { lr: 0.05 }
+        EnvironmentSettings { lr: 0.5 }
     }
 }
 

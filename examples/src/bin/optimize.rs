@@ -253,7 +253,7 @@ struct Keys {
     #[arg(long, value_name = "BOOL", default_value = "false", action = clap::ArgAction::Set)]
     optimize_environment: bool,
     /// Learning rate of the environment map's texels (with the schedule's decay and warm-up).
-    #[arg(long, value_name = "LR", default_value = "0.05", value_parser = positive)]
+    #[arg(long, value_name = "LR", default_value = "0.5", value_parser = positive)]
     environment_lr: f64,
     /// The studio's lighting when targets are rendered: `uniform` (the constant `environment`) or `procedural` (a sky with a sun, as an environment map of `environment_res`).
     #[arg(long, value_name = "KIND", default_value = "uniform", value_parser = ["uniform", "procedural"])]
@@ -1015,6 +1015,15 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
         let image = Image { width: map.width, height: map.height, data: map.data.clone() };
         atomic(&out.join("result_environment.exr"), |p| write_exr(&image, p))?;
         if let Some(reference) = &problem.reference_environment {
+            let zoom = |m: &EnvMap| {
+                let z = 8;
+                let data = (0..m.height * z)
+                    .flat_map(|y| (0..m.width * z).map(move |x| (x / z, y / z)))
+                    .map(|(x, y)| m.data[y * m.width + x])
+                    .collect();
+                Image { width: m.width * z, height: m.height * z, data }
+            };
+            atomic(&out.join("environment.png"), |p| write_png(&montage(&[vec![zoom(reference)], vec![zoom(&map)]]), p))?;
             let start = uniform_map(map.width, map.height, job.k.environment);
             summary += &format!(
                 "environment map relative RMSE against the reference (solid-angle weighted): initial {:.4} -> final {:.4}\n",
@@ -1025,11 +1034,18 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
     }
     atomic(&out.join("summary.txt"), |p| std::fs::write(p, &summary).map_err(|e| e.to_string()))?;
     print!("{summary}");
-    let vol = match (surface.as_grid().is_some(), opt.albedo().is_some()) {
-        (true, true) => "result.vol, result_albedo.vol, ",
-        (true, false) => "result.vol, ",
-        _ => "",
-    };
+    let mut vol = String::new();
+    for (present, name) in [
+        (surface.as_grid().is_some(), "result.vol"),
+        (opt.albedo().is_some(), "result_albedo.vol"),
+        (opt.environment().is_some(), "result_environment.exr"),
+        (opt.environment().is_some() && problem.reference_environment.is_some(), "environment.png"),
+    ] {
+        if present {
+            vol += name;
+            vol += ", ";
+        }
+    }
     println!("wrote {}/{{{vol}result.obj, target.obj, progress.png, loss.png, summary.txt, checkpoint.ckpt}}", out.display());
     Ok(())
 }

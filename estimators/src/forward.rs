@@ -49,6 +49,7 @@ impl ForwardPaths {
             && self.height == scene.film.height
             && self.moving == moving_shapes(scene, space)
             && !space.has_appearance()
+            && !space.moves_any_light()
     }
 
     /// Whether sample `s` of pixel `pixel` touched a moving surface.

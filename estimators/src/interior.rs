@@ -61,6 +61,7 @@ pub fn touches_moving_surface(rec: &PathRecord, space: &ParamSpace) -> bool {
 /// or a differentiated material or emitter along it.
 pub fn depends_on_parameters(rec: &PathRecord, space: &ParamSpace) -> bool {
     touches_moving_surface(rec, space)
+        || space.moves_any_light() && rec.connections.iter().any(|c| space.motions_of_light(c.emitter).next().is_some())
         || touches_appearance(
             space,
             rec.vertices.iter().map(|v| v.bsdf),
@@ -216,7 +217,12 @@ pub fn replay_path<'t>(
         let wi = (pos(k as isize - 1) - x).normalize();
         let vk = &rec.vertices[k];
         let (wo, geometric) = if c.dist.is_finite() {
-            let d = constant(c.p) - x;
+            // A translated point or spot light: its position on the tape, y + Σ τ_k e_k.
+            let mut light = constant(c.p);
+            for m in space.motions_of_light(c.emitter) {
+                light = light + constant(m.axis) * tape.param(0.0, &[(m.first, 1.0)]);
+            }
+            let d = light - x;
             let wo = d.normalize();
             let g = match &scene.emitters[c.emitter as usize] {
                 Emitter::Point { .. } => {
@@ -285,7 +291,7 @@ impl crate::term::DerivativeTerm for InteriorTerm {
 
     fn prepare<'a>(&self, ctx: &'a crate::term::Context<'a>) -> Option<Box<dyn crate::term::PreparedTerm + 'a>> {
         let moves_implicit = ctx.scene.shapes.iter().enumerate().any(|(i, s)| s.is_implicit() && ctx.space.moves(i));
-        if !moves_implicit && !ctx.space.has_appearance() {
+        if !moves_implicit && !ctx.space.has_appearance() && !ctx.space.moves_any_light() {
             return None;
         }
         if ctx.scene.integrator.kind == isopath_render::scene::IntegratorKind::Bdpt {

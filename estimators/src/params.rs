@@ -89,12 +89,26 @@ pub struct AppearanceBlock {
     pub len: u32,
 }
 
+/// The translation of a point or spot light along a unit axis: one parameter that moves
+/// an emitter, not a surface. The interior term follows it through the connections to
+/// the light, the secondary term through its shadows' source endpoint (V_eff, (M24)).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightMotion {
+    /// The emitter (a point or spot light).
+    pub emitter: u32,
+    /// Unit translation axis.
+    pub axis: DVec3,
+    /// Index of the parameter in the global vector.
+    pub first: u32,
+}
+
 /// The active parameters of one derivative computation, laid out in one flat vector
 /// (the layout of the `GradBuffer` and of directions for derivative images).
 #[derive(Clone, Debug, Default)]
 pub struct ParamSpace {
     blocks: Vec<ParamBlock>,
     appearance: Vec<AppearanceBlock>,
+    lights: Vec<LightMotion>,
     len: u32,
 }
 
@@ -145,6 +159,31 @@ impl ParamSpace {
             _ => 3,
         };
         self.push_appearance(AppearanceKind::Emission { emitter }, len)
+    }
+
+    /// Translate point or spot light `emitter` along `axis` (normalized here); returns the
+    /// motion.
+    pub fn add_light_translation(&mut self, emitter: u32, axis: DVec3) -> LightMotion {
+        let m = LightMotion { emitter, axis: axis.normalize(), first: self.reserve(1) };
+        self.lights.push(m);
+        m
+    }
+
+    /// The light motions, in the order they were added.
+    pub fn light_motions(&self) -> &[LightMotion] {
+        &self.lights
+    }
+
+    /// The motions of emitter `emitter` (several axes may move one light).
+    #[inline]
+    pub fn motions_of_light(&self, emitter: u32) -> impl Iterator<Item = &LightMotion> {
+        self.lights.iter().filter(move |m| m.emitter == emitter)
+    }
+
+    /// Whether any light moves.
+    #[inline]
+    pub fn moves_any_light(&self) -> bool {
+        !self.lights.is_empty()
     }
 
     /// The appearance blocks, in the order they were added.

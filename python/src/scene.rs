@@ -151,6 +151,9 @@ impl PyScene {
             match ParamSpec::parse(name, &self.base).map_err(|e| value_error(format!("{e}; or ID.grid for every value of a grid")))? {
                 ParamSpec::Geometry(g) => g,
                 ParamSpec::Appearance(a) => return Ok(Param::Appearance(a)),
+                ParamSpec::Light(_) => {
+                    return Err(value_error(format!("{name}: a light's motion is not exposed to Python yet (use the derivative command)")))
+                }
             };
         Ok(match spec.target {
             SpecTarget::Voxel(j) => Param::Voxel(spec.shape, j),

@@ -55,6 +55,8 @@ pub struct DeltaCurves {
 /// A point on a terminator curve, with what the boundary estimator needs of it.
 #[derive(Clone, Copy, Debug)]
 pub struct CurveSample {
+    /// The light (emitter index).
+    pub emitter: usize,
     /// The occluder (shape index).
     pub shape: usize,
     /// The grazing point p_B.
@@ -166,7 +168,7 @@ impl DeltaCurves {
             return None;
         }
         let weight = s.tangent.cross(u).length() * s.weight / self.pick.pdf(i);
-        weight.is_finite().then_some(CurveSample { shape: c.shape, p: s.point, n, u, dist, radiance, weight })
+        weight.is_finite().then_some(CurveSample { emitter: c.emitter, shape: c.shape, p: s.point, n, u, dist, radiance, weight })
     }
 }
 

@@ -198,7 +198,8 @@ impl SecondaryTerm {
         }
         // Every implicit surface can carry a boundary once anything moves: a static
         // occluder still moves relative to a moving receiver or source (V_S, V_D terms).
-        if !(0..scene.shapes.len()).any(|i| ctx.space.moves(i)) {
+        let moves_light = ctx.space.moves_any_light();
+        if !(0..scene.shapes.len()).any(|i| ctx.space.moves(i)) && !moves_light {
             return None;
         }
         let occluders: Vec<Occluder> = scene
@@ -240,7 +241,10 @@ impl SecondaryTerm {
         // With delta lights only and two segments, the source side has room for the
         // boundary segment alone, which no path can close on a delta light: the proxy
         // lines can contribute nothing, only the terminator curves can.
-        let lines_contribute = max_depth != 2 || scene.emitters.iter().any(|e| !e.is_delta());
+        // A moving light alone (no moving surface) is a point or spot light: only the
+        // curves of its terminators carry its shadows' motion.
+        let moves_surface = (0..scene.shapes.len()).any(|i| ctx.space.moves(i));
+        let lines_contribute = moves_surface && (max_depth != 2 || scene.emitters.iter().any(|e| !e.is_delta()));
         if !lines_contribute && curves.is_none() {
             return None;
         }
@@ -445,19 +449,44 @@ impl PreparedSecondary<'_> {
         let mut stream = SampleStream::new(self.ctx.seed, CURVE_TAG, k as u64, 2);
         let Some(c) = curves.sample(self.ctx.scene, &mut stream) else { return };
         let Some(seg) = self.curve_segment(&c, *samples, &mut stream, scratch) else { return };
-        self.emit(c.shape, c.p, &seg, tape, out, scratch);
+        self.emit_from(c.shape, c.p, &seg, Some(c.emitter as u32), tape, out, scratch);
     }
 
     /// Scatter a segment with its velocity V_eff = V_B − (d/(s+d)) n_B·ẋ_S − (s/(s+d)) n_B·ẋ_D,
     /// ẋ_D in the camera-ray form for direct detection (p_D is the camera path's first
     /// vertex) and in material form for indirect detection (as the interior term moves it).
     fn emit(&self, shape: usize, p: DVec3, seg: &Segment, tape: &mut Tape, out: &mut SampleOutput<'_, '_>, scratch: &mut Scratch) {
+        self.emit_from(shape, p, seg, None, tape, out, scratch);
+    }
+
+    /// [`Self::emit`] for a segment ending on delta light `light` (a terminator-curve
+    /// sample): a translated light moves the segment's source endpoint, ẋ_S = e, whose
+    /// term of V_eff is −(d/(s+d)) n_B·e.
+    #[allow(clippy::too_many_arguments)]
+    fn emit_from(
+        &self,
+        shape: usize,
+        p: DVec3,
+        seg: &Segment,
+        light: Option<u32>,
+        tape: &mut Tape,
+        out: &mut SampleOutput<'_, '_>,
+        scratch: &mut Scratch,
+    ) {
         let pairs = &mut scratch.pairs;
         let stencils = &mut scratch.stencils;
         pairs.clear();
         self.velocity_pairs(shape, p, |g| [-1.0 / g.length(); 2], stencils, pairs);
         if self.endpoint_velocities {
             self.endpoint_velocity_pairs(p, seg, &scratch.conns, stencils, pairs);
+            if let Some(k) = light.filter(|_| seg.source_dist.is_finite()) {
+                let d = (seg.det.p - p).length();
+                let coef_s = d / (seg.source_dist + d);
+                for m in self.ctx.space.motions_of_light(k) {
+                    let w = -coef_s * seg.n.dot(m.axis);
+                    pairs.push((m.first, [w, w]));
+                }
+            }
         }
         if pairs.is_empty() {
             return;

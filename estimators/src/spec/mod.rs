@@ -8,9 +8,11 @@
 //!   (`specular_reflectance`), `roughness:ID` (`alpha`), and `emitter:ID[:r|g|b]` (what
 //!   the emitter with `id` ID emits, or the area emitter on shape ID). TEXEL is `i,j` of
 //!   a bitmap or `i,j,k` of a volume texture; without it every texel moves, without a
-//!   channel all three (a grey change).
+//!   channel all three (a grey change);
+//! - a light's motion ([`LightSpec`]): `light:ID:translate:x|y|z` (a point or spot light).
 
 mod appearance;
+mod light;
 
 use std::sync::Arc;
 
@@ -20,6 +22,7 @@ use isopath_render::Scene;
 use isopath_sdf::ImplicitSurface;
 
 pub use appearance::{appearance_shape, appearance_values, with_appearance_values, AppearanceSpec, Selected};
+pub use light::LightSpec;
 
 use crate::params::{ParamKind, ParamSpace};
 use crate::perturb::Perturbed;
@@ -31,6 +34,8 @@ pub enum ParamSpec {
     Geometry(GeometrySpec),
     /// A parameter that changes what a material reflects or an emitter emits.
     Appearance(AppearanceSpec),
+    /// The translation of a point or spot light.
+    Light(LightSpec),
 }
 
 /// A geometric parameter: a shape and what it does to it.
@@ -51,7 +56,7 @@ pub enum SpecTarget {
     Voxel(usize),
 }
 
-fn axis(name: &str) -> Result<DVec3, String> {
+pub(crate) fn axis(name: &str) -> Result<DVec3, String> {
     match name {
         "x" => Ok(DVec3::X),
         "y" => Ok(DVec3::Y),
@@ -128,6 +133,7 @@ impl ParamSpec {
             Some("albedo" | "reflectance" | "specular" | "roughness" | "emitter") => {
                 AppearanceSpec::parse(spec, &parts, scene).map(ParamSpec::Appearance)
             }
+            Some("light") => LightSpec::parse(spec, &parts, scene).map(ParamSpec::Light),
             _ => GeometrySpec::parse(spec, scene).map(ParamSpec::Geometry),
         }
     }
@@ -140,6 +146,7 @@ impl ParamSpec {
         match self {
             ParamSpec::Geometry(g) => g.check_differentiable(scene),
             ParamSpec::Appearance(a) => a.check_differentiable(scene),
+            ParamSpec::Light(l) => l.check_differentiable(scene),
         }
     }
 
@@ -153,6 +160,7 @@ impl ParamSpec {
                 (space, Selected::one(j))
             }
             ParamSpec::Appearance(a) => a.space(scene),
+            ParamSpec::Light(l) => l.space(),
         }
     }
 
@@ -161,6 +169,7 @@ impl ParamSpec {
         match self {
             ParamSpec::Geometry(g) => g.perturbed_scene(scene, amount),
             ParamSpec::Appearance(a) => a.perturbed_scene(scene, amount),
+            ParamSpec::Light(l) => l.perturbed_scene(scene, amount),
         }
     }
 }

@@ -3,8 +3,9 @@
 //!
 //! A path is sampled at the current parameters by the render crate's own
 //! [`isopath_render::integrator::PathIntegrator::trace`] (same random streams as the forward render), recorded into a
-//! [`PathRecord`], and — only if one of its vertices lies on a moving implicit surface —
-//! replayed on the tape:
+//! [`PathRecord`], and replayed on the tape only if it depends on the parameters — a
+//! vertex on a moving implicit surface, or a differentiated material, emitter or light
+//! along it ([`depends_on_parameters`]):
 //!
 //! - the first vertex stays on its camera ray ([`attach_ray_point`]); later vertices on
 //!   moving surfaces are re-attached in material form ([`attach_material_point`]);
@@ -22,8 +23,12 @@
 //! Delta (specular) lobes keep their recorded weight; a moving vertex reached through
 //! one from a static vertex with a fixed incoming direction slides along the specular
 //! ray (exact). Limitations, by design of the material form: a delta lobe whose
-//! direction itself moves (at a moving vertex, or after one) is not re-derived, and
-//! emitters are static.
+//! direction itself moves (at a moving vertex, or after one) is not re-derived.
+//!
+//! Appearance parameters (docs/math.md "Appearance parameters") enter the same replay as
+//! parameter leaves: BSDF values through [`crate::appearance::bsdf_eval`], emission
+//! through [`crate::appearance::emitted`]; a translated point or spot light
+//! (docs/math.md "Light motion") through its position in the connections to it.
 
 use glam::DVec3;
 use isopath_autodiff::{Real, Tape, Var, Vector3};

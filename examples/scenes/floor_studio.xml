@@ -32,14 +32,14 @@
         <float name="radius" value="0.3"/>
         <bsdf type="diffuse"><rgb name="reflectance" value="0.7, 0.6, 0.5"/></bsdf>
     </shape>
-    <shape type="rectangle">
+    <shape type="rectangle" id="floor">
         <transform name="to_world"><rotate x="1" angle="-90"/><scale value="1.6"/><translate y="-0.5"/></transform>
         <bsdf type="diffuse"><rgb name="reflectance" value="0.6"/></bsdf>
     </shape>
-    <shape type="rectangle">
+    <shape type="rectangle" id="light">
         <transform name="to_world"><scale value="0.3"/><lookat origin="1.3, 1.7, 0.6" target="0, -0.3, 0" up="0, 1, 0"/></transform>
         <bsdf type="diffuse"><rgb name="reflectance" value="0"/></bsdf>
         <emitter type="area"><rgb name="radiance" value="30"/></emitter>
     </shape>
-    <emitter type="constant"><rgb name="radiance" value="0.25"/></emitter>
+    <emitter type="constant" id="sky"><rgb name="radiance" value="0.25"/></emitter>
 </scene>

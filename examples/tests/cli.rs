@@ -115,6 +115,7 @@ fn keys_that_would_have_no_effect_are_refused() {
     assert_mentions(&refused(optimize, &["--neural_base", "base.vol"]), &["neural_base", "representation = grid"]);
     assert_mentions(&refused(optimize, &["--albedo_lr", "0.1"]), &["albedo_lr", "optimize_albedo"]);
     assert_mentions(&refused(optimize, &["--environment_lr", "0.1"]), &["environment_lr", "optimize_environment"]);
+    assert_mentions(&refused(optimize, &["--optimize_params", "emitter:sky"]), &["optimize_params", "scene"]);
     assert_mentions(&refused(optimize, &["--environment_res", "8,4"]), &["environment_res", "target_environment"]);
     assert_mentions(&refused(optimize, &["--scene", "s.xml", "--target_environment", "procedural"]), &["target_environment", "scene file"]);
     assert_mentions(

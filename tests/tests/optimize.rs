@@ -451,3 +451,55 @@ fn shape_and_environment_descend_together_and_resume_exactly() {
     assert!(a.grid().data() == b.grid().data(), "resumed run's grid differs");
     assert!(a.environment().unwrap().data == b.environment().unwrap().data, "resumed run's environment differs");
 }
+
+/// A named appearance parameter optimized with the shape ([`Settings::params`]): the
+/// studio's constant sky (named "sky") lights the targets at 0.5, the views start at
+/// 0.25. After 16 iterations its error must have shrunk at least 2.5×, and a run
+/// interrupted by a checkpoint must end bit for bit where the uninterrupted one does.
+#[test]
+fn a_named_emission_descends_with_the_shape_and_resumes_exactly() {
+    use isopath_estimators::optim::{ParamGroupSettings, View};
+    use isopath_estimators::spec::{appearance_values, with_appearance_values, ParamSpec};
+
+    let j = job();
+    let name = |mut s: isopath_render::Scene| {
+        let k = s.environment.expect("the studio's sky") as usize;
+        s.emitter_names[k] = "sky".into();
+        s
+    };
+    let views = || -> Vec<View> {
+        let mut views = j.studio.views_of(j.reference.clone(), Arc::new(j.initial.clone()), 64, 1);
+        for v in views.iter_mut() {
+            let s = name(v.scene.clone());
+            let Ok(ParamSpec::Appearance(a)) = ParamSpec::parse("emitter:sky", &s) else { panic!("emitter:sky") };
+            assert_eq!(appearance_values(&s, a.kind), vec![0.5; 3], "the studio's sky");
+            v.scene = with_appearance_values(&s, a.kind, &[0.25; 3]).unwrap();
+        }
+        views
+    };
+    let group = ParamGroupSettings::new("emitter:sky", 0.03, &views()[0].scene).unwrap();
+    assert_eq!((group.min, group.max), (0.0, f64::INFINITY), "an emission's box");
+    let settings = Settings { iterations: 16, params: vec![group], ..j.settings.clone() };
+    let mut a = Optimizer::new(views(), 0, j.initial.clone(), settings.clone()).expect("optimizer with a named group");
+    while !a.done() {
+        a.step();
+    }
+    let sky = a.param_groups()[0].values().to_vec();
+    println!("sky 0.25 -> {sky:?} (targets 0.5)");
+    assert!(sky.iter().all(|&v| (v - 0.5).abs() < 0.25 / 2.5), "sky {sky:?}");
+
+    let mut b = Optimizer::new(views(), 0, j.initial.clone(), settings.clone()).unwrap();
+    for _ in 0..7 {
+        b.step();
+    }
+    let ckpt = b.checkpoint();
+    drop(b);
+    let mut b = Optimizer::resume(views(), 0, settings.clone(), ckpt).expect("resume with a named group");
+    while !b.done() {
+        b.step();
+    }
+    assert_eq!(a.losses(), b.losses(), "resumed run's losses differ");
+    assert!(a.grid().data() == b.grid().data() && a.param_groups()[0].values() == b.param_groups()[0].values(), "resumed run differs");
+    let none = Settings { params: Vec::new(), ..settings };
+    assert!(Optimizer::resume(views(), 0, none, a.checkpoint()).err().expect("refused").contains("named parameter groups"));
+}

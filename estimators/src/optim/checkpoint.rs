@@ -4,7 +4,8 @@
 //! Adam step u64, resolution 3 × u32, placement 12 × f64 (column-major 3×3 then
 //! translation), value count u64, loss count u64, then grid values, Adam m and v (f32
 //! each), the loss history (f64); from version 2 the parameter groups optimized with the
-//! shape (count u32, then per group: kind u32 — 1 albedo grid, 2 environment map —,
+//! shape (count u32, then per group: kind u32 — 1 albedo grid, 2 environment map, 3 a
+//! named appearance parameter —,
 //! dimensions 3 × u32, Adam step u64, value count u64, then its values, Adam m and v, f32
 //! each); and an FNV-1a 64 checksum of everything before it. Version 1 files (no groups)
 //! are still read.
@@ -53,6 +54,9 @@ pub enum GroupKind {
     Albedo,
     /// An environment map's texels (dimensions: width, height, 1).
     Environment,
+    /// A named appearance parameter (dimensions: its index among the job's groups, its
+    /// value count, 1).
+    Param,
 }
 
 impl GroupKind {
@@ -60,6 +64,7 @@ impl GroupKind {
         match self {
             GroupKind::Albedo => 1,
             GroupKind::Environment => 2,
+            GroupKind::Param => 3,
         }
     }
 
@@ -67,6 +72,7 @@ impl GroupKind {
         match t {
             1 => Some(GroupKind::Albedo),
             2 => Some(GroupKind::Environment),
+            3 => Some(GroupKind::Param),
             _ => None,
         }
     }

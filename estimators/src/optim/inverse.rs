@@ -31,6 +31,7 @@ use isopath_sdf::{Aabb, GridSdf, ImplicitSurface, Interp};
 use super::albedo::{add_to_space, with_albedo, AlbedoGrid, AlbedoSettings};
 use super::checkpoint::{Checkpoint, GroupKind};
 use super::environment::{self, with_environment, EnvironmentMap, EnvironmentSettings};
+use super::groups::{ParamGroup, ParamGroupSettings};
 use super::precondition::smooth_gradient;
 use super::regularize::{eikonal, laplacian, Dims};
 use super::share::{Alone, ViewGradient, ViewShare};
@@ -105,6 +106,9 @@ pub struct Settings {
     /// Estimate the scene's environment map jointly with the shape
     /// ([`super::environment`]; `None`: the lighting is known).
     pub environment: Option<EnvironmentSettings>,
+    /// Named appearance parameters optimized jointly with the shape, each with its own
+    /// rate and box ([`super::groups`]).
+    pub params: Vec<ParamGroupSettings>,
 }
 
 impl Default for Settings {
@@ -129,6 +133,7 @@ impl Default for Settings {
             loss_levels: 3,
             albedo: None,
             environment: None,
+            params: Vec::new(),
         }
     }
 }
@@ -164,6 +169,12 @@ impl Settings {
     /// The environment map's learning rate at iteration `i` (as the albedo's).
     pub fn environment_lr_at(&self, i: usize) -> f64 {
         self.environment.map_or(0.0, |e| e.lr * self.schedule_factor(i))
+    }
+
+    /// The factor of the named groups' own rates at iteration `i` (the SDF schedule's
+    /// decay and warm-up).
+    pub fn group_schedule_at(&self, i: usize) -> f64 {
+        self.schedule_factor(i)
     }
 
     /// Check the settings; the message says what is wrong.
@@ -243,6 +254,7 @@ pub struct Optimizer {
     adam: Adam,
     albedo: Option<AlbedoGrid>,
     environment: Option<EnvironmentMap>,
+    params: Vec<ParamGroup>,
     iteration: usize,
     losses: Vec<f64>,
 }
@@ -311,6 +323,8 @@ pub(crate) struct Extras<'a> {
     pub albedo: Option<&'a Arc<VolumeTexture>>,
     /// The scene's environment map.
     pub environment: Option<&'a EnvMap>,
+    /// The named appearance parameters.
+    pub params: &'a [ParamGroup],
 }
 
 /// View `v`'s scene with `built` as shape `shape` and the `extras` in place.
@@ -321,6 +335,9 @@ fn view_scene(views: &[View], shape: usize, built: &Shape, extras: Extras<'_>, v
     }
     if let Some(m) = extras.environment {
         scene = with_environment(scene, m);
+    }
+    for g in extras.params {
+        scene = g.apply(&scene)?;
     }
     Ok(scene)
 }
@@ -362,7 +379,10 @@ pub(crate) fn batch_gradient(
     batch: &[usize],
     share: &dyn ViewShare,
 ) -> Result<(Vec<f64>, f64, u64), String> {
-    let n = surface.param_count() + extras.albedo.map_or(0, |t| 3 * t.len()) + extras.environment.map_or(0, |m| 3 * m.data.len());
+    let n = surface.param_count()
+        + extras.albedo.map_or(0, |t| 3 * t.len())
+        + extras.environment.map_or(0, |m| 3 * m.data.len())
+        + extras.params.iter().map(ParamGroup::len).sum::<usize>();
     let built = Shape::new(Geometry::Implicit { surface: surface.clone(), sphere: None }, 0);
     let inv_batch = 1.0 / batch.len() as f32;
     let mut mine = Vec::new();
@@ -381,6 +401,12 @@ pub(crate) fn batch_gradient(
         }
         if extras.environment.is_some() {
             environment::add_to_space(&mut space, &scene);
+        }
+        for g in extras.params {
+            g.add_to_space(&mut space, &scene);
+        }
+        if space.len() != n {
+            return Err(format!("the parameter groups overlap: {} values in the space, {n} in the groups", space.len()));
         }
         let opts = RenderOptions { spp: Some(s.render_spp), seed: Some(stream_seed(s.seed, i, v, 0)), ..Default::default() };
         let img = render(&scene, &opts).image;
@@ -456,7 +482,8 @@ impl Optimizer {
             Some(_) => Some(EnvironmentMap::from_scene(&views[0].scene)?),
             None => None,
         };
-        Ok(Optimizer { views, shape, settings, grid, adam, albedo, environment, iteration: 0, losses: Vec::new() })
+        let params = settings.params.iter().map(|p| ParamGroup::new(p, &views[0].scene)).collect::<Result<Vec<_>, _>>()?;
+        Ok(Optimizer { views, shape, settings, grid, adam, albedo, environment, params, iteration: 0, losses: Vec::new() })
     }
 
     fn check(views: &[View], shape: usize, settings: &Settings) -> Result<(), String> {
@@ -479,6 +506,17 @@ impl Optimizer {
             return Err(format!("the checkpoint's grid is {:?} but the schedule has {stage_res}³ before iteration {it}", ckpt.res));
         }
         let group = |kind: GroupKind| ckpt.group(kind).cloned();
+        let param_states: Vec<_> = ckpt.groups.iter().filter(|g| g.kind == GroupKind::Param).cloned().collect();
+        if param_states.len() != settings.params.len() {
+            return Err(format!("the checkpoint holds {} named parameter groups, the job {}", param_states.len(), settings.params.len()));
+        }
+        let params = settings
+            .params
+            .iter()
+            .zip(&param_states)
+            .enumerate()
+            .map(|(k, (p, st))| ParamGroup::restore(p, &views[0].scene, k, st))
+            .collect::<Result<Vec<_>, _>>()?;
         let (albedo_state, environment_state) = (group(GroupKind::Albedo), group(GroupKind::Environment));
         let grid = GridSdf::new(ckpt.res, ckpt.values, Interp::Cubic, placement_from(&ckpt.placement));
         let mut adam = Self::fresh_adam(&settings, grid.data().len());
@@ -498,7 +536,7 @@ impl Optimizer {
             (Some(_), None) => return Err("the job estimates the environment but the checkpoint has no map".into()),
             (None, Some(_)) => return Err("the checkpoint holds an environment map but the job does not estimate one".into()),
         };
-        Ok(Optimizer { views, shape, settings, grid, adam, albedo, environment, iteration: it, losses: ckpt.losses })
+        Ok(Optimizer { views, shape, settings, grid, adam, albedo, environment, params, iteration: it, losses: ckpt.losses })
     }
 
     fn fresh_adam(settings: &Settings, len: usize) -> Adam {
@@ -520,7 +558,13 @@ impl Optimizer {
             adam_v: v.to_vec(),
             adam_step: self.adam.steps(),
             losses: self.losses.clone(),
-            groups: self.albedo.iter().map(AlbedoGrid::state).chain(self.environment.iter().map(EnvironmentMap::state)).collect(),
+            groups: self
+                .albedo
+                .iter()
+                .map(AlbedoGrid::state)
+                .chain(self.environment.iter().map(EnvironmentMap::state))
+                .chain(self.params.iter().enumerate().map(|(k, g)| g.state(k)))
+                .collect(),
         }
     }
 
@@ -535,7 +579,12 @@ impl Optimizer {
     }
 
     fn extras(&self) -> Extras<'_> {
-        Extras { albedo: self.albedo(), environment: self.environment() }
+        Extras { albedo: self.albedo(), environment: self.environment(), params: &self.params }
+    }
+
+    /// The named appearance parameters being optimized.
+    pub fn param_groups(&self) -> &[ParamGroup] {
+        &self.params
     }
 
     /// The current grid.
@@ -635,7 +684,14 @@ impl Optimizer {
             g_groups = rest;
         }
         if let Some(e) = &mut self.environment {
+            let rest = g_groups.split_off(e.len());
             e.step(&g_groups, s.environment_lr_at(i));
+            g_groups = rest;
+        }
+        for p in &mut self.params {
+            let rest = g_groups.split_off(p.len());
+            p.step(&g_groups, s.group_schedule_at(i));
+            g_groups = rest;
         }
         let n = g.len();
         let dims = Dims(self.grid.res());

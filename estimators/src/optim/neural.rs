@@ -120,8 +120,8 @@ impl NeuralOptimizer {
     pub fn new(views: Vec<View>, shape: usize, initial: NeuralSdf, settings: Settings, neural: NeuralSettings) -> Result<Self, String> {
         super::inverse::check_views(&views, shape, &settings)?;
         neural.validate()?;
-        if settings.albedo.is_some() || settings.environment.is_some() {
-            return Err("an albedo grid or an environment map is optimized with grid shapes only".into());
+        if settings.albedo.is_some() || settings.environment.is_some() || !settings.params.is_empty() {
+            return Err("an albedo grid, an environment map or named parameters are optimized with grid shapes only".into());
         }
         let split = initial.feature_params().end;
         let adam = Self::fresh_adam(&settings, split, initial.param_count() - split);

@@ -47,6 +47,10 @@ pub trait Reconstruction {
     fn environment(&self) -> Option<EnvMap> {
         None
     }
+    /// The named appearance parameters optimized with the shape: (name, values).
+    fn named_params(&self) -> Vec<(String, Vec<f32>)> {
+        Vec::new()
+    }
 }
 
 impl Reconstruction for Optimizer {
@@ -86,6 +90,10 @@ impl Reconstruction for Optimizer {
 
     fn environment(&self) -> Option<EnvMap> {
         Optimizer::environment(self).cloned()
+    }
+
+    fn named_params(&self) -> Vec<(String, Vec<f32>)> {
+        self.param_groups().iter().map(|g| (g.name().to_string(), g.values().to_vec())).collect()
     }
 }
 

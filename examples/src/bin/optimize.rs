@@ -39,9 +39,10 @@ use isopath_estimators::optim::environment::with_environment;
 use isopath_estimators::optim::inverse::{cube_placement, sphere_grid};
 use isopath_estimators::optim::views::{up_vector, Studio};
 use isopath_estimators::optim::{
-    AlbedoSettings, EnvironmentSettings, LearningRate, NeuralOptimizer, NeuralSettings, Optimizer, Reconstruction, Settings, View,
+    AlbedoSettings, EnvironmentSettings, LearningRate, NeuralOptimizer, NeuralSettings, Optimizer, ParamGroupSettings, Reconstruction,
+    Settings, View,
 };
-use isopath_estimators::spec::replace_surface;
+use isopath_estimators::spec::{appearance_values, replace_surface, with_appearance_values, ParamSpec};
 use isopath_estimators::{TermOptions, TermRegistry};
 use isopath_examples::albedo::{albedo_psnr, procedural_albedo, PROCEDURAL_RES};
 use isopath_examples::cli::{at_least, define, positive, term_list};
@@ -261,6 +262,9 @@ struct Keys {
     /// Width and height of the studio's environment maps (`target_environment = procedural`, `optimize_environment`).
     #[arg(long, value_name = "W,H", default_value = "16,8", value_parser = size_list)]
     environment_res: ::std::vec::Vec<usize>,
+    /// Appearance parameters of the scene file optimized with the shape, `;`-separated: `NAME [lr=X] [min=A] [max=B] [start=V]` with NAME as the derivative tool takes it (`albedo:ID`, `specular:ID`, `roughness:ID`, `emitter:ID`); targets are rendered at the scene's values, the optimization starts from `start` (every value; default: the scene's) [default lr 0.05; box: [0, 1] for reflectances, [0.001, 1] for a roughness, [0, ∞) for an emission].
+    #[arg(long, value_name = "LIST")]
+    optimize_params: Option<String>,
     /// Output directory.
     #[arg(long, value_name = "DIR", default_value = "out/optimize")]
     out: String,
@@ -442,7 +446,8 @@ impl Job {
         let albedo = self.get("optimize_albedo") == "true";
         let lighting = self.get("optimize_environment") == "true";
         let env_map = lighting || self.get("target_environment") == "procedural";
-        let rules: [(&[&str], bool, &str); 15] = [
+        let rules: [(&[&str], bool, &str); 16] = [
+            (&["optimize_params"], !has("scene"), "has no effect without `scene`: it names parameters of the scene file (the studio's have no ids)"),
             (&["environment_lr"], !lighting, "has no effect without optimize_environment = true"),
             (&["optimize_environment"], neural && lighting, "is not available with representation = neural (the environment is estimated with a grid shape)"),
             (&["target_environment"], images || has("scene"), "has no effect: it sets the studio's lighting for rendered targets (a scene file brings its own, and views with image= render none)"),
@@ -543,6 +548,7 @@ impl Job {
                 AlbedoSettings { lr: k.albedo_lr, initial: Color::new(start.x, start.y, start.z) }
             }),
             environment: k.optimize_environment.then_some(EnvironmentSettings { lr: k.environment_lr }),
+            params: Vec::new(),
         };
         s.validate()?;
         Ok(s)
@@ -757,6 +763,44 @@ fn build_problem(job: &Job, settings: &Settings) -> Result<Problem, String> {
     Ok(Problem { views, shape, initial, reference, inputs, cameras: eyes, reference_albedo, reference_environment: target_map })
 }
 
+/// The groups of `optimize_params` (`NAME [lr=X] [min=A] [max=B] [start=V]; …`), with
+/// each `start` applied to every view's scene (the targets keep the scene's values).
+fn named_groups(list: &str, views: &mut [View]) -> Result<Vec<ParamGroupSettings>, String> {
+    let mut out = Vec::new();
+    for entry in list.split(';').map(str::trim).filter(|e| !e.is_empty()) {
+        let mut fields = entry.split_whitespace();
+        let name = fields.next().expect("a non-empty entry");
+        let mut g = ParamGroupSettings::new(name, 0.05, &views[0].scene)?;
+        let mut start = None;
+        for f in fields {
+            let (k, v) = f.split_once('=').ok_or_else(|| format!("{name}: '{f}' is not KEY=VALUE (lr, min, max, start)"))?;
+            let x: f64 = v.parse().map_err(|_| format!("{name}: {k}={v} is not a number"))?;
+            match k {
+                "lr" if x > 0.0 && x.is_finite() => g.lr = x,
+                "min" => g.min = x,
+                "max" => g.max = x,
+                "start" if x.is_finite() => start = Some(x),
+                "lr" | "start" => return Err(format!("{name}: {k}={v} is not valid")),
+                _ => return Err(format!("{name}: unknown field '{k}' (lr, min, max, start)")),
+            }
+        }
+        if !(g.min <= g.max) {
+            return Err(format!("{name}: min {} is above max {}", g.min, g.max));
+        }
+        if let Some(x) = start {
+            let Ok(ParamSpec::Appearance(a)) = ParamSpec::parse(name, &views[0].scene) else {
+                unreachable!("checked by ParamGroupSettings::new")
+            };
+            let len = appearance_values(&views[0].scene, a.kind).len();
+            for v in views.iter_mut() {
+                v.scene = with_appearance_values(&v.scene, a.kind, &vec![x.clamp(g.min, g.max); len])?;
+            }
+        }
+        out.push(g);
+    }
+    Ok(out)
+}
+
 /// Write through a temporary file in the same folder, then rename over `path`.
 fn atomic(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
     let name = path.file_name().and_then(|n| n.to_str()).ok_or("bad output name")?;
@@ -805,7 +849,7 @@ fn chamfer(s: &dyn ImplicitSurface, reference: &TriMesh) -> f64 {
 fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
     let t0 = Instant::now();
     let root = cluster.is_root();
-    let settings = job.settings()?;
+    let mut settings = job.settings()?;
     // Read before the targets are rendered, so that a bad file is refused at once.
     let neural_base = job.neural_base()?;
     let out = job.path("out").ok_or("out: no output directory given")?;
@@ -817,7 +861,12 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
             if cluster.size() > 1 { format!(" ({} ranks)", cluster.size()) } else { String::new() }
         );
     }
-    let problem = build_problem(&job, &settings)?;
+    let mut problem = build_problem(&job, &settings)?;
+    let truth_scene = problem.views[0].scene.clone();
+    settings.params = match job.k.optimize_params.as_deref() {
+        Some(list) => named_groups(list, &mut problem.views).map_err(|e| format!("optimize_params: {e}"))?,
+        None => Vec::new(),
+    };
     std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let out_abs = out.canonicalize().map_err(|e| format!("{}: {e}", out.display()))?;
     for input in &problem.inputs {
@@ -1031,6 +1080,15 @@ fn run(job: Job, cluster: &Cluster) -> Result<(), String> {
                 map_relative_rmse(&map, reference)
             );
         }
+    }
+    let short =
+        |v: &[f32]| v.iter().take(3).map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(", ") + if v.len() > 3 { ", …" } else { "" };
+    for (name, values) in opt.named_params() {
+        let Ok(ParamSpec::Appearance(a)) = ParamSpec::parse(&name, &truth_scene) else { continue };
+        let truth: Vec<f32> = appearance_values(&truth_scene, a.kind).iter().map(|&v| v as f32).collect();
+        let err = values.iter().zip(&truth).map(|(a, b)| (a - b).abs() / b.abs().max(1e-6)).fold(0.0f32, f32::max);
+        summary +=
+            &format!("{name}: final ({}) against the targets' ({}): largest relative error {err:.4}\n", short(&values), short(&truth));
     }
     atomic(&out.join("summary.txt"), |p| std::fs::write(p, &summary).map_err(|e| e.to_string()))?;
     print!("{summary}");

@@ -336,3 +336,28 @@ impl ImplicitSurface for Plane {
         out.extend(self.crossing(ray));
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::surface::Ray;
+
+    /// A box's faces are its bounding box's: rays entering through a face (here straight
+    /// and slanted onto the top of a wide slab, jittered over it) must hit the face where
+    /// it is, and line crossings must report both faces of the slab.
+    #[test]
+    fn rays_hit_the_faces_that_bound_a_box() {
+        let slab = BoxSdf::new(DVec3::new(0.0, 0.0, -1.0), DVec3::new(6.0, 6.0, 1.0));
+        let mut crossings = Vec::new();
+        for k in 0..400 {
+            let (x, y) = ((k % 20) as f64 * 0.173 - 1.7, (k / 20) as f64 * 0.131 - 1.3);
+            let dir = DVec3::new(0.01 * (k % 7) as f64, -0.02 * (k % 5) as f64, -1.0).normalize();
+            let ray = Ray::new(DVec3::new(x, y, 2.0), dir);
+            let hit = slab.first_hit(&ray, 0.0, 10.0).unwrap_or_else(|| panic!("ray {k} misses the top face"));
+            let p = ray.at(hit.t);
+            assert!(p.z.abs() < 1e-6, "ray {k} hits at z = {}", p.z);
+            slab.line_crossings(&Ray::new(DVec3::new(x, y, 2.0), DVec3::NEG_Z), &mut crossings);
+            assert_eq!(crossings.len(), 2, "ray {k}: the top and the bottom face");
+        }
+    }
+}

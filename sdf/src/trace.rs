@@ -392,7 +392,7 @@ fn segment_bounds<S: ImplicitSurface + ?Sized>(s: &S, ray: &Ray, t0: f64, t1: f6
 /// [`ImplicitSurface::lipschitz_bound`] and [`ImplicitSurface::hessian_bound`]
 /// over the bounding box of the clipped segment.
 pub fn generic_first_hit<S: ImplicitSurface + ?Sized>(s: &S, ray: &Ray, tmin: f64, tmax: f64) -> Option<RayHit> {
-    let (t0, t1) = s.bounding_box().clip_ray(ray.origin, ray.dir, tmin, tmax)?;
+    let (t0, t1) = search_box(s).clip_ray(ray.origin, ray.dir, tmin, tmax)?;
     let (lip, hess) = segment_bounds(s, ray, t0, t1);
     let lf = SurfaceLine { s, ray: *ray };
     let mut se = Searcher::new(&s.trace_params(), &lf, t0, ray.dir.length());
@@ -405,10 +405,18 @@ pub fn generic_first_hit<S: ImplicitSurface + ?Sized>(s: &S, ray: &Ray, tmin: f6
     }
 }
 
+/// The box the generic ray queries search: the bounding box grown by four minimum steps.
+/// A surface may lie on its bounding box (a box's faces are its box's): clipped to the
+/// box itself, a ray would start on the surface, or a rounding error inside it, and miss
+/// the face it enters through; from a little outside it sees the crossing.
+fn search_box<S: ImplicitSurface + ?Sized>(s: &S) -> Aabb {
+    s.bounding_box().grown(4.0 * s.trace_params().min_step)
+}
+
 /// [`ImplicitSurface::line_crossings`] for any surface (see [`generic_first_hit`]).
 pub fn generic_line_crossings<S: ImplicitSurface + ?Sized>(s: &S, ray: &Ray, out: &mut Vec<RayHit>) {
     out.clear();
-    let Some((t0, t1)) = s.bounding_box().clip_ray(ray.origin, ray.dir, f64::NEG_INFINITY, f64::INFINITY) else {
+    let Some((t0, t1)) = search_box(s).clip_ray(ray.origin, ray.dir, f64::NEG_INFINITY, f64::INFINITY) else {
         return;
     };
     let (lip, hess) = segment_bounds(s, ray, t0, t1);

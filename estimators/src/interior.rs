@@ -224,7 +224,7 @@ pub fn replay_path<'t>(
         let (wo, geometric) = if c.dist.is_finite() {
             // A translated point or spot light: its position on the tape, y + Σ τ_k e_k.
             let mut light = constant(c.p);
-            for m in space.motions_of_light(c.emitter) {
+            for m in space.motions_of_light(c.emitter).filter(|m| !m.rotation) {
                 light = light + constant(m.axis) * tape.param(0.0, &[(m.first, 1.0)]);
             }
             let d = light - x;
@@ -237,8 +237,13 @@ pub fn replay_path<'t>(
                 Emitter::Spot(spot) => {
                     // The recorded value is I f(θ)/r² at the recorded point: scale by the
                     // ratio of f/r² at the moving point to its detached value.
+                    // A rotated spot: its cone axis on the tape, a + Σ α_k (e_k × a).
+                    let mut axis = constant(spot.frame.n);
+                    for m in space.motions_of_light(c.emitter).filter(|m| m.rotation) {
+                        axis = axis + constant(m.axis.cross(spot.frame.n)) * tape.param(0.0, &[(m.first, 1.0)]);
+                    }
                     let r2 = d.length_squared();
-                    let g = spot.falloff(-d) / r2;
+                    let g = spot.falloff_about(axis, -d) / r2;
                     if g.value() <= 0.0 {
                         continue;
                     }

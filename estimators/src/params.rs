@@ -89,15 +89,20 @@ pub struct AppearanceBlock {
     pub len: u32,
 }
 
-/// The translation of a point or spot light along a unit axis: one parameter that moves
-/// an emitter, not a surface. The interior term follows it through the connections to
-/// the light, the secondary term through its shadows' source endpoint (V_eff, (M24)).
+/// The translation of a point or spot light along a unit axis, or the rotation of a
+/// spot about an axis through its position: one parameter that moves an emitter, not a
+/// surface. The interior term follows it through the connections to the light; a
+/// translation also moves the light's shadows, which the secondary term follows through
+/// their source endpoint (V_eff, (M24)). A rotation moves no shadow and no discontinuity
+/// (the spot's falloff is continuous): interior only.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LightMotion {
-    /// The emitter (a point or spot light).
+    /// The emitter (a point or spot light; a spot for a rotation).
     pub emitter: u32,
-    /// Unit translation axis.
+    /// Unit translation or rotation axis.
     pub axis: DVec3,
+    /// Whether the motion is a rotation (radians) rather than a translation.
+    pub rotation: bool,
     /// Index of the parameter in the global vector.
     pub first: u32,
 }
@@ -164,9 +169,23 @@ impl ParamSpace {
     /// Translate point or spot light `emitter` along `axis` (normalized here); returns the
     /// motion.
     pub fn add_light_translation(&mut self, emitter: u32, axis: DVec3) -> LightMotion {
-        let m = LightMotion { emitter, axis: axis.normalize(), first: self.reserve(1) };
+        let m = LightMotion { emitter, axis: axis.normalize(), rotation: false, first: self.reserve(1) };
         self.lights.push(m);
         m
+    }
+
+    /// Rotate spot light `emitter` about `axis` (normalized here) through its position;
+    /// returns the motion.
+    pub fn add_light_rotation(&mut self, emitter: u32, axis: DVec3) -> LightMotion {
+        let m = LightMotion { emitter, axis: axis.normalize(), rotation: true, first: self.reserve(1) };
+        self.lights.push(m);
+        m
+    }
+
+    /// Whether any light is translated (moving its shadows).
+    #[inline]
+    pub fn translates_any_light(&self) -> bool {
+        self.lights.iter().any(|m| !m.rotation)
     }
 
     /// The light motions, in the order they were added.

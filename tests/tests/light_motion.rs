@@ -2,7 +2,8 @@
 //! term's connections to the moved light, and the shadow of a sphere out of the camera's
 //! view moves through the secondary term's terminator curves, whose source endpoint
 //! moves (the −(d/(s+d)) n_B·ẋ_S term of V_eff). Each against finite differences, then
-//! each term alone fails where the other carries the derivative.
+//! each term alone fails where the other carries the derivative. A spot's rotation has
+//! the interior term alone.
 
 use std::sync::Arc;
 
@@ -76,12 +77,31 @@ fn each_term_alone_misses_part_of_it() {
     }
 }
 
+/// A spot turned about axes through its position: its falloff sweeps the floor, no
+/// shadow moves (the light stays where it is) and the falloff has no edge (it is
+/// continuous at the cutoff), so the interior term is the whole derivative and the
+/// secondary term is not prepared.
+#[test]
+fn a_rotated_spot_matches_fd_with_the_interior_term_alone() {
+    let scene = lit_by(spot());
+    for spec in ["light:lamp:rotate:z", "light:lamp:rotate:x"] {
+        let parsed = ParamSpec::parse(spec, &scene).unwrap();
+        check_spec_fd(spec, &scene, &parsed, &FdSettings { h: 1e-3, ..settings("all") });
+        let (space, selected) = parsed.space(&scene);
+        let dir = move |k: u32| if selected.contains(&k) { 1.0 } else { 0.0 };
+        let d = isopath_estimators::derivative_image(&isopath_estimators::Context::new(&scene, &space, 2, 1), &terms("all"), &dir);
+        let ran: Vec<&str> = d.reports.iter().filter(|r| r.ran).map(|r| r.name.as_str()).collect();
+        assert_eq!(ran, ["interior"], "{spec}");
+    }
+}
+
 #[test]
 fn lights_that_cannot_move_are_refused_by_name() {
     let scene = lit_by(point());
     let err = |s: &str| ParamSpec::parse(s, &scene).err().unwrap_or_else(|| panic!("{s} should be refused"));
     assert!(err("light:nowhere:translate:x").contains("no emitter with id 'nowhere'"));
-    assert!(err("light:lamp:rotate:x").contains("light:ID:translate:x|y|z"));
+    assert!(err("light:lamp:spin:x").contains("light:ID:translate:x|y|z"));
+    assert!(err("light:lamp:rotate:x").contains("a rotation changes nothing"));
     assert!(err("light:lamp:translate:w").contains("unknown axis"));
     let mut bdpt = scene.clone();
     bdpt.set_integrator(isopath_render::scene::IntegratorKind::Bdpt);

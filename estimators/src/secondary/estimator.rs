@@ -198,7 +198,7 @@ impl SecondaryTerm {
         }
         // Every implicit surface can carry a boundary once anything moves: a static
         // occluder still moves relative to a moving receiver or source (V_S, V_D terms).
-        let moves_light = ctx.space.moves_any_light();
+        let moves_light = ctx.space.translates_any_light();
         if !(0..scene.shapes.len()).any(|i| ctx.space.moves(i)) && !moves_light {
             return None;
         }
@@ -482,7 +482,7 @@ impl PreparedSecondary<'_> {
             if let Some(k) = light.filter(|_| seg.source_dist.is_finite()) {
                 let d = (seg.det.p - p).length();
                 let coef_s = d / (seg.source_dist + d);
-                for m in self.ctx.space.motions_of_light(k) {
+                for m in self.ctx.space.motions_of_light(k).filter(|m| !m.rotation) {
                     let w = -coef_s * seg.n.dot(m.axis);
                     pairs.push((m.first, [w, w]));
                 }

@@ -7,7 +7,8 @@
 //! parameter, which moves nothing and has only an interior term: `albedo:ID[:r|g|b]`,
 //! `specular:ID[:r|g|b]`, `roughness:ID` (of shape ID's BSDF) or `emitter:ID[:r|g|b]`
 //! (an emitter's `id`, or the area emitter on shape ID), or a point or spot light's
-//! translation `light:ID:translate:x|y|z` — with the
+//! translation `light:ID:translate:x|y|z` or a spot's rotation `light:ID:rotate:x|y|z` —
+//! with the
 //! selected terms (default: all the scene needs), or with `--fd H` the central finite
 //! difference (I(π + H) − I(π − H)) / 2H of two renders with the same random numbers.
 //! Writes OUT.exr (signed f32 RGB) and, beside it, OUT.png in a diverging colour map
@@ -48,7 +49,7 @@ struct Args {
     #[arg(value_name = "SCENE.xml")]
     scene: PathBuf,
     /// The parameter: translate:ID:x|y|z, rotate:ID:x|y|z, offset:ID, voxel:ID:i,j,k, albedo:ID[:r|g|b],
-    /// specular:ID[:r|g|b], roughness:ID, emitter:ID[:r|g|b] or light:ID:translate:x|y|z (ID: a shape's id, or an emitter's).
+    /// specular:ID[:r|g|b], roughness:ID, emitter:ID[:r|g|b], light:ID:translate:x|y|z or light:ID:rotate:x|y|z (ID: a shape's id, or an emitter's).
     #[arg(long, value_name = "SPEC")]
     param: String,
     /// Samples per pixel of every term, set by hand [default: chosen per term for --error; the scene file's sampler with --fd].

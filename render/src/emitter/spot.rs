@@ -51,11 +51,18 @@ impl SpotLight {
     #[inline]
     pub fn falloff<T: Real>(&self, d: Vector3<T>) -> T {
         let a = self.frame.n;
+        self.falloff_about(Vector3::new(T::from_f64(a.x), T::from_f64(a.y), T::from_f64(a.z)), d)
+    }
+
+    /// f(θ) for the direction `d` about the unit cone axis `axis` in place of the spot's
+    /// own (a rotated spot on the tape: f depends on its frame through the axis only).
+    #[inline]
+    pub fn falloff_about<T: Real>(&self, axis: Vector3<T>, d: Vector3<T>) -> T {
         let len = d.length();
         if len.value() <= 0.0 {
             return T::zero();
         }
-        let cos = (d.x * T::from_f64(a.x) + d.y * T::from_f64(a.y) + d.z * T::from_f64(a.z)) / len;
+        let cos = d.dot(axis) / (len * axis.length());
         if cos.value() <= self.cos_cutoff {
             T::zero()
         } else if cos.value() >= self.cos_beam {

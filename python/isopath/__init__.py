@@ -63,7 +63,8 @@ __all__ = [
 class Parameter(NamedTuple):
     """One differentiable parameter of a scene: its name (what ``set``, ``get``,
     ``derivative`` and ``gradient`` take), its kind ("grid", "translate", "rotate",
-    "offset", or the appearance kinds "albedo", "specular", "roughness", "emitter") and
+    "offset", the appearance kinds "albedo", "specular", "roughness", "emitter", or
+    "light_translate", "light_rotate") and
     the shape of its value (``(nz, ny, nx)`` for grids, ``()`` for scalars, ``(3,)`` for
     a colour, ``(h, w, 3)`` for a bitmap, ``(nz, ny, nx, 3)`` for a volume texture)."""
 

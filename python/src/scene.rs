@@ -23,7 +23,7 @@ use isopath_autodiff::GradBuffer;
 use isopath_estimators::driver::SHARDS;
 use isopath_estimators::perturb::Perturbed;
 use isopath_estimators::spec::{
-    appearance_shape, appearance_values, with_appearance_values, with_geometry_of, AppearanceSpec, ParamSpec, SpecTarget,
+    appearance_shape, appearance_values, with_appearance_values, with_geometry_of, AppearanceSpec, LightSpec, ParamSpec, SpecTarget,
 };
 use isopath_estimators::AppearanceKind;
 use isopath_estimators::{
@@ -61,6 +61,9 @@ enum Param {
     /// An appearance parameter (`albedo:ID`, `emitter:ID`, …): the whole block, or with
     /// a channel or texel (derivative images only).
     Appearance(AppearanceSpec),
+    /// A light's translation or a spot's rotation (`light:ID:translate:x`), a
+    /// displacement from the loaded pose.
+    Light(LightSpec),
 }
 
 impl Param {
@@ -98,6 +101,9 @@ pub struct PyScene {
     motions: BTreeMap<(usize, Motion), f64>,
     /// Appearance values set (whole blocks, in the parameter vector's layout).
     appearance: Vec<(AppearanceKind, Vec<f64>)>,
+    /// Light displacements from the loaded pose (translations, then rotations, in the
+    /// order they were first set).
+    lights: Vec<(LightSpec, f64)>,
     /// `base` with the values applied (film and sampler always current; the shapes only
     /// when `stale` is false).
     current: Scene,
@@ -118,6 +124,7 @@ impl PyScene {
             grids: BTreeMap::new(),
             motions: BTreeMap::new(),
             appearance: Vec::new(),
+            lights: Vec::new(),
             stale: false,
             last_seconds: 0.0,
         }
@@ -151,9 +158,7 @@ impl PyScene {
             match ParamSpec::parse(name, &self.base).map_err(|e| value_error(format!("{e}; or ID.grid for every value of a grid")))? {
                 ParamSpec::Geometry(g) => g,
                 ParamSpec::Appearance(a) => return Ok(Param::Appearance(a)),
-                ParamSpec::Light(_) => {
-                    return Err(value_error(format!("{name}: a light's motion is not exposed to Python yet (use the derivative command)")))
-                }
+                ParamSpec::Light(l) => return Ok(Param::Light(l)),
             };
         Ok(match spec.target {
             SpecTarget::Voxel(j) => Param::Voxel(spec.shape, j),
@@ -220,6 +225,9 @@ impl PyScene {
         for (kind, values) in &self.appearance {
             scene = with_appearance_values(&scene, *kind, values).expect("checked when set");
         }
+        for (light, amount) in &self.lights {
+            scene = light.perturbed_scene(&scene, *amount);
+        }
         self.current = scene;
     }
 
@@ -231,6 +239,16 @@ impl PyScene {
         for p in params {
             let shape = match p {
                 Param::Grid(s) | Param::Motion(s, ..) | Param::Voxel(s, _) => *s,
+                Param::Light(l) => {
+                    l.check_differentiable(&self.current).map_err(value_error)?;
+                    let m = if l.rotation {
+                        space.add_light_rotation(l.emitter, l.axis)
+                    } else {
+                        space.add_light_translation(l.emitter, l.axis)
+                    };
+                    blocks.push((m.first, 1));
+                    continue;
+                }
                 Param::Appearance(a) => {
                     a.check_differentiable(&self.current).map_err(value_error)?;
                     let b = match a.kind {
@@ -253,7 +271,7 @@ impl PyScene {
                     ParamKind::Offset => space.add_offset(s),
                     ParamKind::GridValues => unreachable!(),
                 },
-                Param::Appearance(_) => unreachable!("handled above"),
+                Param::Appearance(_) | Param::Light(_) => unreachable!("handled above"),
             };
             blocks.push((block.first, block.len));
         }
@@ -346,6 +364,16 @@ impl PyScene {
             }
             out.push((format!("offset:{}", s.name), "offset".to_string(), vec![]));
         }
+        for name in self.base.emitter_names.iter().filter(|n| !n.is_empty()) {
+            for (motion, kind) in [("translate", "light_translate"), ("rotate", "light_rotate")] {
+                for a in ["x", "y", "z"] {
+                    let spec = format!("light:{name}:{motion}:{a}");
+                    if ParamSpec::parse(&spec, &self.base).is_ok() {
+                        out.push((spec, kind.to_string(), vec![]));
+                    }
+                }
+            }
+        }
         for name in self.base.shapes.iter().map(|s| s.name.as_str()).chain(self.base.emitter_names.iter().map(String::as_str)) {
             if name.is_empty() {
                 continue;
@@ -402,6 +430,16 @@ impl PyScene {
                 self.motions.insert((shape, motion), v);
             }
             Param::Voxel(..) => return Err(value_error(format!("{name}: set one voxel through ID.grid"))),
+            Param::Light(l) => {
+                let v: f64 = value.extract().map_err(|_| value_error(format!("{name}: expected a float")))?;
+                if !v.is_finite() {
+                    return Err(value_error(format!("{name}: {v} is not finite")));
+                }
+                match self.lights.iter_mut().find(|(k, _)| *k == l) {
+                    Some(entry) => entry.1 = v,
+                    None => self.lights.push((l, v)),
+                }
+            }
             Param::Appearance(a) => {
                 if !Param::whole(&a) {
                     return Err(value_error(format!("{name}: set the whole parameter (without a channel or texel)")));
@@ -436,6 +474,7 @@ impl PyScene {
             }
             Param::Motion(shape, motion, _) => Ok(self.motions.get(&(shape, motion)).copied().unwrap_or(0.0).into_pyobject(py)?.into_any()),
             Param::Voxel(..) => Err(value_error(format!("{name}: read one voxel from ID.grid"))),
+            Param::Light(l) => Ok(self.lights.iter().find(|(k, _)| *k == l).map_or(0.0, |e| e.1).into_pyobject(py)?.into_any()),
             Param::Appearance(a) if !Param::whole(&a) => Err(value_error(format!("{name}: read the whole parameter"))),
             Param::Appearance(a) => {
                 let set = self.appearance.iter().find(|(k, _)| *k == a.kind).map(|(_, v)| v.clone());
@@ -525,7 +564,7 @@ impl PyScene {
             }
             (Param::Grid(_), None) => return Err(value_error(format!("{param}: give a direction (an array shaped like the grid)"))),
             (Param::Voxel(_, j), None) => d[first + j] = 1.0,
-            (Param::Motion(..), None) => d[first] = 1.0,
+            (Param::Motion(..) | Param::Light(_), None) => d[first] = 1.0,
             (_, Some(_)) => return Err(value_error(format!("{param}: a direction is taken only with ID.grid"))),
         }
         let terms = Self::terms(terms, TermOptions::images(), boundary_scale)?;
@@ -619,7 +658,11 @@ impl PyScene {
             self.current.film.height,
             self.base.shapes.len(),
             if ids.is_empty() { String::new() } else { format!(": {}", ids.join(", ")) },
-            if self.grids.is_empty() && self.motions.is_empty() && self.appearance.is_empty() { "" } else { ", values set" }
+            if self.grids.is_empty() && self.motions.is_empty() && self.appearance.is_empty() && self.lights.is_empty() {
+                ""
+            } else {
+                ", values set"
+            }
         )
     }
 }

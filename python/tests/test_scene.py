@@ -188,3 +188,25 @@ def test_appearance_parameters_are_listed_set_read_and_differentiated(root):
     assert g["albedo:ball"].shape == (3,)
     dg = scene.derivative("albedo:ball:g", spp=8, seed=2, terms="interior")
     assert g["albedo:ball"][1] == pytest.approx(float((dg.astype(np.float64) * adjoint).sum()), rel=1e-4, abs=1e-6)
+
+
+LIGHTS_SCENE = "examples/scenes/lights/spot_floor.xml"
+
+
+def test_a_light_motion_is_listed_set_and_differentiated(root):
+    scene = isopath.load(root / LIGHTS_SCENE, res=16)
+    names = {p.name: p for p in isopath.parameters(scene)}
+    moving = [n for n in names if n.startswith("light:")]
+    assert moving, "the spot is named"
+    name = next(n for n in moving if ":translate:x" in n)
+    before = scene.render(spp=4, seed=3)
+    scene.set(name, 0.1)
+    assert scene.get(name) == pytest.approx(0.1)
+    assert not np.array_equal(scene.render(spp=4, seed=3), before)
+    scene.set(name, 0.0)
+    assert np.array_equal(scene.render(spp=4, seed=3), before)
+    rng = np.random.default_rng(4)
+    adjoint = rng.standard_normal((16, 16, 3)).astype(np.float32)
+    g = scene.gradient(adjoint, params=[name], spp=8, seed=2, terms="interior")[name]
+    d = scene.derivative(name, spp=8, seed=2, terms="interior")
+    assert g == pytest.approx(float((d.astype(np.float64) * adjoint).sum()), rel=1e-4, abs=1e-6)

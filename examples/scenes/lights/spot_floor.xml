@@ -30,7 +30,7 @@
         <float name="radius" value="0.3"/>
         <bsdf type="diffuse"><rgb name="reflectance" value="0.7, 0.6, 0.5"/></bsdf>
     </shape>
-    <emitter type="spot">
+    <emitter type="spot" id="spot">
         <transform name="to_world">
             <lookat origin="0.6, -0.4, 1.8" target="0, 0.1, 0" up="0, 0, 1"/>
         </transform>

@@ -29,7 +29,6 @@ use isopath_estimators::AppearanceKind;
 use isopath_estimators::{
     derivative_image, derivative_image_auto, gradient, AllocationSettings, Context, Goal, ParamKind, ParamSpace, TermOptions, TermRegistry,
 };
-use isopath_render::bsdf::BsdfParam;
 use isopath_render::shape::{Geometry, Shape};
 use isopath_render::{render, xml, RenderOptions, Scene};
 use isopath_sdf::{GridSdf, ImplicitSurface, Interp};
@@ -64,13 +63,6 @@ enum Param {
     /// A light's translation or a spot's rotation (`light:ID:translate:x`), a
     /// displacement from the loaded pose.
     Light(LightSpec),
-}
-
-impl Param {
-    /// Whether an appearance name selects its whole block (what set, get and gradient take).
-    fn whole(a: &AppearanceSpec) -> bool {
-        a.texel.is_none() && (a.channels.len() == 3 || matches!(a.kind, AppearanceKind::Bsdf { param: BsdfParam::Alpha, .. }))
-    }
 }
 
 fn axis_index(e: DVec3) -> usize {
@@ -441,7 +433,7 @@ impl PyScene {
                 }
             }
             Param::Appearance(a) => {
-                if !Param::whole(&a) {
+                if !a.is_whole() {
                     return Err(value_error(format!("{name}: set the whole parameter (without a channel or texel)")));
                 }
                 let values: Vec<f64> = if let Ok(v) = value.extract::<f64>() {
@@ -475,7 +467,7 @@ impl PyScene {
             Param::Motion(shape, motion, _) => Ok(self.motions.get(&(shape, motion)).copied().unwrap_or(0.0).into_pyobject(py)?.into_any()),
             Param::Voxel(..) => Err(value_error(format!("{name}: read one voxel from ID.grid"))),
             Param::Light(l) => Ok(self.lights.iter().find(|(k, _)| *k == l).map_or(0.0, |e| e.1).into_pyobject(py)?.into_any()),
-            Param::Appearance(a) if !Param::whole(&a) => Err(value_error(format!("{name}: read the whole parameter"))),
+            Param::Appearance(a) if !a.is_whole() => Err(value_error(format!("{name}: read the whole parameter"))),
             Param::Appearance(a) => {
                 let set = self.appearance.iter().find(|(k, _)| *k == a.kind).map(|(_, v)| v.clone());
                 let values = set.unwrap_or_else(|| appearance_values(&self.base, a.kind));
@@ -606,7 +598,7 @@ impl PyScene {
         if let Some(i) = parsed.iter().position(|p| matches!(p, Param::Voxel(..))) {
             return Err(value_error(format!("{}: the gradient of one voxel is an entry of ID.grid's", params[i])));
         }
-        if let Some(i) = parsed.iter().position(|p| matches!(p, Param::Appearance(a) if !Param::whole(a))) {
+        if let Some(i) = parsed.iter().position(|p| matches!(p, Param::Appearance(a) if !a.is_whole())) {
             return Err(value_error(format!("{}: a gradient is of the whole parameter (without a channel or texel)", params[i])));
         }
         let (w, h) = self.film();

@@ -95,6 +95,13 @@ impl Color {
     pub fn luminance(self) -> f64 {
         0.212671 * self.r + 0.715160 * self.g + 0.072169 * self.b
     }
+    /// This colour with `amount` added to the channels `channels` (0 R, 1 G, 2 B): a
+    /// finite-difference step along some channels.
+    pub fn with_added(self, channels: std::ops::Range<usize>, amount: f64) -> Color {
+        let mut a = self.to_array();
+        channels.for_each(|k| a[k] += amount);
+        Color::new(a[0], a[1], a[2])
+    }
 }
 
 impl<T: Real> Add for Rgb<T> {

@@ -42,9 +42,7 @@ impl ParamGroupSettings {
 /// The block `name` names in `scene`, refused unless it is a whole appearance block.
 fn parse_whole(name: &str, scene: &Scene) -> Result<AppearanceKind, String> {
     match ParamSpec::parse(name, scene)? {
-        ParamSpec::Appearance(a)
-            if a.texel.is_none() && (a.channels.len() == 3 || matches!(a.kind, AppearanceKind::Bsdf { param: BsdfParam::Alpha, .. })) =>
-        {
+        ParamSpec::Appearance(a) if a.is_whole() => {
             a.check_differentiable(scene)?;
             Ok(a.kind)
         }

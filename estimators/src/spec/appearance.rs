@@ -27,6 +27,14 @@ pub struct AppearanceSpec {
     pub channels: Range<u32>,
 }
 
+impl AppearanceSpec {
+    /// Whether the name selects its whole block (no texel, every channel; a roughness
+    /// has one): what can be set, read back, optimized or asked for a gradient.
+    pub fn is_whole(&self) -> bool {
+        self.texel.is_none() && (self.channels.len() == 3 || matches!(self.kind, AppearanceKind::Bsdf { param: BsdfParam::Alpha, .. }))
+    }
+}
+
 /// The indices of a parameter vector a parameter name selects (each with direction
 /// weight 1): within `block`, laid out `stride` values per texel, the channels
 /// `channels` of texel `texel` (or of every texel).
@@ -209,11 +217,7 @@ impl AppearanceSpec {
     pub fn perturbed_scene(&self, scene: &Scene, amount: f64) -> Scene {
         let mut out = scene.clone();
         let channels = self.channels.start as usize..self.channels.end as usize;
-        let bump = |c: &mut Color| {
-            let mut a = c.to_array();
-            channels.clone().for_each(|k| a[k] += amount);
-            *c = Color::new(a[0], a[1], a[2]);
-        };
+        let bump = |c: &mut Color| *c = c.with_added(channels.clone(), amount);
         let bump_texels = |data: &mut [[f32; 3]]| {
             for (t, v) in data.iter_mut().enumerate() {
                 if self.texel.is_none_or(|s| s as usize == t) {

@@ -120,13 +120,7 @@ impl Bsdf {
     /// the BSDF itself depends on a colour here (the coating tables depend on α and η).
     pub fn perturbed(&self, param: BsdfParam, channels: std::ops::Range<usize>, amount: f64) -> Result<Bsdf, String> {
         self.supports_param(param)?;
-        let bump = |c: &mut Color| {
-            let mut a = c.to_array();
-            for ch in channels.clone() {
-                a[ch] += amount;
-            }
-            *c = Color::new(a[0], a[1], a[2]);
-        };
+        let bump = |c: &mut Color| *c = c.with_added(channels.clone(), amount);
         let mut out = self.clone();
         match (&mut out.model, param) {
             (BsdfModel::Diffuse(m), BsdfParam::Reflectance) => bump(&mut m.reflectance),

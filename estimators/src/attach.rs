@@ -10,7 +10,11 @@
 //!   derivative has a Hessian part through x and a direct part ∂∇φ/∂π); area factor
 //!   J = 1 + κ(p) t with κ = (tr H − nᵀHn)/|∇φ| (paper eq. 17);
 //! - **camera-ray form** ([`attach_ray_point`]), for the first vertex: x = o + t d along
-//!   the fixed camera ray, ∂t/∂π_j = −(∂φ/∂π_j)/(∇φ·d), no area factor.
+//!   the fixed camera ray, ∂t/∂π_j = −(∂φ/∂π_j)/(∇φ·d), no area factor;
+//! - **moving camera ray** ([`attach_camera_point`]), for the first vertex when the
+//!   camera moves (docs/math.md "Camera motion", (M58)): x = o(π) + t d(π) on any
+//!   shape, t = n·(p − o)/(n·d) the hit of the moving ray with the tangent plane at p
+//!   (exact to first order), plus the surface's own motion on a moving implicit surface.
 //!
 //! The boundary estimators must use the same motions for their endpoints (docs/math.md (M24)).
 
@@ -65,14 +69,69 @@ fn attach_parameters<'t>(
     hess: DMat3,
     partials: &Stencil,
 ) -> Vector3<Var<'t>> {
+    let g = gradient_at(tape, x, grad, hess);
+    let rows = partials.as_slice().iter().map(|e| (e.index as u32, [t_factor * e.weight, e.grad.x, e.grad.y, e.grad.z]));
+    tape.add_param_partials([t, g.x, g.y, g.z], rows);
+    g
+}
+
+/// ∇φ at the recorded point x on the tape, to first order: value `grad`, partials to x
+/// the rows of the Hessian `hess`.
+fn gradient_at<'t>(tape: &'t Tape, x: Vector3<Var<'t>>, grad: DVec3, hess: DMat3) -> Vector3<Var<'t>> {
     let comp = |k: usize| {
         let row = hess.row(k);
         tape.node(grad[k], &[(x.x, row.x), (x.y, row.y), (x.z, row.z)], &[])
     };
-    let g = Vector3::new(comp(0), comp(1), comp(2));
-    let rows = partials.as_slice().iter().map(|e| (e.index as u32, [t_factor * e.weight, e.grad.x, e.grad.y, e.grad.z]));
-    tape.add_param_partials([t, g.x, g.y, g.z], rows);
-    g
+    Vector3::new(comp(0), comp(1), comp(2))
+}
+
+/// What [`attach_camera_point`] needs of an implicit surface at the hit: ∇φ, its
+/// Hessian, and the partials of the surface's own parameters (empty when it is static).
+pub struct ImplicitAtHit<'s> {
+    /// ∇φ at the hit.
+    pub grad: DVec3,
+    /// The Hessian of φ there.
+    pub hess: DMat3,
+    /// [`ParamSpace::partials_at`](crate::ParamSpace::partials_at) at the hit.
+    pub partials: &'s Stencil,
+}
+
+/// Attach the first vertex to its moving camera ray `origin + t dir` (both on the tape,
+/// [`crate::camera_motion::camera_ray`]), recorded at `p` with unit geometric normal `n`
+/// (docs/math.md (M58)): t = n·(p − o)/(n·d), which is the recorded distance at the
+/// recorded pose and moves as the ray's hit with the tangent plane at p. On an implicit
+/// surface the normal follows the point through the Hessian, and a moving surface adds
+/// its own ∂t/∂π_j = −(∂φ/∂π_j)/(∇φ·d); elsewhere the geometric normal is the recorded
+/// one (flat primitives and triangles; a smooth mesh's shading normal is the caller's).
+/// A grazing ray (|n·d| below [`MIN_GRADIENT_NORM`]) attaches the vertex as fixed.
+pub fn attach_camera_point<'t>(
+    tape: &'t Tape,
+    origin: Vector3<Var<'t>>,
+    dir: Vector3<Var<'t>>,
+    p: DVec3,
+    n: DVec3,
+    implicit: Option<ImplicitAtHit<'_>>,
+) -> AttachedVertex<'t> {
+    let d0 = DVec3::from_array(dir.value());
+    let slope = n.dot(d0);
+    let degenerate = implicit.as_ref().is_some_and(|s| s.grad.length() < MIN_GRADIENT_NORM);
+    if slope.abs() < MIN_GRADIENT_NORM || degenerate {
+        return AttachedVertex::fixed(p, n);
+    }
+    let nc = constant(n);
+    let t_plane = nc.dot(constant(p) - origin) / nc.dot(dir);
+    let Some(s) = implicit else {
+        let position = origin + dir * t_plane;
+        return AttachedVertex { position, normal: nc, shading: nc, jacobian: Var::constant(1.0) };
+    };
+    let own = (!s.partials.is_empty()).then(|| tape.input(0.0));
+    let position = origin + dir * own.map_or(t_plane, |own| t_plane + own);
+    let gradient = match own {
+        None => gradient_at(tape, position, s.grad, s.hess),
+        Some(own) => attach_parameters(tape, own, -1.0 / s.grad.dot(d0), position, s.grad, s.hess, s.partials),
+    };
+    let normal = gradient.normalize();
+    AttachedVertex { position, normal, shading: normal, jacobian: Var::constant(1.0) }
 }
 
 /// Attach a vertex in material form. `p` lies on the surface, `grad`/`hess` are ∇φ and H

@@ -50,6 +50,7 @@ impl ForwardPaths {
             && self.moving == moving_shapes(scene, space)
             && !space.has_appearance()
             && !space.moves_any_light()
+            && !space.moves_camera()
     }
 
     /// Whether sample `s` of pixel `pixel` touched a moving surface.

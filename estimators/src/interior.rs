@@ -7,9 +7,11 @@
 //! vertex on a moving implicit surface, or a differentiated material, emitter or light
 //! along it ([`depends_on_parameters`]):
 //!
-//! - the first vertex stays on its camera ray ([`attach_ray_point`]); later vertices on
-//!   moving surfaces are re-attached in material form ([`attach_material_point`]);
-//!   vertices on static geometry are constants;
+//! - the first vertex stays on its camera ray ([`attach_ray_point`]), which itself moves
+//!   with the camera when the camera is differentiated ([`attach_camera_point`], on every
+//!   kind of shape; docs/math.md "Camera motion"); later vertices on moving surfaces are
+//!   re-attached in material form ([`attach_material_point`]); vertices on static
+//!   geometry are constants;
 //! - a BSDF-sampled segment x_{i−1} → x_i contributes f_s·G·J_i / (pdf_ω · detach(|cos θ_i|/r²)),
 //!   whose value is the usual f_s·|cos θ_o|/pdf_ω but which carries the derivative;
 //! - a next-event connection to a light point y contributes
@@ -37,12 +39,14 @@ use isopath_render::emitter::{area_radiance, Emitter};
 use isopath_render::integrator::{PathRecord, PathVertex};
 use isopath_render::math::to_local_frame as to_local;
 use isopath_render::scene::Scene;
+use isopath_render::shape::Geometry;
 use isopath_render::spectrum::{Color, Rgb};
 use isopath_sdf::Stencil;
 use smallvec::SmallVec;
 
 use crate::appearance::{bsdf_eval, emission_factor, emitted, touches_appearance};
-use crate::attach::{attach_material_point, attach_ray_point, constant, AttachedVertex};
+use crate::attach::{attach_camera_point, attach_material_point, attach_ray_point, constant, AttachedVertex, ImplicitAtHit};
+use crate::camera_motion::{camera_ray, mesh_shading_normal};
 use crate::forward::ForwardPaths;
 use crate::params::ParamSpace;
 
@@ -62,10 +66,11 @@ pub fn touches_moving_surface(rec: &PathRecord, space: &ParamSpace) -> bool {
     rec.vertices.iter().any(|v| v.implicit && space.moves(v.shape as usize))
 }
 
-/// Whether the record depends on the parameters at all: a vertex on a moving surface,
-/// or a differentiated material or emitter along it.
+/// Whether the record depends on the parameters at all: a moving camera, a vertex on a
+/// moving surface, or a differentiated material or emitter along it.
 pub fn depends_on_parameters(rec: &PathRecord, space: &ParamSpace) -> bool {
-    touches_moving_surface(rec, space)
+    space.moves_camera()
+        || touches_moving_surface(rec, space)
         || space.moves_any_light() && rec.connections.iter().any(|c| space.motions_of_light(c.emitter).next().is_some())
         || touches_appearance(
             space,
@@ -93,16 +98,70 @@ fn fixed_ray(scene: &Scene, space: &ParamSpace, vertices: &[PathVertex], index: 
     (v.delta_in && chain_fixed).then_some((prev.p, -v.wi))
 }
 
+/// The moving camera ray of a sample: the recorded one and the same on the tape.
+struct CameraRay<'t> {
+    recorded: (DVec3, DVec3),
+    origin: Vector3<Var<'t>>,
+    dir: Vector3<Var<'t>>,
+}
+
+/// The first vertex on its moving camera ray (M58), on any kind of shape.
+fn attach_on_moving_ray<'t>(
+    tape: &'t Tape,
+    scene: &Scene,
+    space: &ParamSpace,
+    v: &PathVertex,
+    ray: &CameraRay<'t>,
+    scratch: &mut InteriorScratch,
+) -> AttachedVertex<'t> {
+    let shape = &scene.shapes[v.shape as usize];
+    match &shape.geometry {
+        Geometry::Implicit { surface, .. } => {
+            let (_, grad, hess) = surface.value_grad_hess(v.p);
+            if space.moves(v.shape as usize) {
+                space.partials_at(v.shape as usize, surface.as_ref(), v.p, grad, hess, &mut scratch.stencil, &mut scratch.partials);
+            } else {
+                scratch.partials.clear();
+            }
+            let at = ImplicitAtHit { grad, hess, partials: &scratch.partials };
+            let mut a = attach_camera_point(tape, ray.origin, ray.dir, v.p, v.n, Some(at));
+            if shape.flip_normals {
+                a.normal = -a.normal;
+            }
+            a.shading = a.normal;
+            a
+        }
+        Geometry::Mesh(mesh) if mesh.has_vertex_normals() => {
+            let mut a = attach_camera_point(tape, ray.origin, ray.dir, v.p, v.n, None);
+            a.shading = constant(v.ns);
+            // The triangle under the recorded point, found again along the recorded ray.
+            let (o, d) = ray.recorded;
+            let t = (v.p - o).dot(d);
+            let window = 1e-6 * t.abs().max(1.0);
+            let tri = mesh.intersect(o, d, d.recip(), t - window, t + window).map(|h| h.tri);
+            if let Some(ns) = tri.and_then(|tri| mesh_shading_normal(mesh, tri, a.position)) {
+                a.shading = if ns.dot(constant(v.ns)).value() < 0.0 { -ns } else { ns };
+            }
+            a
+        }
+        _ => attach_camera_point(tape, ray.origin, ray.dir, v.p, v.n, None),
+    }
+}
+
 fn attach_vertex<'t>(
     tape: &'t Tape,
     scene: &Scene,
     space: &ParamSpace,
     index: usize,
     vertices: &[PathVertex],
-    camera: (DVec3, DVec3),
+    ray: &CameraRay<'t>,
     scratch: &mut InteriorScratch,
 ) -> AttachedVertex<'t> {
+    let camera = ray.recorded;
     let v = &vertices[index];
+    if index == 0 && space.moves_camera() {
+        return attach_on_moving_ray(tape, scene, space, v, ray, scratch);
+    }
     let shape = &scene.shapes[v.shape as usize];
     let surface = match shape.implicit() {
         Some(s) if space.moves(v.shape as usize) => s,
@@ -141,10 +200,11 @@ pub fn replay_path<'t>(
         return None;
     }
     let cam = rec.camera.as_ref()?;
-    let camera = (cam.origin, cam.dir);
+    let (origin, dir) = camera_ray(tape, space, cam.origin, cam.dir);
+    let ray = CameraRay { recorded: (cam.origin, cam.dir), origin, dir };
     let verts: SmallVec<[AttachedVertex<'t>; 8]> =
-        (0..rec.vertices.len()).map(|i| attach_vertex(tape, scene, space, i, &rec.vertices, camera, scratch)).collect();
-    let pos = |i: isize| if i < 0 { constant(cam.origin) } else { verts[i as usize].position };
+        (0..rec.vertices.len()).map(|i| attach_vertex(tape, scene, space, i, &rec.vertices, &ray, scratch)).collect();
+    let pos = |i: isize| if i < 0 { origin } else { verts[i as usize].position };
 
     // Throughput arriving at each vertex, on the tape.
     let mut throughput: SmallVec<[Rgb<Var<'t>>; 8]> = SmallVec::new();
@@ -195,7 +255,8 @@ pub fn replay_path<'t>(
                 // direction is the integration variable and stays fixed. A camera ray
                 // that escapes at once sees the environment itself.
                 let Some(m) = rec.vertices.len().checked_sub(1) else {
-                    total += emitted(tape, scene, space, e.emitter, e.radiance, 1.0, e.dir) * Var::constant(e.mis_weight);
+                    let seen = emitted(tape, scene, space, e.emitter, e.radiance, 1.0, e.dir) * seen_environment(scene, e.emitter, dir);
+                    total += seen * Var::constant(e.mis_weight);
                     continue;
                 };
                 let last = &rec.vertices[m];
@@ -266,6 +327,18 @@ pub fn replay_path<'t>(
     Some([total.r, total.g, total.b])
 }
 
+/// The environment map seen straight along the (rotating) camera ray `dir`, relative to
+/// its recorded value: 1 per channel with the derivative of the map's lookup; exactly 1
+/// for other emitters (uniform, or not seen along a camera ray) and when the camera does
+/// not rotate (`dir` then carries no derivative).
+fn seen_environment<'t>(scene: &Scene, emitter: u32, dir: Vector3<Var<'t>>) -> Rgb<Var<'t>> {
+    let one = Var::constant(1.0);
+    let Emitter::EnvMap(map) = &scene.emitters[emitter as usize] else { return Rgb::new(one, one, one) };
+    let seen = map.eval(dir.normalize());
+    let relative = |c: Var<'t>| if c.value() > 0.0 { c / c.value() } else { one };
+    Rgb::new(relative(seen.r), relative(seen.g), relative(seen.b))
+}
+
 fn ratio(a: f64, b: f64) -> f64 {
     if b == 0.0 {
         0.0
@@ -301,7 +374,7 @@ impl crate::term::DerivativeTerm for InteriorTerm {
 
     fn prepare<'a>(&self, ctx: &'a crate::term::Context<'a>) -> Option<Box<dyn crate::term::PreparedTerm + 'a>> {
         let moves_implicit = ctx.scene.shapes.iter().enumerate().any(|(i, s)| s.is_implicit() && ctx.space.moves(i));
-        if !moves_implicit && !ctx.space.has_appearance() && !ctx.space.moves_any_light() {
+        if !moves_implicit && !ctx.space.has_appearance() && !ctx.space.moves_any_light() && !ctx.space.moves_camera() {
             return None;
         }
         if ctx.scene.integrator.kind == isopath_render::scene::IntegratorKind::Bdpt {
@@ -309,7 +382,10 @@ impl crate::term::DerivativeTerm for InteriorTerm {
         }
         let integrator = isopath_render::integrator::PathIntegrator::from_settings(&ctx.scene.integrator);
         // The record holds `spp` paths per pixel: it cannot serve a per-pixel budget.
-        let forward = ctx.forward.filter(|f| ctx.pixel_spp.is_none() && f.matches(ctx.scene, ctx.space, ctx.spp, ctx.seed));
+        // Under camera motion every sample depends on the parameters: nothing to skip.
+        let forward = ctx
+            .forward
+            .filter(|f| ctx.pixel_spp.is_none() && !ctx.space.moves_camera() && f.matches(ctx.scene, ctx.space, ctx.spp, ctx.seed));
         Some(Box::new(PreparedInterior { ctx, integrator, forward }))
     }
 }

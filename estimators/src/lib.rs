@@ -57,6 +57,7 @@
 pub mod allocate;
 pub mod appearance;
 pub mod attach;
+pub mod camera_motion;
 pub mod coefficients;
 pub mod colormap;
 pub mod driver;
@@ -78,6 +79,6 @@ pub mod validate;
 pub use allocate::{derivative_image_auto, gradient_auto, Allocation, AllocationSettings, Goal};
 pub use driver::{derivative_image, gradient, gradient_after_forward, DerivativeImage, TermReport};
 pub use output::SampleOutput;
-pub use params::{AppearanceBlock, AppearanceKind, LightMotion, ParamBlock, ParamKind, ParamSpace};
+pub use params::{AppearanceBlock, AppearanceKind, CameraMotion, LightMotion, ParamBlock, ParamKind, ParamSpace};
 pub use registry::{builtin_terms, TermOptions, TermRegistry};
 pub use term::{Budget, Context, DerivativeTerm, PreparedTerm, Scaled, TermList};

@@ -107,6 +107,37 @@ pub struct LightMotion {
     pub first: u32,
 }
 
+/// The translation of the camera along a unit world axis, or its rotation (radians)
+/// about a unit world axis through its position: one parameter that moves the sensor.
+/// Every surface point seen through a pixel slides along its moving camera ray (the
+/// interior term re-attaches the first vertex to that ray), and every silhouette and
+/// crease in view moves across the film (the primary term, for implicit surfaces,
+/// meshes and Mitsuba's primitives alike). Nothing else moves, so there is no secondary
+/// term (docs/math.md "Camera motion", (M57)–(M59)).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraMotion {
+    /// Unit translation or rotation axis, in world space.
+    pub axis: DVec3,
+    /// Whether the motion is a rotation rather than a translation.
+    pub rotation: bool,
+    /// Index of the parameter in the global vector.
+    pub first: u32,
+}
+
+impl CameraMotion {
+    /// The velocity of the world point `p` relative to a camera at `camera`, per unit of
+    /// this parameter (M57): moving the camera by δ is moving the world by −δ, so −e for
+    /// a translation along e and −a × (p − c) for a rotation about a through c.
+    #[inline]
+    pub fn relative_velocity(&self, camera: DVec3, p: DVec3) -> DVec3 {
+        if self.rotation {
+            -self.axis.cross(p - camera)
+        } else {
+            -self.axis
+        }
+    }
+}
+
 /// The active parameters of one derivative computation, laid out in one flat vector
 /// (the layout of the `GradBuffer` and of directions for derivative images).
 #[derive(Clone, Debug, Default)]
@@ -114,6 +145,7 @@ pub struct ParamSpace {
     blocks: Vec<ParamBlock>,
     appearance: Vec<AppearanceBlock>,
     lights: Vec<LightMotion>,
+    camera: Vec<CameraMotion>,
     len: u32,
 }
 
@@ -180,6 +212,32 @@ impl ParamSpace {
         let m = LightMotion { emitter, axis: axis.normalize(), rotation: true, first: self.reserve(1) };
         self.lights.push(m);
         m
+    }
+
+    /// Translate the camera along world `axis` (normalized here); returns the motion.
+    pub fn add_camera_translation(&mut self, axis: DVec3) -> CameraMotion {
+        let m = CameraMotion { axis: axis.normalize(), rotation: false, first: self.reserve(1) };
+        self.camera.push(m);
+        m
+    }
+
+    /// Rotate the camera about world `axis` (normalized here) through its position;
+    /// returns the motion.
+    pub fn add_camera_rotation(&mut self, axis: DVec3) -> CameraMotion {
+        let m = CameraMotion { axis: axis.normalize(), rotation: true, first: self.reserve(1) };
+        self.camera.push(m);
+        m
+    }
+
+    /// The camera's motions, in the order they were added.
+    pub fn camera_motions(&self) -> &[CameraMotion] {
+        &self.camera
+    }
+
+    /// Whether the camera moves.
+    #[inline]
+    pub fn moves_camera(&self) -> bool {
+        !self.camera.is_empty()
     }
 
     /// Whether any light is translated (moving its shadows).

@@ -23,7 +23,8 @@ use isopath_autodiff::GradBuffer;
 use isopath_estimators::driver::SHARDS;
 use isopath_estimators::perturb::Perturbed;
 use isopath_estimators::spec::{
-    appearance_shape, appearance_values, with_appearance_values, with_geometry_of, AppearanceSpec, LightSpec, ParamSpec, SpecTarget,
+    appearance_shape, appearance_values, with_appearance_values, with_geometry_of, AppearanceSpec, CameraSpec, LightSpec, ParamSpec,
+    SpecTarget,
 };
 use isopath_estimators::AppearanceKind;
 use isopath_estimators::{
@@ -63,6 +64,9 @@ enum Param {
     /// A light's translation or a spot's rotation (`light:ID:translate:x`), a
     /// displacement from the loaded pose.
     Light(LightSpec),
+    /// The camera's translation or rotation (`camera:translate:x`), a displacement from
+    /// the loaded pose.
+    Camera(CameraSpec),
 }
 
 fn axis_index(e: DVec3) -> usize {
@@ -96,6 +100,8 @@ pub struct PyScene {
     /// Light displacements from the loaded pose (translations, then rotations, in the
     /// order they were first set).
     lights: Vec<(LightSpec, f64)>,
+    /// Camera displacements from the loaded pose, in the order they were first set.
+    camera: Vec<(CameraSpec, f64)>,
     /// `base` with the values applied (film and sampler always current; the shapes only
     /// when `stale` is false).
     current: Scene,
@@ -117,6 +123,7 @@ impl PyScene {
             motions: BTreeMap::new(),
             appearance: Vec::new(),
             lights: Vec::new(),
+            camera: Vec::new(),
             stale: false,
             last_seconds: 0.0,
         }
@@ -151,6 +158,7 @@ impl PyScene {
                 ParamSpec::Geometry(g) => g,
                 ParamSpec::Appearance(a) => return Ok(Param::Appearance(a)),
                 ParamSpec::Light(l) => return Ok(Param::Light(l)),
+                ParamSpec::Camera(c) => return Ok(Param::Camera(c)),
             };
         Ok(match spec.target {
             SpecTarget::Voxel(j) => Param::Voxel(spec.shape, j),
@@ -220,6 +228,9 @@ impl PyScene {
         for (light, amount) in &self.lights {
             scene = light.perturbed_scene(&scene, *amount);
         }
+        for (camera, amount) in &self.camera {
+            scene = camera.perturbed_scene(&scene, *amount);
+        }
         self.current = scene;
     }
 
@@ -238,6 +249,12 @@ impl PyScene {
                     } else {
                         space.add_light_translation(l.emitter, l.axis)
                     };
+                    blocks.push((m.first, 1));
+                    continue;
+                }
+                Param::Camera(c) => {
+                    c.check_differentiable(&self.current).map_err(value_error)?;
+                    let m = if c.rotation { space.add_camera_rotation(c.axis) } else { space.add_camera_translation(c.axis) };
                     blocks.push((m.first, 1));
                     continue;
                 }
@@ -263,7 +280,7 @@ impl PyScene {
                     ParamKind::Offset => space.add_offset(s),
                     ParamKind::GridValues => unreachable!(),
                 },
-                Param::Appearance(_) | Param::Light(_) => unreachable!("handled above"),
+                Param::Appearance(_) | Param::Light(_) | Param::Camera(_) => unreachable!("handled above"),
             };
             blocks.push((block.first, block.len));
         }
@@ -356,6 +373,11 @@ impl PyScene {
             }
             out.push((format!("offset:{}", s.name), "offset".to_string(), vec![]));
         }
+        for (motion, kind) in [("translate", "camera_translate"), ("rotate", "camera_rotate")] {
+            for a in ["x", "y", "z"] {
+                out.push((format!("camera:{motion}:{a}"), kind.to_string(), vec![]));
+            }
+        }
         for name in self.base.emitter_names.iter().filter(|n| !n.is_empty()) {
             for (motion, kind) in [("translate", "light_translate"), ("rotate", "light_rotate")] {
                 for a in ["x", "y", "z"] {
@@ -432,6 +454,16 @@ impl PyScene {
                     None => self.lights.push((l, v)),
                 }
             }
+            Param::Camera(c) => {
+                let v: f64 = value.extract().map_err(|_| value_error(format!("{name}: expected a float")))?;
+                if !v.is_finite() {
+                    return Err(value_error(format!("{name}: {v} is not finite")));
+                }
+                match self.camera.iter_mut().find(|(k, _)| *k == c) {
+                    Some(entry) => entry.1 = v,
+                    None => self.camera.push((c, v)),
+                }
+            }
             Param::Appearance(a) => {
                 if !a.is_whole() {
                     return Err(value_error(format!("{name}: set the whole parameter (without a channel or texel)")));
@@ -467,6 +499,7 @@ impl PyScene {
             Param::Motion(shape, motion, _) => Ok(self.motions.get(&(shape, motion)).copied().unwrap_or(0.0).into_pyobject(py)?.into_any()),
             Param::Voxel(..) => Err(value_error(format!("{name}: read one voxel from ID.grid"))),
             Param::Light(l) => Ok(self.lights.iter().find(|(k, _)| *k == l).map_or(0.0, |e| e.1).into_pyobject(py)?.into_any()),
+            Param::Camera(c) => Ok(self.camera.iter().find(|(k, _)| *k == c).map_or(0.0, |e| e.1).into_pyobject(py)?.into_any()),
             Param::Appearance(a) if !a.is_whole() => Err(value_error(format!("{name}: read the whole parameter"))),
             Param::Appearance(a) => {
                 let set = self.appearance.iter().find(|(k, _)| *k == a.kind).map(|(_, v)| v.clone());
@@ -556,7 +589,7 @@ impl PyScene {
             }
             (Param::Grid(_), None) => return Err(value_error(format!("{param}: give a direction (an array shaped like the grid)"))),
             (Param::Voxel(_, j), None) => d[first + j] = 1.0,
-            (Param::Motion(..) | Param::Light(_), None) => d[first] = 1.0,
+            (Param::Motion(..) | Param::Light(_) | Param::Camera(_), None) => d[first] = 1.0,
             (_, Some(_)) => return Err(value_error(format!("{param}: a direction is taken only with ID.grid"))),
         }
         let terms = Self::terms(terms, TermOptions::images(), boundary_scale)?;
@@ -650,7 +683,12 @@ impl PyScene {
             self.current.film.height,
             self.base.shapes.len(),
             if ids.is_empty() { String::new() } else { format!(": {}", ids.join(", ")) },
-            if self.grids.is_empty() && self.motions.is_empty() && self.appearance.is_empty() && self.lights.is_empty() {
+            if self.grids.is_empty()
+                && self.motions.is_empty()
+                && self.appearance.is_empty()
+                && self.lights.is_empty()
+                && self.camera.is_empty()
+            {
                 ""
             } else {
                 ", values set"

@@ -210,3 +210,21 @@ def test_a_light_motion_is_listed_set_and_differentiated(root):
     g = scene.gradient(adjoint, params=[name], spp=8, seed=2, terms="interior")[name]
     d = scene.derivative(name, spp=8, seed=2, terms="interior")
     assert g == pytest.approx(float((d.astype(np.float64) * adjoint).sum()), rel=1e-4, abs=1e-6)
+
+
+def test_the_camera_pose_is_listed_set_and_differentiated(root):
+    scene = isopath.load(root / LIGHTS_SCENE, res=16)
+    names = {p.name for p in isopath.parameters(scene)}
+    assert {"camera:translate:x", "camera:rotate:y"} <= names
+    before = scene.render(spp=4, seed=3)
+    scene.set("camera:rotate:y", 0.05)
+    assert scene.get("camera:rotate:y") == pytest.approx(0.05)
+    assert not np.array_equal(scene.render(spp=4, seed=3), before)
+    scene.set("camera:rotate:y", 0.0)
+    assert np.array_equal(scene.render(spp=4, seed=3), before)
+    rng = np.random.default_rng(5)
+    adjoint = rng.standard_normal((16, 16, 3)).astype(np.float32)
+    name = "camera:translate:x"
+    g = scene.gradient(adjoint, params=[name], spp=8, seed=2, terms="interior")[name]
+    d = scene.derivative(name, spp=8, seed=2, terms="interior")
+    assert g == pytest.approx(float((d.astype(np.float64) * adjoint).sum()), rel=1e-4, abs=1e-6)

@@ -96,6 +96,15 @@ impl PerspectiveCamera {
         }
     }
 
+    /// The same camera (field of view, aspect, clip planes) placed by `to_world`: the
+    /// sensor at a moved pose.
+    pub fn with_to_world(&self, to_world: Transform) -> Self {
+        let mut moved = PerspectiveCamera::new(to_world, self.fov_x_deg, FovAxis::X, self.aspect);
+        moved.near_clip = self.near_clip;
+        moved.far_clip = self.far_clip;
+        moved
+    }
+
     /// The pinhole position in world space.
     pub fn position(&self) -> DVec3 {
         self.position

@@ -124,6 +124,40 @@ impl ShapeHit {
     }
 }
 
+/// The corners of a `rectangle` placed by `t`, in order around it.
+pub fn rectangle_corners(t: &Transform) -> [DVec3; 4] {
+    [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(x, y)| t.point(DVec3::new(x, y, 0.0)))
+}
+
+/// One of a `cube`'s twelve edges: its ends and its two faces' outward unit normals.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CubeEdge {
+    /// One end.
+    pub a: DVec3,
+    /// The other end.
+    pub b: DVec3,
+    /// The outward normals of the two faces that meet there.
+    pub normals: [DVec3; 2],
+}
+
+/// The twelve edges of a `cube` placed by `t`: each runs along one axis at the corner
+/// signs of the other two, between the faces of those two axes.
+pub fn cube_edges(t: &Transform) -> [CubeEdge; 12] {
+    std::array::from_fn(|i| {
+        let (k, (s1, s2)) = (i / 4, [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)][i % 4]);
+        let (a1, a2) = ((k + 1) % 3, (k + 2) % 3);
+        let (mut lo, mut n1, mut n2) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
+        lo[a1] = s1;
+        lo[a2] = s2;
+        n1[a1] = s1;
+        n2[a2] = s2;
+        let mut hi = lo;
+        lo[k] = -1.0;
+        hi[k] = 1.0;
+        CubeEdge { a: t.point(lo), b: t.point(hi), normals: [t.normal(n1).normalize(), t.normal(n2).normalize()] }
+    })
+}
+
 /// Slab test of a ray against a box: the parameter interval inside it.
 #[inline]
 pub fn ray_box(b: &Aabb, o: DVec3, inv_d: DVec3, tmax: f64) -> Option<(f64, f64)> {

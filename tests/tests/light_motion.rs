@@ -11,7 +11,9 @@ use glam::DVec3;
 use isopath_estimators::spec::ParamSpec;
 use isopath_render::bsdf::Bsdf;
 use isopath_render::emitter::{Emitter, SpotLight};
+use isopath_render::math::Transform;
 use isopath_render::scene::{look_at, Scene, SceneBuilder};
+use isopath_render::shape::Geometry;
 use isopath_render::Color;
 use isopath_sdf::Sphere;
 use isopath_tests::{check_spec_fd, compare, single_surface_scene, terms, FdSettings};
@@ -93,6 +95,30 @@ fn a_rotated_spot_matches_fd_with_the_interior_term_alone() {
         let ran: Vec<&str> = d.reports.iter().filter(|r| r.ran).map(|r| r.name.as_str()).collect();
         assert_eq!(ran, ["interior"], "{spec}");
     }
+}
+
+/// A cube's shadow moves with the light: the secondary term's terminator edges (docs/math.md
+/// (M61)) carry it, since a cube has no implicit terminator curve.
+#[test]
+fn a_mesh_primitive_shadow_follows_a_translated_light() {
+    let extra = |b: &mut SceneBuilder| {
+        let floor = b.add_bsdf(Bsdf::diffuse(Color::splat(0.5)));
+        b.add_horizontal_square(0.0, 2.0, true, floor);
+        let t = glam::DAffine3::from_scale_rotation_translation(
+            DVec3::splat(0.2),
+            glam::DQuat::from_rotation_y(0.6),
+            DVec3::new(0.05, 1.1, 0.0),
+        );
+        b.add_shape(Geometry::Cube(Transform::new(t).unwrap()), floor);
+        let k = b.add_emitter(point());
+        b.name_emitter(k, "lamp");
+    };
+    // The implicit shape of the harness sits under the floor, out of every light path.
+    let hidden = Arc::new(Sphere::new(DVec3::new(0.0, -5.0, 0.0), 0.3));
+    let scene =
+        single_surface_scene(hidden, Color::splat(0.5), (DVec3::new(0.0, 0.6, -1.6), DVec3::new(0.0, 0.0, 0.1), 40.0), 24, 2, &extra);
+    let spec = "light:lamp:translate:x";
+    check_spec_fd(spec, &scene, &ParamSpec::parse(spec, &scene).unwrap(), &settings("all"));
 }
 
 #[test]

@@ -23,6 +23,9 @@ use isopath_render::sampler::SampleStream;
 use isopath_sdf::{ImplicitSurface, Stencil};
 use smallvec::SmallVec;
 
+use glam::DVec3;
+
+use super::edges::EdgeSet;
 use super::silhouette::{leaf_depth, Silhouette};
 use crate::output::SampleOutput;
 use crate::radiance::RayRadiance;
@@ -34,6 +37,11 @@ const BLOCK: usize = 128;
 
 /// Fewest silhouette samples drawn per evaluation.
 const MIN_SAMPLES: usize = 1024;
+
+/// The radiance rays either side of a mesh or primitive edge pass it at this fraction of
+/// its distance (the hits are exact in f64, so the offset can be far smaller than an
+/// implicit surface's).
+const EDGE_OFFSET: f64 = 1e-5;
 
 /// Random-stream tag of this term (keeps its streams apart from the pixel streams).
 const STREAM_TAG: u64 = 0x5052_494d_0000_0000; // "PRIM"
@@ -96,15 +104,17 @@ fn cached_silhouette(previous: &[CacheEntry], surface: &Arc<dyn ImplicitSurface>
 struct ShapeSilhouette {
     shape: usize,
     silhouette: Arc<Silhouette>,
-    /// Probability of choosing this shape for a sample.
-    pick: f64,
 }
 
-/// The term prepared for one camera: the silhouettes of every moving implicit shape.
+/// The term prepared for one camera: the silhouettes of every moving implicit shape (of
+/// every implicit shape when the camera moves), and when the camera moves the edges of
+/// every mesh and primitive.
 pub struct PreparedPrimary<'a> {
     ctx: &'a Context<'a>,
     shapes: Vec<ShapeSilhouette>,
-    /// Cumulative pick probabilities.
+    /// The edges of meshes and primitives (empty unless the camera moves).
+    edges: EdgeSet,
+    /// Cumulative pick probabilities of the sources: the shapes, then the edges.
     cdf: Vec<f64>,
     samples: usize,
     /// ΔL's estimator: the scene's integrator along the fixed camera rays.
@@ -128,12 +138,13 @@ impl DerivativeTerm for PrimaryTerm {
 
     fn prepare<'a>(&self, ctx: &'a Context<'a>) -> Option<Box<dyn PreparedTerm + 'a>> {
         let camera = ctx.scene.camera.position();
+        let camera_moves = ctx.space.moves_camera();
         let mut shapes = Vec::new();
         let mut cache = self.cache.0.lock().unwrap_or_else(|e| e.into_inner());
         let mut entries = Vec::new();
         for (i, s) in ctx.scene.shapes.iter().enumerate() {
             let Some(surface) = s.implicit() else { continue };
-            if !ctx.space.moves(i) {
+            if !camera_moves && !ctx.space.moves(i) {
                 continue;
             }
             let (extent, cell) = feature_size(surface.as_ref());
@@ -141,32 +152,99 @@ impl DerivativeTerm for PrimaryTerm {
             let silhouette = cached_silhouette(&cache, surface, camera, depth);
             entries.push(CacheEntry { surface: surface.clone(), camera, depth, silhouette: silhouette.clone() });
             if !silhouette.is_empty() {
-                shapes.push(ShapeSilhouette { shape: i, silhouette, pick: 0.0 });
+                shapes.push(ShapeSilhouette { shape: i, silhouette });
             }
         }
         *cache = entries;
         drop(cache);
-        if shapes.is_empty() {
+        let edges = if camera_moves { EdgeSet::find(ctx.scene, camera) } else { EdgeSet::default() };
+        // Pick sources in proportion to the angle they subtend at the camera.
+        let masses: Vec<f64> = shapes.iter().map(|s| s.silhouette.angular_mass()).chain([edges.angular_mass()]).collect();
+        let total: f64 = masses.iter().sum();
+        if !(total > 0.0) {
             return None;
         }
-        // Pick shapes in proportion to their number of leaf boxes (a proxy for length).
-        let total: f64 = shapes.iter().map(|s| s.silhouette.boxes().len() as f64).sum();
         let mut acc = 0.0;
-        let mut cdf = Vec::new();
-        for s in &mut shapes {
-            s.pick = s.silhouette.boxes().len() as f64 / total;
-            acc += s.pick;
-            cdf.push(acc);
-        }
+        let cdf = masses
+            .iter()
+            .map(|m| {
+                acc += m / total;
+                acc
+            })
+            .collect();
         let pixels = ctx.scene.film.pixel_count() as f64;
         let spp = self.budget.samples_per_pixel(ctx.spp);
         let samples = ((pixels * spp).ceil() as usize).max(MIN_SAMPLES);
         let radiance = RayRadiance::for_settings(&ctx.scene.integrator);
-        Some(Box::new(PreparedPrimary { ctx, shapes, cdf, samples, radiance }))
+        Some(Box::new(PreparedPrimary { ctx, shapes, edges, cdf, samples, radiance }))
     }
 }
 
+/// A point of a discontinuity curve seen from the camera, whichever source drew it.
+struct BoundaryPoint {
+    shape: usize,
+    point: DVec3,
+    tangent: DVec3,
+    /// Unit normal of the curve across the line of sight: ΔL = L(p − ε m) − L(p + ε m),
+    /// and the curve's relative velocity counts along it (M59). For an implicit
+    /// silhouette the outward normal, so that ΔL = L_obj − L_bg.
+    side: DVec3,
+    /// The offset ε of the two radiance rays.
+    eps: f64,
+    /// Arc length per sample over the source's pick probability.
+    weight: f64,
+    /// ∇φ at the point of an implicit silhouette (for the surface's own motion).
+    grad: Option<DVec3>,
+}
+
 impl PreparedPrimary<'_> {
+    /// A point on one of the prepared curves: a source picked by `u`, a point on it by `v`.
+    fn draw(&self, u: f64, v: [f64; 2]) -> Option<BoundaryPoint> {
+        let which = self.cdf.partition_point(|&p| p <= u).min(self.cdf.len() - 1);
+        let pick = self.cdf[which] - if which == 0 { 0.0 } else { self.cdf[which - 1] };
+        if pick <= 0.0 {
+            return None;
+        }
+        let c = self.ctx.scene.camera.position();
+        match self.shapes.get(which) {
+            Some(shape) => {
+                let surface = self.ctx.scene.shapes[shape.shape].implicit().expect("prepared shapes are implicit");
+                let s = shape.silhouette.sample(surface.as_ref(), v)?;
+                let gnorm = s.grad.length();
+                if gnorm < crate::attach::MIN_GRADIENT_NORM {
+                    return None;
+                }
+                Some(BoundaryPoint {
+                    shape: shape.shape,
+                    point: s.point,
+                    tangent: s.tangent,
+                    side: s.grad / gnorm,
+                    eps: 1e-4 * surface.bounding_box().radius(),
+                    weight: s.weight / pick,
+                    grad: Some(s.grad),
+                })
+            }
+            None => {
+                let e = self.edges.sample(v)?;
+                let r = (e.point - c).length();
+                let side = ((e.point - c) / r).cross(e.tangent);
+                let sl = side.length();
+                if sl < 1e-9 {
+                    return None;
+                }
+                Some(BoundaryPoint {
+                    shape: e.shape,
+                    point: e.point,
+                    tangent: e.tangent,
+                    side: side / sl,
+                    eps: EDGE_OFFSET * r,
+                    weight: e.weight / pick,
+                    grad: None,
+                })
+            }
+        }
+    }
+
     /// Whether the camera sees p_B: nothing in front of it (its own surface is given a
     /// margin of 1e-3·r, since the grazing ray touches it at p_B itself).
     fn visible(&self, own: usize, dir: glam::DVec3, r: f64) -> bool {
@@ -205,46 +283,48 @@ impl PreparedTerm for PreparedPrimary<'_> {
         let norm = (film.width * film.height) as f64 / self.samples as f64;
         let (mut scratch, mut partials) = (Stencil::new(), Stencil::new());
         let mut pixels: SmallVec<[(usize, f64); 32]> = SmallVec::new();
+        let mut velocities: SmallVec<[(u32, [f64; 1]); 8]> = SmallVec::new();
         let first = block * BLOCK;
         for k in first..(first + BLOCK).min(self.samples) {
             let mut stream = SampleStream::new(self.ctx.seed, STREAM_TAG, k as u64, 1);
-            let u = stream.next_1d();
-            let which = self.cdf.partition_point(|&p| p <= u).min(self.shapes.len() - 1);
-            let shape = &self.shapes[which];
-            let surface = scene.shapes[shape.shape].implicit().expect("prepared shapes are implicit");
-            let Some(s) = shape.silhouette.sample(surface.as_ref(), stream.next_2d().to_array()) else { continue };
-            let to = s.point - c;
+            let Some(b) = self.draw(stream.next_1d(), stream.next_2d().to_array()) else { continue };
+            let to = b.point - c;
             let r = to.length();
             let omega = to / r;
             let Some(proj) = camera.project(omega) else { continue };
-            if r * proj.cos_theta < camera.near_clip || !self.visible(shape.shape, omega, r) {
+            if r * proj.cos_theta < camera.near_clip || !self.visible(b.shape, omega, r) {
                 continue;
             }
             pixels.clear();
-            let geometric = s.tangent.cross(omega).length() / (r * r) * s.weight / shape.pick;
+            let geometric = b.tangent.cross(omega).length() / (r * r) * b.weight;
             let scale = geometric * proj.importance * norm;
             film.footprint(proj.film, |j, w| pixels.push((j, w * scale)));
             if pixels.is_empty() {
                 continue;
             }
-            let gnorm = s.grad.length();
-            if gnorm < crate::attach::MIN_GRADIENT_NORM {
-                continue;
-            }
-            let n = s.grad / gnorm;
-            let eps = 1e-4 * surface.bounding_box().radius();
-            let l_obj = self.radiance_toward(s.point - n * eps, &mut stream);
-            let l_bg = self.radiance_toward(s.point + n * eps, &mut stream);
+            let l_obj = self.radiance_toward(b.point - b.side * b.eps, &mut stream);
+            let l_bg = self.radiance_toward(b.point + b.side * b.eps, &mut stream);
             let delta = [l_obj[0] - l_bg[0], l_obj[1] - l_bg[1], l_obj[2] - l_bg[2]];
             if delta == [0.0; 3] {
                 continue;
             }
-            let (_, grad, hess) = surface.value_grad_hess(s.point);
-            self.ctx.space.partials_at(shape.shape, surface.as_ref(), s.point, grad, hess, &mut scratch, &mut partials);
+            // The curve's velocity along `side` per unit of each parameter: the surface's
+            // own V_j = −(∂φ/∂π_j)/|∇φ| (M21), the camera's (v·m, (M57), (M59)).
+            velocities.clear();
+            if let (Some(grad), Some(surface)) = (b.grad, scene.shapes[b.shape].implicit()) {
+                if self.ctx.space.moves(b.shape) {
+                    let (_, g, hess) = surface.value_grad_hess(b.point);
+                    self.ctx.space.partials_at(b.shape, surface.as_ref(), b.point, g, hess, &mut scratch, &mut partials);
+                    let gnorm = grad.length();
+                    velocities.extend(partials.as_slice().iter().map(|e| (e.index as u32, [-e.weight / gnorm])));
+                }
+            }
+            for m in self.ctx.space.camera_motions() {
+                velocities.push((m.first, [m.relative_velocity(c, b.point).dot(b.side)]));
+            }
             tape.clear();
-            let pairs = partials.as_slice().iter().map(|e| (e.index as u32, [-e.weight / gnorm]));
             let v = tape.input(0.0);
-            tape.add_param_partials([v], pairs);
+            tape.add_param_partials([v], velocities.iter().copied());
             let rgb: [Var<'_>; 3] = std::array::from_fn(|ch| v * delta[ch]);
             out.add(tape, &pixels, rgb);
         }
@@ -252,11 +332,12 @@ impl PreparedTerm for PreparedPrimary<'_> {
 
     fn summary(&self) -> String {
         let boxes: usize = self.shapes.iter().map(|s| s.silhouette.boxes().len()).sum();
+        let edges = if self.edges.is_empty() { String::new() } else { format!(", {} mesh and primitive edges", self.edges.len()) };
         let by = match self.radiance {
             RayRadiance::Path(_) => "path tracing",
             RayRadiance::Bdpt(_) => "bdpt",
         };
         let caveat = crate::spec::delta_lobe_blind_spot(self.ctx.scene).map_or(String::new(), |w| format!("; warning: {w}"));
-        format!("{} silhouette leaf boxes on {} shape(s), {} samples, ΔL by {by}{caveat}", boxes, self.shapes.len(), self.samples)
+        format!("{} silhouette leaf boxes on {} shape(s){edges}, {} samples, ΔL by {by}{caveat}", boxes, self.shapes.len(), self.samples)
     }
 }

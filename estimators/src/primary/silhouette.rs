@@ -112,6 +112,13 @@ impl Silhouette {
         &self.boxes
     }
 
+    /// The sum of the boxes' selection weights, their projected sizes: about the angle
+    /// the silhouette subtends at the camera (how the primary term shares its samples
+    /// between surfaces and edges).
+    pub fn angular_mass(&self) -> f64 {
+        self.cdf.last().copied().unwrap_or(0.0)
+    }
+
     /// Whether no box can contain a silhouette point (the primary term can be skipped).
     pub fn is_empty(&self) -> bool {
         self.boxes.is_empty()

@@ -29,7 +29,7 @@ const FAR: f64 = 1e5;
 
 /// Where a delta light is.
 #[derive(Clone, Copy, Debug)]
-enum Place {
+pub(super) enum Place {
     /// A point or spot light at this position.
     At(DVec3),
     /// A directional light: unit direction toward it.
@@ -82,23 +82,7 @@ impl DeltaCurves {
     pub fn new(scene: &Scene, occluders: &[usize], direct_only: bool) -> Option<Self> {
         let mut curves = Vec::new();
         let mut weights = Vec::new();
-        let pinhole = scene.camera.position();
-        for (k, e) in scene.emitters.iter().enumerate() {
-            let place = match e {
-                Emitter::Point { position, .. } => Place::At(*position),
-                Emitter::Spot(s) => Place::At(s.position),
-                Emitter::Directional { direction, .. } => Place::Toward(-*direction),
-                _ => continue,
-            };
-            if let Place::At(y) = place {
-                if direct_only && (y - pinhole).length() <= scene.ray_epsilon(y) {
-                    continue;
-                }
-            }
-            let power = e.power(&scene.shapes, scene.radius);
-            if power <= 0.0 {
-                continue;
-            }
+        for (k, place, power) in delta_light_places(scene, direct_only) {
             for &shape in occluders {
                 let Some(surface) = scene.shapes[shape].implicit() else { continue };
                 let b = surface.bounding_box();
@@ -158,21 +142,52 @@ impl DeltaCurves {
         if !u.is_finite() || u.dot(h * u) <= 0.0 {
             return None;
         }
-        let radiance = match &scene.emitters[c.emitter] {
-            Emitter::Point { intensity, .. } => intensity.scale(1.0 / (dist * dist)),
-            Emitter::Spot(spot) => intensity_of_spot(spot, s.point, dist),
-            Emitter::Directional { irradiance, .. } => *irradiance,
-            _ => return None,
-        };
-        if radiance.is_black() {
-            return None;
-        }
+        let radiance = delta_light_radiance(&scene.emitters[c.emitter], s.point, dist)?;
         let weight = s.tangent.cross(u).length() * s.weight / self.pick.pdf(i);
         weight.is_finite().then_some(CurveSample { emitter: c.emitter, shape: c.shape, p: s.point, n, u, dist, radiance, weight })
     }
 }
 
 /// I f(θ)/r² of a spot at distance `dist` from `p`.
+/// The point, spot and directional lights of `scene` that emit: index, place and power.
+/// With `direct_only` (paths of two segments: the shadow's receiver p_D is seen by the
+/// camera directly) a light at the camera's pinhole is left out: every point it leaves
+/// in shadow is hidden from the camera by the same occluder.
+pub(super) fn delta_light_places(scene: &Scene, direct_only: bool) -> Vec<(usize, Place, f64)> {
+    let pinhole = scene.camera.position();
+    let mut out = Vec::new();
+    for (k, e) in scene.emitters.iter().enumerate() {
+        let place = match e {
+            Emitter::Point { position, .. } => Place::At(*position),
+            Emitter::Spot(s) => Place::At(s.position),
+            Emitter::Directional { direction, .. } => Place::Toward(-*direction),
+            _ => continue,
+        };
+        if let Place::At(y) = place {
+            if direct_only && (y - pinhole).length() <= scene.ray_epsilon(y) {
+                continue;
+            }
+        }
+        let power = e.power(&scene.shapes, scene.radius);
+        if power > 0.0 {
+            out.push((k, place, power));
+        }
+    }
+    out
+}
+
+/// What delta light `e` sends to the point `p` at distance `dist` (I/r², I f(θ)/r², or
+/// a directional light's irradiance); `None` for other emitters or where it is black.
+pub fn delta_light_radiance(e: &Emitter, p: DVec3, dist: f64) -> Option<Color> {
+    let radiance = match e {
+        Emitter::Point { intensity, .. } => intensity.scale(1.0 / (dist * dist)),
+        Emitter::Spot(spot) => intensity_of_spot(spot, p, dist),
+        Emitter::Directional { irradiance, .. } => *irradiance,
+        _ => return None,
+    };
+    (!radiance.is_black()).then_some(radiance)
+}
+
 fn intensity_of_spot(spot: &isopath_render::emitter::SpotLight, p: DVec3, dist: f64) -> Color {
     spot.intensity.scale(spot.falloff_f64(p - spot.position) / (dist * dist))
 }

@@ -50,6 +50,7 @@ use rayon::prelude::*;
 use super::bidir::{BidirDetector, BidirScratch};
 use super::delta::{CurveSample, DeltaCurves};
 use super::detect::{Detection, DetectorWalk};
+use super::edges::{EdgeTerminators, OccluderEdges};
 use super::env_table::EnvTable;
 use super::guide::{cell_of, point_density, Guiding, SecondaryGuide};
 use super::light_cut::CutLight;
@@ -68,6 +69,10 @@ const BLOCK: usize = 512;
 const STREAM_TAG: u64 = 0x5345_434f_0000_0000; // "SECO"
 /// Random-stream tag of the delta-light curves.
 const CURVE_TAG: u64 = 0x5345_434f_4445_4c54; // "SECODELT"
+/// Random-stream tag of the lines through mesh and primitive edges.
+const EDGE_TAG: u64 = 0x5345_434f_4544_4745; // "SECOEDGE"
+/// Random-stream tag of the delta-light terminators on edges.
+const EDGE_CURVE_TAG: u64 = 0x5345_434f_4543_5256; // "SECOECRV"
 /// Random-stream tag of the pilot pass (independent of the estimate's streams).
 const PILOT_TAG: u64 = 0x5345_434f_5049_4c54; // "SECOPILT"
 
@@ -139,6 +144,15 @@ pub struct PreparedSecondary<'a> {
     endpoint_velocities: bool,
     /// Terminator curves from the delta lights, and how many samples they get.
     curves: Option<(DeltaCurves, usize)>,
+    /// The occluding edges of meshes and primitives ([`super::edges`]).
+    edges: Option<OccluderEdges>,
+    /// Per shape that is an area light, the lights but its own (for the NEE of lines
+    /// through its edges).
+    lights_but: Vec<Option<Vec<CutLight>>>,
+    /// Samples of boundary lines through those edges (0 when they cannot contribute).
+    edge_lines: usize,
+    /// The edges on delta lights' terminators, and how many samples they get.
+    edge_curves: Option<(EdgeTerminators, usize)>,
 }
 
 /// One boundary segment that reaches the camera, before its velocity (its detections
@@ -199,7 +213,8 @@ impl SecondaryTerm {
         // Every implicit surface can carry a boundary once anything moves: a static
         // occluder still moves relative to a moving receiver or source (V_S, V_D terms).
         let moves_light = ctx.space.translates_any_light();
-        if !(0..scene.shapes.len()).any(|i| ctx.space.moves(i)) && !moves_light {
+        let moves_camera = ctx.space.moves_camera();
+        if !(0..scene.shapes.len()).any(|i| ctx.space.moves(i)) && !moves_light && !moves_camera {
             return None;
         }
         let occluders: Vec<Occluder> = scene
@@ -213,7 +228,9 @@ impl SecondaryTerm {
                 Occluder { shape: i, bbox: b, face_area: [e.y * e.z, e.x * e.z, e.x * e.y] }
             })
             .collect();
-        if occluders.is_empty() {
+        let moves_surface = (0..scene.shapes.len()).any(|i| ctx.space.moves(i)) || moves_camera;
+        let edges = OccluderEdges::find(scene);
+        if occluders.is_empty() && edges.is_none() {
             return None;
         }
         let pixels = scene.film.pixel_count() as f64;
@@ -232,22 +249,26 @@ impl SecondaryTerm {
             ),
             _ => (SourceTracer::Path(PathIntegrator::from_settings(&settings)), None),
         };
-        let curves = if self.delta_lights {
+        let curves = if self.delta_lights && !occluders.is_empty() {
             let shapes: Vec<usize> = occluders.iter().map(|o| o.shape).collect();
             DeltaCurves::new(scene, &shapes, max_depth == 2).map(|c| (c, total))
         } else {
             None
+        };
+        let edge_curves = match &edges {
+            Some(e) if self.delta_lights => EdgeTerminators::new(scene, e, max_depth == 2).map(|c| (c, total)),
+            _ => None,
         };
         // With delta lights only and two segments, the source side has room for the
         // boundary segment alone, which no path can close on a delta light: the proxy
         // lines can contribute nothing, only the terminator curves can.
         // A moving light alone (no moving surface) is a point or spot light: only the
         // curves of its terminators carry its shadows' motion.
-        let moves_surface = (0..scene.shapes.len()).any(|i| ctx.space.moves(i));
         let lines_contribute = moves_surface && (max_depth != 2 || scene.emitters.iter().any(|e| !e.is_delta()));
-        if !lines_contribute && curves.is_none() {
+        if !lines_contribute && curves.is_none() && edge_curves.is_none() {
             return None;
         }
+        let edge_lines = if lines_contribute && edges.is_some() { total } else { 0 };
         let mut prepared = PreparedSecondary {
             curves,
             ctx,
@@ -262,8 +283,12 @@ impl SecondaryTerm {
             guide: None,
             pilot_lines: 0,
             endpoint_velocities: self.endpoint_velocities,
+            lights_but: scene.shapes.iter().enumerate().map(|(i, s)| s.emitter.map(|_| CutLight::all_but(scene, Some(i)))).collect(),
+            edges,
+            edge_lines,
+            edge_curves,
         };
-        if !lines_contribute {
+        if !lines_contribute || prepared.occluders.is_empty() {
             prepared.samples = 0;
             return Some(prepared);
         }
@@ -351,6 +376,23 @@ impl PreparedSecondary<'_> {
         if kappa <= 0.0 {
             return None;
         }
+        self.segment_along(p, n, w, kappa * inv_pdf_point / (pdf_theta * self.samples as f64), stream, scratch)
+    }
+
+    /// The boundary segment through grazing point `p` (outward normal `n`) along `w`,
+    /// with `weight` the sample's measure over its density and sample count (κ_n/(pdf_A
+    /// pdf_θ N) on an implicit occluder, sin²θ/(pdf_ℓψ pdf_θ N) on an edge), if it has a
+    /// detected, non-zero jump; its detections go to `scratch.conns` / `scratch.pixels`.
+    fn segment_along(
+        &self,
+        p: DVec3,
+        n: DVec3,
+        w: DVec3,
+        weight: f64,
+        stream: &mut SampleStream,
+        scratch: &mut Scratch,
+    ) -> Option<Segment> {
+        let scene = self.ctx.scene;
         let eps = scene.ray_epsilon(p);
         let o = p + n * eps;
         let det = scene.intersect(o, -w, f64::INFINITY)?;
@@ -361,7 +403,7 @@ impl PreparedSecondary<'_> {
             None => self.detector.walk(scene, &det, w, stream, &mut scratch.detections),
         }
         let film = &scene.film;
-        let weight = (film.width * film.height) as f64 * kappa * inv_pdf_point / (pdf_theta * self.samples as f64);
+        let weight = (film.width * film.height) as f64 * weight;
         scratch.pixels.clear();
         scratch.conns.clear();
         for d in &scratch.detections {
@@ -452,6 +494,32 @@ impl PreparedSecondary<'_> {
         self.emit_from(c.shape, c.p, &seg, Some(c.emitter as u32), tape, out, scratch);
     }
 
+    /// Edge line `k`: a point on an occluding edge, a fillet normal in its wedge, a
+    /// direction about it (M60), its segment and its scatter.
+    fn edge_line(&self, k: usize, tape: &mut Tape, out: &mut SampleOutput<'_, '_>, scratch: &mut Scratch) {
+        let Some(edges) = &self.edges else { return };
+        let mut stream = SampleStream::new(self.ctx.seed, EDGE_TAG, k as u64, 2);
+        let Some(e) = edges.sample_point(stream.next_2d().to_array()) else { return };
+        let n = e.normal(stream.next_1d() * e.wedge);
+        let lights = self.lights_but[e.shape].as_deref().unwrap_or(&self.lights);
+        let sampler = TangentSampler::new(lights, self.env.as_ref(), e.p, n, self.nee_fraction);
+        let u = [stream.next_1d(), stream.next_1d(), stream.next_1d()];
+        let Some((w, pdf_theta)) = sampler.sample(u) else { return };
+        let sin_theta = w.cross(e.t).length();
+        let weight = sin_theta * sin_theta * e.weight / (pdf_theta * self.edge_lines as f64);
+        let Some(seg) = self.segment_along(e.p, n, w, weight, &mut stream, scratch) else { return };
+        self.emit(e.shape, e.p, &seg, tape, out, scratch);
+    }
+
+    /// Edge terminator sample `k`: a point on an edge on a delta light's terminator (M61).
+    fn edge_curve(&self, k: usize, tape: &mut Tape, out: &mut SampleOutput<'_, '_>, scratch: &mut Scratch) {
+        let (Some(edges), Some((curves, samples))) = (&self.edges, &self.edge_curves) else { return };
+        let mut stream = SampleStream::new(self.ctx.seed, EDGE_CURVE_TAG, k as u64, 2);
+        let Some(c) = curves.sample(self.ctx.scene, edges, &mut stream) else { return };
+        let Some(seg) = self.curve_segment(&c, *samples, &mut stream, scratch) else { return };
+        self.emit_from(c.shape, c.p, &seg, Some(c.emitter as u32), tape, out, scratch);
+    }
+
     /// Scatter a segment with its velocity V_eff = V_B − (d/(s+d)) n_B·ẋ_S − (s/(s+d)) n_B·ẋ_D,
     /// ẋ_D in the camera-ray form for direct detection (p_D is the camera path's first
     /// vertex) and in material form for indirect detection (as the interior term moves it).
@@ -532,6 +600,20 @@ impl PreparedSecondary<'_> {
             ]
         };
         self.velocity_pairs(det.shape as usize, det.p, factor, stencils, pairs);
+        // A moving camera moves a directly detected p_D along its moving ray (M58):
+        // ẋ_D = w − d_c (n_D·w)/(n_D·d_c), w = ȯ + t ḋ (e for a translation, a × (p_D − c)
+        // for a rotation, (M57) with the opposite sign), on any kind of surface.
+        if direct && self.ctx.space.moves_camera() {
+            let c = self.ctx.scene.camera.position();
+            let slope = det.n.dot(dc);
+            if slope.abs() > crate::attach::MIN_GRADIENT_NORM {
+                for m in self.ctx.space.camera_motions() {
+                    let w = -m.relative_velocity(c, det.p);
+                    let x_d = w - dc * (det.n.dot(w) / slope);
+                    pairs.push((m.first, [-coef_d * n.dot(x_d), 0.0]));
+                }
+            }
+        }
     }
 
     /// Grazing-point density of `p` (unit normal `n`) on occluder `oi`: the 3-axis MIS of
@@ -635,19 +717,37 @@ impl PreparedSecondary<'_> {
     }
 }
 
+impl PreparedSecondary<'_> {
+    /// Samples of each kind of work: proxy lines, terminator curves, edge lines, edge
+    /// terminators.
+    fn work(&self) -> [usize; 4] {
+        [self.samples, self.curves.as_ref().map_or(0, |(_, n)| *n), self.edge_lines, self.edge_curves.as_ref().map_or(0, |(_, n)| *n)]
+    }
+}
+
 impl PreparedTerm for PreparedSecondary<'_> {
     fn blocks(&self) -> usize {
-        self.samples.div_ceil(BLOCK) + self.curves.as_ref().map_or(0, |(_, n)| n.div_ceil(BLOCK))
+        self.work().iter().map(|n| n.div_ceil(BLOCK)).sum()
     }
 
     fn run_block(&self, block: usize, tape: &mut Tape, out: &mut SampleOutput<'_, '_>) {
         let mut scratch = Scratch::default();
-        let line_blocks = self.samples.div_ceil(BLOCK);
-        if block >= line_blocks {
-            let n = self.curves.as_ref().map_or(0, |(_, n)| *n);
-            let first = (block - line_blocks) * BLOCK;
-            for k in first..(first + BLOCK).min(n) {
-                self.curve(k, tape, out, &mut scratch);
+        // Blocks of proxy lines, then of terminator curves, edge lines, edge terminators.
+        let work = self.work();
+        let mut first_block = 0;
+        let mut part = 0;
+        while part < work.len() && block >= first_block + work[part].div_ceil(BLOCK) {
+            first_block += work[part].div_ceil(BLOCK);
+            part += 1;
+        }
+        if part > 0 {
+            let first = (block - first_block) * BLOCK;
+            for k in first..(first + BLOCK).min(work[part]) {
+                match part {
+                    1 => self.curve(k, tape, out, &mut scratch),
+                    2 => self.edge_line(k, tape, out, &mut scratch),
+                    _ => self.edge_curve(k, tape, out, &mut scratch),
+                }
             }
             return;
         }
@@ -670,9 +770,16 @@ impl PreparedTerm for PreparedSecondary<'_> {
             Some((c, n)) => format!(", {n} samples on {} terminator curve(s) of delta lights", c.len()),
             None => String::new(),
         };
+        let edges = match (&self.edges, self.edge_lines, &self.edge_curves) {
+            (Some(e), lines, curves) if lines > 0 || curves.is_some() => {
+                let on = curves.as_ref().map_or(String::new(), |(c, n)| format!(", {n} samples on {} terminator edge(s)", c.len()));
+                format!(", {lines} lines through {} mesh and primitive edge(s){on}", e.len())
+            }
+            _ => String::new(),
+        };
         let caveat = crate::spec::delta_lobe_blind_spot(self.ctx.scene).map_or(String::new(), |w| format!("; warning: {w}"));
         format!(
-            "{} proxy lines on {} occluder(s), {} area light piece(s) for NEE{guide}{curves}{caveat}",
+            "{} proxy lines on {} implicit occluder(s){edges}, {} area light piece(s) for NEE{guide}{curves}{caveat}",
             self.samples,
             self.occluders.len(),
             self.lights.len()

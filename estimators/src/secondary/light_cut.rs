@@ -79,9 +79,18 @@ impl CutLight {
     /// rectangles, analytic spheres, triangle meshes); other emitters are reached by the
     /// other strategies.
     pub fn all(scene: &Scene) -> Vec<CutLight> {
+        Self::all_but(scene, None)
+    }
+
+    /// [`CutLight::all`] without the light on shape `skip`: a line through a light's own
+    /// edge cuts that light only along the edge, in directions that carry no weight.
+    pub fn all_but(scene: &Scene, skip: Option<usize>) -> Vec<CutLight> {
         let mut out = Vec::new();
         for e in &scene.emitters {
             let Emitter::Area { shape, .. } = e else { continue };
+            if skip == Some(*shape as usize) {
+                continue;
+            }
             match &scene.shapes[*shape as usize].geometry {
                 Geometry::Rectangle(t) => {
                     out.push(CutLight::Rect { centre: t.point(DVec3::ZERO), u: t.vector(DVec3::X), v: t.vector(DVec3::Y) })

@@ -4,6 +4,7 @@
 pub mod bidir;
 pub mod delta;
 pub mod detect;
+pub mod edges;
 mod env_table;
 mod estimator;
 pub mod guide;

@@ -9,9 +9,11 @@
 //!   the emitter with `id` ID emits, or the area emitter on shape ID). TEXEL is `i,j` of
 //!   a bitmap or `i,j,k` of a volume texture; without it every texel moves, without a
 //!   channel all three (a grey change);
-//! - a light's motion ([`LightSpec`]): `light:ID:translate:x|y|z` (a point or spot light).
+//! - a light's motion ([`LightSpec`]): `light:ID:translate:x|y|z` (a point or spot light);
+//! - the camera's motion ([`CameraSpec`]): `camera:translate:x|y|z`, `camera:rotate:x|y|z`.
 
 mod appearance;
+mod camera;
 mod light;
 
 use std::sync::Arc;
@@ -22,6 +24,7 @@ use isopath_render::Scene;
 use isopath_sdf::ImplicitSurface;
 
 pub use appearance::{appearance_shape, appearance_values, with_appearance_values, AppearanceSpec, Selected};
+pub use camera::{moved_camera, CameraSpec};
 pub use light::LightSpec;
 
 use crate::params::{ParamKind, ParamSpace};
@@ -36,6 +39,8 @@ pub enum ParamSpec {
     Appearance(AppearanceSpec),
     /// The translation of a point or spot light.
     Light(LightSpec),
+    /// The translation or rotation of the camera.
+    Camera(CameraSpec),
 }
 
 /// A geometric parameter: a shape and what it does to it.
@@ -134,6 +139,7 @@ impl ParamSpec {
                 AppearanceSpec::parse(spec, &parts, scene).map(ParamSpec::Appearance)
             }
             Some("light") => LightSpec::parse(spec, &parts, scene).map(ParamSpec::Light),
+            Some("camera") => CameraSpec::parse(spec, &parts).map(ParamSpec::Camera),
             _ => GeometrySpec::parse(spec, scene).map(ParamSpec::Geometry),
         }
     }
@@ -147,6 +153,7 @@ impl ParamSpec {
             ParamSpec::Geometry(g) => g.check_differentiable(scene),
             ParamSpec::Appearance(a) => a.check_differentiable(scene),
             ParamSpec::Light(l) => l.check_differentiable(scene),
+            ParamSpec::Camera(c) => c.check_differentiable(scene),
         }
     }
 
@@ -161,6 +168,7 @@ impl ParamSpec {
             }
             ParamSpec::Appearance(a) => a.space(scene),
             ParamSpec::Light(l) => l.space(),
+            ParamSpec::Camera(c) => c.space(),
         }
     }
 
@@ -170,6 +178,7 @@ impl ParamSpec {
             ParamSpec::Geometry(g) => g.perturbed_scene(scene, amount),
             ParamSpec::Appearance(a) => a.perturbed_scene(scene, amount),
             ParamSpec::Light(l) => l.perturbed_scene(scene, amount),
+            ParamSpec::Camera(c) => c.perturbed_scene(scene, amount),
         }
     }
 }

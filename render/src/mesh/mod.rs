@@ -7,6 +7,7 @@
 //! conversions, and the shading normal ([`Mesh::shading_normal`]: the vertex normals
 //! interpolated, unless `face_normals`), for BSDF frames (docs/math.md#shading-normals).
 
+mod edges;
 mod obj;
 mod ply;
 
@@ -15,6 +16,10 @@ use isopath_sdf::Aabb;
 
 pub use obj::read_obj;
 pub use ply::{parse_ply, read_ply};
+
+pub use edges::MeshEdge;
+
+use std::sync::{Arc, OnceLock};
 
 use crate::bvh::Bvh;
 use crate::emitter::Distribution1D;
@@ -56,6 +61,8 @@ pub struct Mesh {
     area_cdf: Distribution1D,
     area: f64,
     bbox: Aabb,
+    /// The edges with their faces, found on first use ([`Mesh::edges`]).
+    edges: OnceLock<Arc<Vec<MeshEdge>>>,
 }
 
 /// A ray–mesh hit: parameter, triangle and barycentrics (b1, b2) of vertices 1 and 2.
@@ -123,7 +130,7 @@ impl Mesh {
             acc.into_iter().map(|n| n.normalize_or_zero()).collect()
         };
         let uvs = if data.uvs.len() == nv { data.uvs } else { Vec::new() };
-        Ok(Mesh { tris, indices: triangles, normals, uvs, bvh, area_cdf: Distribution1D::new(&areas), area, bbox })
+        Ok(Mesh { tris, indices: triangles, normals, uvs, bvh, area_cdf: Distribution1D::new(&areas), area, bbox, edges: OnceLock::new() })
     }
 
     /// Number of triangles.
@@ -194,6 +201,17 @@ impl Mesh {
     #[inline]
     pub fn has_vertex_normals(&self) -> bool {
         !self.normals.is_empty()
+    }
+
+    /// Every edge with the faces that share it, vertices welded by position (found once,
+    /// then shared): what the boundary terms sample silhouettes, creases and rims from.
+    pub fn edges(&self) -> Arc<Vec<MeshEdge>> {
+        self.edges.get_or_init(|| Arc::new(edges::mesh_edges(self))).clone()
+    }
+
+    /// The vertex normals of triangle `tri`, or `None` for a flat-shaded mesh.
+    pub fn vertex_normals(&self, tri: u32) -> Option<[DVec3; 3]> {
+        (!self.normals.is_empty()).then(|| self.indices[tri as usize].map(|i| self.normals[i as usize]))
     }
 
     /// Interpolated vertex normal at barycentrics `bary` of triangle `tri`, or the face

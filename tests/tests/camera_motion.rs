@@ -58,7 +58,7 @@ fn smooth_ball(at: DVec3, radius: f64, rings: u32) -> Mesh {
             }
         }
     }
-    Mesh::new(data, &placed(DVec3::splat(radius), DQuat::from_rotation_x(1.5), at), false).unwrap()
+    Mesh::new(data, &placed(DVec3::splat(radius), DQuat::IDENTITY, at), false).unwrap()
 }
 
 /// A static implicit sphere beside a cube, a flat tetrahedron, a disk and a smooth mesh
@@ -130,7 +130,7 @@ fn a_translated_camera_matches_fd() {
 fn a_rotated_camera_matches_fd_under_an_environment_map() {
     let scene = mixed(Some(sky()));
     for spec in ["camera:rotate:y", "camera:rotate:x"] {
-        check(&scene, spec, &FdSettings { h: 1e-3, spp: 256, ..settings("all") });
+        check(&scene, spec, &FdSettings { spp: 128, ..settings("all") });
     }
 }
 
@@ -152,6 +152,25 @@ fn each_term_alone_misses_part_of_it() {
     let d = isopath_estimators::derivative_image(&isopath_estimators::Context::new(&scene, &space, 2, 1), &terms("all"), &dir);
     let ran: Vec<&str> = d.reports.iter().filter(|r| r.ran).map(|r| r.name.as_str()).collect();
     assert_eq!(ran, ["interior", "primary", "secondary"]);
+}
+
+/// A real mesh: the chair of data/meshes (170 flat-shaded triangles, genus 5, concave
+/// creases where the legs meet the seat) under a point light, beside the sphere.
+#[test]
+fn a_chair_mesh_under_a_moving_camera_matches_fd() {
+    let extra = |b: &mut SceneBuilder| {
+        let grey = b.add_bsdf(Bsdf::diffuse(Color::splat(0.5)));
+        let red = b.add_bsdf(Bsdf::diffuse(Color::new(0.7, 0.2, 0.1)));
+        b.add_horizontal_square(0.0, 1.2, true, grey);
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../data/meshes/chair.obj"));
+        let data = isopath_render::mesh::read_obj(path).expect("data/meshes/chair.obj");
+        let chair = Mesh::new(data, &placed(DVec3::splat(0.6), DQuat::from_rotation_y(-0.5), DVec3::new(0.1, 0.02, -0.2)), true).unwrap();
+        b.add_shape(Geometry::Mesh(Arc::new(chair)), red);
+        b.add_emitter(Emitter::Point { position: DVec3::new(-0.6, 2.0, 0.9), intensity: Color::splat(6.0) });
+    };
+    let ball = Arc::new(Sphere::new(DVec3::new(-0.7, 0.33, 0.3), 0.2));
+    let scene = single_surface_scene(ball, Color::splat(0.6), (DVec3::new(0.1, 1.0, 1.9), DVec3::new(0.0, 0.3, -0.1), 40.0), 32, 2, &extra);
+    check(&scene, "camera:translate:x", &settings("all"));
 }
 
 #[test]

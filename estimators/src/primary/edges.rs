@@ -215,3 +215,22 @@ fn mesh_edges(m: &Mesh, camera: DVec3, lights: &[LightPlace], push: &mut impl Fn
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The cube's nine edges beside its three faces in view, and the square's four sides.
+    #[test]
+    fn the_edges_of_the_faces_in_view_and_the_rims() {
+        let scene = crate::secondary::edges::tests::scene();
+        let edges = EdgeSet::find(&scene, scene.camera.position());
+        assert_eq!(edges.len(), 9 + 4);
+        // Σ f·weight/N estimates ∫ f ds: with f = 1 the total length, 9·2 + 4·4.
+        let n = 20000;
+        let mut next = crate::secondary::test_uniforms(0x9e37_79b9_7f4a_7c15);
+        let total: f64 = (0..n).map(|_| edges.sample([next(), next()]).map_or(0.0, |s| s.weight)).sum::<f64>() / n as f64;
+        assert!((total - 34.0).abs() < 0.5, "{total}");
+        assert!(EdgeSet::default().is_empty());
+    }
+}

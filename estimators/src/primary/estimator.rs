@@ -39,9 +39,15 @@ const BLOCK: usize = 128;
 const MIN_SAMPLES: usize = 1024;
 
 /// The radiance rays either side of a mesh or primitive edge pass it at this fraction of
-/// its distance (the hits are exact in f64, so the offset can be far smaller than an
-/// implicit surface's).
-const EDGE_OFFSET: f64 = 1e-5;
+/// its distance, and at least [`EDGE_OFFSET_RAYS`] ray offsets away: a point nearer to a
+/// concave crease than the offset its shading rays start from would see its next-event
+/// rays start behind the other face, and the jump would be measured in that artefact.
+const EDGE_OFFSET: f64 = 1e-4;
+
+/// The least offset of the radiance rays from an edge, in [`Scene::ray_epsilon`]s.
+///
+/// [`Scene::ray_epsilon`]: isopath_render::Scene::ray_epsilon
+const EDGE_OFFSET_RAYS: f64 = 10.0;
 
 /// Random-stream tag of this term (keeps its streams apart from the pixel streams).
 const STREAM_TAG: u64 = 0x5052_494d_0000_0000; // "PRIM"
@@ -237,7 +243,7 @@ impl PreparedPrimary<'_> {
                     point: e.point,
                     tangent: e.tangent,
                     side: side / sl,
-                    eps: EDGE_OFFSET * r,
+                    eps: (EDGE_OFFSET * r).max(EDGE_OFFSET_RAYS * self.ctx.scene.ray_epsilon(e.point)),
                     weight: e.weight / pick,
                     grad: None,
                 })
@@ -252,8 +258,11 @@ impl PreparedPrimary<'_> {
         let c = scene.camera.position();
         let inv = dir.recip();
         let near = scene.camera.near_clip;
+        // An implicit surface's own margin covers the sphere tracer's tolerance at the
+        // grazing point; a mesh's or primitive's hits are exact.
+        let own_margin = if scene.shapes[own].is_implicit() { 1e-3 } else { 1e-7 };
         scene.shapes.iter().enumerate().all(|(i, s)| {
-            let tmax = if i == own { r * (1.0 - 1e-3) } else { r * (1.0 - 1e-7) };
+            let tmax = if i == own { r * (1.0 - own_margin) } else { r * (1.0 - 1e-7) };
             s.intersect(c, dir, inv, near, tmax).is_none()
         })
     }

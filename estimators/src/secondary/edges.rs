@@ -308,3 +308,69 @@ impl EdgeTerminators {
         weight.is_finite().then_some(CurveSample { emitter, shape: e.shape, p, n, u, dist, radiance, weight })
     }
 }
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use glam::{DAffine3, DQuat};
+    use isopath_render::bsdf::Bsdf;
+    use isopath_render::emitter::Emitter;
+    use isopath_render::scene::SceneBuilder;
+    use isopath_render::Color;
+
+    /// A unit cube ([−1, 1]³ turned about y, three faces toward the camera) and a square
+    /// of half-size 2 under it, a point light above and beside (also the primary edges'
+    /// test scene).
+    pub(crate) fn scene() -> Scene {
+        let mut b = SceneBuilder::new();
+        b.look_at(DVec3::new(0.0, 3.0, 6.0), DVec3::ZERO, DVec3::Y, 40.0);
+        let grey = b.add_bsdf(Bsdf::diffuse(Color::splat(0.5)));
+        let cube = Transform::new(DAffine3::from_rotation_translation(DQuat::from_rotation_y(0.3), DVec3::new(0.0, 1.5, 0.0))).unwrap();
+        b.add_shape(Geometry::Cube(cube), grey);
+        b.add_horizontal_square(0.0, 2.0, true, grey);
+        b.add_emitter(Emitter::Point { position: DVec3::new(3.0, 6.0, 2.0), intensity: Color::splat(1.0) });
+        b.build().unwrap()
+    }
+
+    #[test]
+    fn a_cube_has_twelve_right_angled_edges_and_a_square_four_rims() {
+        let edges = OccluderEdges::find(&scene()).unwrap();
+        assert_eq!(edges.len(), 16);
+        let right = edges.edges.iter().filter(|e| (e.wedge - std::f64::consts::FRAC_PI_2).abs() < 1e-12).count();
+        let rims = edges.edges.iter().filter(|e| e.wedge == std::f64::consts::PI).count();
+        assert_eq!((right, rims), (12, 4));
+        // Σ len·Ψ: 12 edges of length 2 at π/2, 4 sides of length 4 at π.
+        let total = 12.0 * 2.0 * std::f64::consts::FRAC_PI_2 + 4.0 * 4.0 * std::f64::consts::PI;
+        assert!((edges.cdf.last().unwrap() - total).abs() < 1e-9 * total);
+    }
+
+    /// Every fillet normal of a sampled point is ⊥ the edge and between its faces' normals,
+    /// and the weights average to Σ len·Ψ.
+    #[test]
+    fn sampled_wedges_are_between_the_faces() {
+        let edges = OccluderEdges::find(&scene()).unwrap();
+        let mut next = super::super::test_uniforms(7);
+        let n = 4000;
+        let mut mean = 0.0;
+        for _ in 0..n {
+            let e = edges.sample_point([next(), next()]).unwrap();
+            mean += e.weight / n as f64;
+            let m = e.normal(next() * e.wedge);
+            assert!(m.dot(e.t).abs() < 1e-12 && (m.length() - 1.0).abs() < 1e-12);
+            assert!(e.in_wedge(m));
+        }
+        let total = *edges.cdf.last().unwrap();
+        assert!((mean - total).abs() < 1e-9 * total, "{mean} vs {total}");
+    }
+
+    /// A point light sees three faces of the cube: the six edges between a lit and an
+    /// unlit face are on its terminator, and the square's four rims (a sheet's rim is on
+    /// every terminator).
+    #[test]
+    fn the_terminator_edges_of_a_point_light() {
+        let s = scene();
+        let edges = OccluderEdges::find(&s).unwrap();
+        let t = EdgeTerminators::new(&s, &edges, false).unwrap();
+        assert_eq!(t.len(), 10);
+    }
+}

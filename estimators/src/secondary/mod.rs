@@ -19,7 +19,7 @@ pub use guide::{Guiding, SecondaryGuide};
 /// A xorshift64 stream of uniform numbers in [0, 1) for the sampling unit tests of this
 /// module (deterministic, no dependency).
 #[cfg(test)]
-fn test_uniforms(mut state: u64) -> impl FnMut() -> f64 {
+pub(crate) fn test_uniforms(mut state: u64) -> impl FnMut() -> f64 {
     move || {
         state ^= state << 13;
         state ^= state >> 7;

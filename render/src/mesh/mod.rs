@@ -61,6 +61,9 @@ pub struct Mesh {
     area_cdf: Distribution1D,
     area: f64,
     bbox: Aabb,
+    /// World-space vertex positions, as transformed once (the corners [`Mesh::triangle`]
+    /// returns are rebuilt from a corner and two edges, and can differ in the last bit).
+    positions: Vec<DVec3>,
     /// The edges with their faces, found on first use ([`Mesh::edges`]).
     edges: OnceLock<Arc<Vec<MeshEdge>>>,
 }
@@ -130,7 +133,18 @@ impl Mesh {
             acc.into_iter().map(|n| n.normalize_or_zero()).collect()
         };
         let uvs = if data.uvs.len() == nv { data.uvs } else { Vec::new() };
-        Ok(Mesh { tris, indices: triangles, normals, uvs, bvh, area_cdf: Distribution1D::new(&areas), area, bbox, edges: OnceLock::new() })
+        Ok(Mesh {
+            tris,
+            indices: triangles,
+            normals,
+            uvs,
+            bvh,
+            area_cdf: Distribution1D::new(&areas),
+            area,
+            bbox,
+            positions,
+            edges: OnceLock::new(),
+        })
     }
 
     /// Number of triangles.
@@ -201,6 +215,12 @@ impl Mesh {
     #[inline]
     pub fn has_vertex_normals(&self) -> bool {
         !self.normals.is_empty()
+    }
+
+    /// The world positions of triangle `tri`'s corners exactly as transformed (the same
+    /// bits for every triangle that shares a vertex), in [`Mesh::triangle`]'s order.
+    pub fn corners(&self, tri: u32) -> [DVec3; 3] {
+        self.indices[tri as usize].map(|i| self.positions[i as usize])
     }
 
     /// Every edge with the faces that share it, vertices welded by position (found once,

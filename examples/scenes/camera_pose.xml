@@ -4,11 +4,13 @@
      light, in a dim constant environment. Moving the camera moves every silhouette, every
      crease and every shadow in view: `derivative camera_pose.xml` with the parameter camera:rotate:y
      runs all three terms, the primary over the meshes' edges and the sphere's
-     silhouette, the secondary over the shadows the meshes and the sphere cast. -->
+     silhouette, the secondary over the shadows the meshes and the sphere cast.
+     suzanne_flat=true flat-shades Suzanne (camera_bench compares both). -->
 <scene version="3.0.0">
     <default name="spp" value="16"/>
     <default name="res" value="64"/>
     <default name="max_depth" value="2"/>
+    <default name="suzanne_flat" value="false"/>
     <integrator type="path">
         <integer name="max_depth" value="$max_depth"/>
     </integrator>
@@ -34,6 +36,7 @@
     </shape>
     <shape type="obj" id="suzanne">
         <string name="filename" value="../../data/meshes/suzanne.obj"/>
+        <boolean name="face_normals" value="$suzanne_flat"/>
         <transform name="to_world"><translate x="2.49" y="-1.25" z="-4.1"/><scale value="0.13"/><rotate y="1" angle="-25"/><translate x="0.4" y="0.22" z="0.0"/></transform>
         <bsdf type="diffuse"><rgb name="reflectance" value="0.3, 0.45, 0.75"/></bsdf>
     </shape>

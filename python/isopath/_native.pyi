@@ -34,9 +34,10 @@ class Scene:
     def set(self, name: str, value: Union[F32, "Grid", float]) -> None:
         """Set `ID.grid` (a (nz, ny, nx) float32 array or a Grid), a scalar motion, or a
         whole appearance parameter (`albedo:ID`, `specular:ID`, `roughness:ID`,
-        `emitter:ID`: an array shaped as `parameters()` says, or a float), or a light's
-        motion (`light:ID:translate:x`, `light:ID:rotate:x`: a float, the displacement
-        from the loaded pose)."""
+        `emitter:ID`: an array shaped as `parameters()` says, or a float), a light's
+        motion (`light:ID:translate:x`, `light:ID:rotate:x`) or the camera's
+        (`camera:translate:x`, `camera:rotate:y`, radians about a world axis through the
+        camera): a float, the displacement from the loaded pose."""
     def get(self, name: str) -> Union[F32, float]: ...
     def grid(self, id: str) -> "Grid": ...
     def copy(self) -> "Scene": ...

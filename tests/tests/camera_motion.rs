@@ -173,6 +173,37 @@ fn a_chair_mesh_under_a_moving_camera_matches_fd() {
     check(&scene, "camera:translate:x", &settings("all"));
 }
 
+/// A box whose faces are fans over collinear vertices (zero-area triangles without a
+/// normal) still gives a finite derivative that matches finite differences.
+#[test]
+fn degenerate_triangles_give_finite_derivatives() {
+    let extra = |b: &mut SceneBuilder| {
+        let grey = b.add_bsdf(Bsdf::diffuse(Color::splat(0.5)));
+        b.add_horizontal_square(0.0, 1.2, true, grey);
+        let poly = [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (2.0, 1.0), (2.0, 2.0), (0.0, 2.0)];
+        let mut d = MeshData::default();
+        for z in [0.0, 1.0] {
+            d.positions.extend(poly.iter().map(|&(x, y)| DVec3::new(x, y, z) * 0.25));
+        }
+        for k in 1..5u32 {
+            d.triangles.push([0, k + 1, k]);
+            d.triangles.push([6, 6 + k, 6 + k + 1]);
+        }
+        for i in 0..6u32 {
+            let j = (i + 1) % 6;
+            d.triangles.push([i, j, 6 + j]);
+            d.triangles.push([i, 6 + j, 6 + i]);
+        }
+        let m = Mesh::new(d, &placed(DVec3::splat(0.6), DQuat::from_rotation_y(-0.5), DVec3::new(0.1, 0.02, -0.2)), true).unwrap();
+        b.add_shape(Geometry::Mesh(Arc::new(m)), grey);
+        b.add_emitter(Emitter::Point { position: DVec3::new(-0.6, 2.0, 0.9), intensity: Color::splat(6.0) });
+    };
+    let ball = Arc::new(Sphere::new(DVec3::new(-0.7, 0.33, 0.3), 0.2));
+    let scene = single_surface_scene(ball, Color::splat(0.6), (DVec3::new(0.1, 1.0, 1.9), DVec3::new(0.0, 0.3, -0.1), 40.0), 32, 2, &extra);
+    let r = check_spec_fd("camera:translate:x", &scene, &ParamSpec::parse("camera:translate:x", &scene).unwrap(), &settings("all"));
+    assert!(r.sum.is_finite());
+}
+
 #[test]
 fn camera_motion_the_estimators_cannot_follow_is_refused() {
     let scene = mixed(None);

@@ -203,6 +203,10 @@ fn cube_edges(t: &Transform, push: &mut impl FnMut(Curve, f64)) {
 fn mesh_edges(m: &Mesh, push: &mut impl FnMut(Curve, f64)) {
     for e in m.edges().iter() {
         let n1 = m.face_normal(e.first);
+        // A degenerate face (zero area, no normal) occludes nothing.
+        if n1 == DVec3::ZERO || (e.faces == 2 && m.face_normal(e.second) == DVec3::ZERO) {
+            continue;
+        }
         if e.faces != 2 {
             // A rim, or each face's rim where the surface is not a manifold.
             push(rim_segment(e.a, e.b, n1, e.opposite), std::f64::consts::PI);

@@ -40,8 +40,9 @@ pub struct ForwardPaths {
 
 impl ForwardPaths {
     /// Whether these paths can stand in for the interior term's own traces: same seed,
-    /// samples per pixel, film and moving shapes, and no appearance parameter (the flags
-    /// record moving surfaces only).
+    /// samples per pixel, film and moving shapes, and no appearance parameter, moving
+    /// light or moving camera (the flags record moving surfaces only; under camera motion
+    /// every sample depends on the parameters).
     pub fn matches(&self, scene: &Scene, space: &ParamSpace, spp: u32, seed: u64) -> bool {
         self.seed == seed
             && self.spp == spp.max(1)

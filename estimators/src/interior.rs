@@ -382,10 +382,7 @@ impl crate::term::DerivativeTerm for InteriorTerm {
         }
         let integrator = isopath_render::integrator::PathIntegrator::from_settings(&ctx.scene.integrator);
         // The record holds `spp` paths per pixel: it cannot serve a per-pixel budget.
-        // Under camera motion every sample depends on the parameters: nothing to skip.
-        let forward = ctx
-            .forward
-            .filter(|f| ctx.pixel_spp.is_none() && !ctx.space.moves_camera() && f.matches(ctx.scene, ctx.space, ctx.spp, ctx.seed));
+        let forward = ctx.forward.filter(|f| ctx.pixel_spp.is_none() && f.matches(ctx.scene, ctx.space, ctx.spp, ctx.seed));
         Some(Box::new(PreparedInterior { ctx, integrator, forward }))
     }
 }

@@ -112,8 +112,9 @@ pub struct LightMotion {
 /// Every surface point seen through a pixel slides along its moving camera ray (the
 /// interior term re-attaches the first vertex to that ray), and every silhouette and
 /// crease in view moves across the film (the primary term, for implicit surfaces,
-/// meshes and Mitsuba's primitives alike). Nothing else moves, so there is no secondary
-/// term (docs/math.md "Camera motion", (M57)–(M59)).
+/// meshes and Mitsuba's primitives alike), and the shadows seen in the image slide over
+/// their receivers (the secondary term, through the detector endpoint on the moving ray)
+/// (docs/math.md "Camera motion", (M57)–(M59)).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CameraMotion {
     /// Unit translation or rotation axis, in world space.

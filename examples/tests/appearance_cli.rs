@@ -2,15 +2,11 @@
 //! written with the interior term alone (the planner skips both boundary terms), and a
 //! parameter that does not exist or cannot be differentiated is refused by name.
 
-use std::process::Command;
+mod common;
+
+use common::derivative;
 
 const SCENE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/sphere_floor.xml");
-
-fn derivative(args: &[&str]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_derivative")).args(args).output().expect("derivative runs");
-    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-    (out.status.success(), text)
-}
 
 #[test]
 fn an_albedo_derivative_runs_the_interior_term_only() {

@@ -2,15 +2,11 @@
 //! camera-pose scene runs all three terms (meshes' edges in the primary term, their
 //! shadows in the secondary), and a motion it cannot follow is refused by name.
 
-use std::process::Command;
+mod common;
+
+use common::derivative;
 
 const SCENE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/camera_pose.xml");
-
-fn derivative(args: &[&str]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_derivative")).args(args).output().expect("derivative runs");
-    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-    (out.status.success(), text)
-}
 
 #[test]
 fn a_camera_rotation_runs_every_term_over_the_meshes() {

@@ -69,6 +69,28 @@ enum Param {
     Camera(CameraSpec),
 }
 
+/// `value` as a finite float, or an error naming parameter `name`.
+fn finite_float(name: &str, value: &Bound<'_, PyAny>) -> PyResult<f64> {
+    let v: f64 = value.extract().map_err(|_| value_error(format!("{name}: expected a float")))?;
+    if !v.is_finite() {
+        return Err(value_error(format!("{name}: {v} is not finite")));
+    }
+    Ok(v)
+}
+
+/// Set the displacement of `key` in `list` (kept in the order keys were first set).
+fn set_displacement<K: PartialEq>(list: &mut Vec<(K, f64)>, key: K, v: f64) {
+    match list.iter_mut().find(|(k, _)| *k == key) {
+        Some(entry) => entry.1 = v,
+        None => list.push((key, v)),
+    }
+}
+
+/// The displacement of `key` in `list` (0 where it was never set).
+fn displacement<K: PartialEq>(list: &[(K, f64)], key: &K) -> f64 {
+    list.iter().find(|(k, _)| k == key).map_or(0.0, |e| e.1)
+}
+
 fn axis_index(e: DVec3) -> usize {
     if e.x != 0.0 {
         0
@@ -244,18 +266,12 @@ impl PyScene {
                 Param::Grid(s) | Param::Motion(s, ..) | Param::Voxel(s, _) => *s,
                 Param::Light(l) => {
                     l.check_differentiable(&self.current).map_err(value_error)?;
-                    let m = if l.rotation {
-                        space.add_light_rotation(l.emitter, l.axis)
-                    } else {
-                        space.add_light_translation(l.emitter, l.axis)
-                    };
-                    blocks.push((m.first, 1));
+                    blocks.push((l.add_to(&mut space).first, 1));
                     continue;
                 }
                 Param::Camera(c) => {
                     c.check_differentiable(&self.current).map_err(value_error)?;
-                    let m = if c.rotation { space.add_camera_rotation(c.axis) } else { space.add_camera_translation(c.axis) };
-                    blocks.push((m.first, 1));
+                    blocks.push((c.add_to(&mut space).first, 1));
                     continue;
                 }
                 Param::Appearance(a) => {
@@ -437,33 +453,11 @@ impl PyScene {
                 self.grids.insert(shape, grid);
             }
             Param::Motion(shape, motion, _) => {
-                let v: f64 = value.extract().map_err(|_| value_error(format!("{name}: expected a float")))?;
-                if !v.is_finite() {
-                    return Err(value_error(format!("{name}: {v} is not finite")));
-                }
-                self.motions.insert((shape, motion), v);
+                self.motions.insert((shape, motion), finite_float(name, value)?);
             }
             Param::Voxel(..) => return Err(value_error(format!("{name}: set one voxel through ID.grid"))),
-            Param::Light(l) => {
-                let v: f64 = value.extract().map_err(|_| value_error(format!("{name}: expected a float")))?;
-                if !v.is_finite() {
-                    return Err(value_error(format!("{name}: {v} is not finite")));
-                }
-                match self.lights.iter_mut().find(|(k, _)| *k == l) {
-                    Some(entry) => entry.1 = v,
-                    None => self.lights.push((l, v)),
-                }
-            }
-            Param::Camera(c) => {
-                let v: f64 = value.extract().map_err(|_| value_error(format!("{name}: expected a float")))?;
-                if !v.is_finite() {
-                    return Err(value_error(format!("{name}: {v} is not finite")));
-                }
-                match self.camera.iter_mut().find(|(k, _)| *k == c) {
-                    Some(entry) => entry.1 = v,
-                    None => self.camera.push((c, v)),
-                }
-            }
+            Param::Light(l) => set_displacement(&mut self.lights, l, finite_float(name, value)?),
+            Param::Camera(c) => set_displacement(&mut self.camera, c, finite_float(name, value)?),
             Param::Appearance(a) => {
                 if !a.is_whole() {
                     return Err(value_error(format!("{name}: set the whole parameter (without a channel or texel)")));
@@ -498,8 +492,8 @@ impl PyScene {
             }
             Param::Motion(shape, motion, _) => Ok(self.motions.get(&(shape, motion)).copied().unwrap_or(0.0).into_pyobject(py)?.into_any()),
             Param::Voxel(..) => Err(value_error(format!("{name}: read one voxel from ID.grid"))),
-            Param::Light(l) => Ok(self.lights.iter().find(|(k, _)| *k == l).map_or(0.0, |e| e.1).into_pyobject(py)?.into_any()),
-            Param::Camera(c) => Ok(self.camera.iter().find(|(k, _)| *k == c).map_or(0.0, |e| e.1).into_pyobject(py)?.into_any()),
+            Param::Light(l) => Ok(displacement(&self.lights, &l).into_pyobject(py)?.into_any()),
+            Param::Camera(c) => Ok(displacement(&self.camera, &c).into_pyobject(py)?.into_any()),
             Param::Appearance(a) if !a.is_whole() => Err(value_error(format!("{name}: read the whole parameter"))),
             Param::Appearance(a) => {
                 let set = self.appearance.iter().find(|(k, _)| *k == a.kind).map(|(_, v)| v.clone());

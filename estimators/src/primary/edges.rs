@@ -20,11 +20,12 @@
 //! subtends at the camera and a point uniformly along it.
 
 use glam::DVec3;
-use isopath_render::emitter::Emitter;
 use isopath_render::math::Transform;
 use isopath_render::mesh::Mesh;
 use isopath_render::shape::{self, rectangle_corners, Geometry};
 use isopath_render::Scene;
+
+use crate::secondary::delta::Place;
 
 /// One curve of an [`EdgeSet`].
 #[derive(Clone, Copy, Debug)]
@@ -67,7 +68,7 @@ impl EdgeSet {
     /// The edges of every shape of `scene` that is not an implicit surface, seen from
     /// `camera`.
     pub fn find(scene: &Scene, camera: DVec3) -> EdgeSet {
-        let lights: Vec<LightPlace> = scene.emitters.iter().filter_map(LightPlace::of).collect();
+        let lights: Vec<Place> = scene.emitters.iter().filter_map(Place::of).collect();
         let mut edges = Vec::new();
         for (shape, s) in scene.shapes.iter().enumerate() {
             let mut push = |curve| edges.push(Edge { shape, curve });
@@ -154,31 +155,6 @@ fn subtended(curve: &Curve, camera: DVec3) -> f64 {
     }
 }
 
-/// Where a delta light is (the side of a face it lights).
-enum LightPlace {
-    At(DVec3),
-    Toward(DVec3),
-}
-
-impl LightPlace {
-    fn of(e: &Emitter) -> Option<LightPlace> {
-        match e {
-            Emitter::Point { position, .. } => Some(LightPlace::At(*position)),
-            Emitter::Spot(s) => Some(LightPlace::At(s.position)),
-            Emitter::Directional { direction, .. } => Some(LightPlace::Toward(-*direction)),
-            _ => None,
-        }
-    }
-
-    /// Whether the face with normal `n` through `p` is turned toward the light.
-    fn faces(&self, p: DVec3, n: DVec3) -> bool {
-        match *self {
-            LightPlace::At(y) => faces(y, p, n),
-            LightPlace::Toward(u) => n.dot(u) > 0.0,
-        }
-    }
-}
-
 /// Whether the face with outward normal `n` through `p` is turned toward `camera`.
 fn faces(camera: DVec3, p: DVec3, n: DVec3) -> bool {
     n.dot(camera - p) > 0.0
@@ -192,7 +168,7 @@ fn cube_edges(t: &Transform, camera: DVec3, push: &mut impl FnMut(Curve)) {
     }
 }
 
-fn mesh_edges(m: &Mesh, camera: DVec3, lights: &[LightPlace], push: &mut impl FnMut(Curve)) {
+fn mesh_edges(m: &Mesh, camera: DVec3, lights: &[Place], push: &mut impl FnMut(Curve)) {
     let edges = m.edges();
     let closed = edges.iter().all(|e| e.faces == 2);
     let smooth = m.has_vertex_normals();
@@ -206,7 +182,8 @@ fn mesh_edges(m: &Mesh, camera: DVec3, lights: &[LightPlace], push: &mut impl Fn
             // A smooth mesh's shading is continuous across a crease, except where the
             // crease is on a delta light's terminator: one face is lit, the other in its
             // own shadow.
-            let terminator = || lights.iter().any(|l| l.faces(e.a, n1) != l.faces(e.a, n2));
+            let lit = |l: &Place, n: DVec3| n.dot(l.toward(e.a)) > 0.0;
+            let terminator = || lights.iter().any(|l| lit(l, n1) != lit(l, n2));
             let crease = n1.dot(n2) < 1.0 - 1e-12 && seen && (!smooth || terminator());
             f1 != f2 || crease
         };

@@ -29,7 +29,7 @@ const FAR: f64 = 1e5;
 
 /// Where a delta light is.
 #[derive(Clone, Copy, Debug)]
-pub(super) enum Place {
+pub(crate) enum Place {
     /// A point or spot light at this position.
     At(DVec3),
     /// A directional light: unit direction toward it.
@@ -149,6 +149,27 @@ impl DeltaCurves {
 }
 
 /// I f(θ)/r² of a spot at distance `dist` from `p`.
+impl Place {
+    /// Where emitter `e` is, if it is a point, spot or directional light.
+    pub(crate) fn of(e: &Emitter) -> Option<Place> {
+        match e {
+            Emitter::Point { position, .. } => Some(Place::At(*position)),
+            Emitter::Spot(s) => Some(Place::At(s.position)),
+            Emitter::Directional { direction, .. } => Some(Place::Toward(-*direction)),
+            _ => None,
+        }
+    }
+
+    /// The direction from `p` toward the light, not normalized (the light's direction
+    /// for a directional light).
+    pub(crate) fn toward(&self, p: DVec3) -> DVec3 {
+        match *self {
+            Place::At(y) => y - p,
+            Place::Toward(u) => u,
+        }
+    }
+}
+
 /// The point, spot and directional lights of `scene` that emit: index, place and power.
 /// With `direct_only` (paths of two segments: the shadow's receiver p_D is seen by the
 /// camera directly) a light at the camera's pinhole is left out: every point it leaves
@@ -157,12 +178,7 @@ pub(super) fn delta_light_places(scene: &Scene, direct_only: bool) -> Vec<(usize
     let pinhole = scene.camera.position();
     let mut out = Vec::new();
     for (k, e) in scene.emitters.iter().enumerate() {
-        let place = match e {
-            Emitter::Point { position, .. } => Place::At(*position),
-            Emitter::Spot(s) => Place::At(s.position),
-            Emitter::Directional { direction, .. } => Place::Toward(-*direction),
-            _ => continue,
-        };
+        let Some(place) = Place::of(e) else { continue };
         if let Place::At(y) = place {
             if direct_only && (y - pinhole).length() <= scene.ray_epsilon(y) {
                 continue;

@@ -73,8 +73,29 @@ impl EdgePoint {
 
     /// Whether the unit vector `m` (⊥ t) is a fillet normal of the wedge.
     pub fn in_wedge(&self, m: DVec3) -> bool {
-        let psi = m.dot(self.q).atan2(m.dot(self.n1));
-        (0.0..=self.wedge).contains(&psi)
+        in_wedge(self.n1, self.q, self.wedge, m)
+    }
+}
+
+/// Whether the unit vector `m` (⊥ the edge) is a fillet normal of the wedge that turns
+/// from `n1` toward `q` by `wedge`.
+fn in_wedge(n1: DVec3, q: DVec3, wedge: f64, m: DVec3) -> bool {
+    let psi = m.dot(q).atan2(m.dot(n1));
+    (0.0..=wedge).contains(&psi)
+}
+
+/// The fillet normal of the wedge (`n1`, `q`, `wedge`) of an edge with tangent `t` that
+/// is ⊥ the direction `toward` a light: the normal of the plane through the edge and the
+/// light, ±(t × toward), whichever lies in the wedge; `None` when neither does (the edge
+/// is not on that light's terminator) or the plane is undefined.
+fn terminator_normal(t: DVec3, toward: DVec3, n1: DVec3, q: DVec3, wedge: f64) -> Option<DVec3> {
+    let m = t.cross(toward).normalize_or_zero();
+    if m == DVec3::ZERO {
+        None
+    } else if in_wedge(n1, q, wedge, m) {
+        Some(m)
+    } else {
+        in_wedge(n1, q, wedge, -m).then_some(-m)
     }
 }
 
@@ -243,20 +264,12 @@ impl EdgeTerminators {
         let mut weights = Vec::new();
         for (k, place, power) in delta_light_places(scene, direct_only) {
             for (i, edge) in edges.edges.iter().enumerate() {
+                // A straight edge's plane toward the light is the same all along it; a
+                // rim's is found per point (it is on every terminator).
                 let normal = match edge.curve {
                     Curve::Straight { a, b, n1, q } => {
-                        let t = (b - a).normalize_or_zero();
-                        let toward = match place {
-                            Place::At(y) => y - a,
-                            Place::Toward(u) => u,
-                        };
-                        let m = t.cross(toward).normalize_or_zero();
-                        let ep = EdgePoint { shape: edge.shape, p: a, t, n1, q, wedge: edge.wedge, weight: 0.0 };
-                        match (m != DVec3::ZERO, ep.in_wedge(m), ep.in_wedge(-m)) {
-                            (true, true, _) => Some(m),
-                            (true, false, true) => Some(-m),
-                            _ => continue,
-                        }
+                        let Some(n) = terminator_normal((b - a).normalize_or_zero(), place.toward(a), n1, q, edge.wedge) else { continue };
+                        Some(n)
                     }
                     Curve::Rim(_) => None,
                 };
@@ -294,18 +307,7 @@ impl EdgeTerminators {
         };
         let n = match normal {
             Some(n) => n,
-            None => {
-                let m = t.cross(u).normalize_or_zero();
-                let ep = EdgePoint { shape: e.shape, p, t, n1, q, wedge: e.wedge, weight: 0.0 };
-                if m == DVec3::ZERO {
-                    return None;
-                }
-                if ep.in_wedge(m) {
-                    m
-                } else {
-                    -m
-                }
-            }
+            None => terminator_normal(t, u, n1, q, e.wedge)?,
         };
         let radiance = delta_light_radiance(&scene.emitters[emitter], p, dist)?;
         let weight = t.cross(u).length() * speed / self.pick.pdf(i as u32);

@@ -147,7 +147,7 @@ pub struct PreparedSecondary<'a> {
     /// The occluding edges of meshes and primitives ([`super::edges`]).
     edges: Option<OccluderEdges>,
     /// Per shape that is an area light, the lights but its own (for the NEE of lines
-    /// through its edges).
+    /// through its edges; empty when there are no edge lines).
     lights_but: Vec<Option<Vec<CutLight>>>,
     /// Samples of boundary lines through those edges (0 when they cannot contribute).
     edge_lines: usize,
@@ -214,7 +214,9 @@ impl SecondaryTerm {
         // occluder still moves relative to a moving receiver or source (V_S, V_D terms).
         let moves_light = ctx.space.translates_any_light();
         let moves_camera = ctx.space.moves_camera();
-        if !(0..scene.shapes.len()).any(|i| ctx.space.moves(i)) && !moves_light && !moves_camera {
+        // A surface moves relative to the camera: a shape, or every shape when the camera moves.
+        let moves_surface = (0..scene.shapes.len()).any(|i| ctx.space.moves(i)) || moves_camera;
+        if !moves_surface && !moves_light {
             return None;
         }
         let occluders: Vec<Occluder> = scene
@@ -228,7 +230,6 @@ impl SecondaryTerm {
                 Occluder { shape: i, bbox: b, face_area: [e.y * e.z, e.x * e.z, e.x * e.y] }
             })
             .collect();
-        let moves_surface = (0..scene.shapes.len()).any(|i| ctx.space.moves(i)) || moves_camera;
         let edges = OccluderEdges::find(scene);
         if occluders.is_empty() && edges.is_none() {
             return None;
@@ -283,7 +284,11 @@ impl SecondaryTerm {
             guide: None,
             pilot_lines: 0,
             endpoint_velocities: self.endpoint_velocities,
-            lights_but: scene.shapes.iter().enumerate().map(|(i, s)| s.emitter.map(|_| CutLight::all_but(scene, Some(i)))).collect(),
+            lights_but: if edge_lines > 0 {
+                scene.shapes.iter().enumerate().map(|(i, s)| s.emitter.map(|_| CutLight::all_but(scene, Some(i)))).collect()
+            } else {
+                Vec::new()
+            },
             edges,
             edge_lines,
             edge_curves,

@@ -8,7 +8,7 @@ use isopath_render::scene::IntegratorKind;
 use isopath_render::Scene;
 
 use super::{axis, Selected};
-use crate::params::ParamSpace;
+use crate::params::{CameraMotion, ParamSpace};
 
 /// A translation or rotation of the camera about a world axis.
 #[derive(Clone, Debug, PartialEq)]
@@ -57,10 +57,19 @@ impl CameraSpec {
         Ok(())
     }
 
+    /// Add this motion to `space`; returns it.
+    pub fn add_to(&self, space: &mut ParamSpace) -> CameraMotion {
+        if self.rotation {
+            space.add_camera_rotation(self.axis)
+        } else {
+            space.add_camera_translation(self.axis)
+        }
+    }
+
     /// The parameter space of this motion and its one index.
     pub fn space(&self) -> (ParamSpace, Selected) {
         let mut space = ParamSpace::new();
-        let m = if self.rotation { space.add_camera_rotation(self.axis) } else { space.add_camera_translation(self.axis) };
+        let m = self.add_to(&mut space);
         (space, Selected::one(m.first))
     }
 

@@ -9,7 +9,7 @@ use isopath_render::scene::IntegratorKind;
 use isopath_render::Scene;
 
 use super::{axis, Selected};
-use crate::params::ParamSpace;
+use crate::params::{LightMotion, ParamSpace};
 
 /// The translation of a point or spot light along a unit axis, or a spot's rotation.
 #[derive(Clone, Debug, PartialEq)]
@@ -54,14 +54,19 @@ impl LightSpec {
         Ok(())
     }
 
-    /// The parameter space of this motion and its one index.
-    pub fn space(&self) -> (ParamSpace, Selected) {
-        let mut space = ParamSpace::new();
-        let m = if self.rotation {
+    /// Add this motion to `space`; returns it.
+    pub fn add_to(&self, space: &mut ParamSpace) -> LightMotion {
+        if self.rotation {
             space.add_light_rotation(self.emitter, self.axis)
         } else {
             space.add_light_translation(self.emitter, self.axis)
-        };
+        }
+    }
+
+    /// The parameter space of this motion and its one index.
+    pub fn space(&self) -> (ParamSpace, Selected) {
+        let mut space = ParamSpace::new();
+        let m = self.add_to(&mut space);
         (space, Selected::one(m.first))
     }
 
